@@ -105,7 +105,7 @@ ApplyFn = Callable[[gym.Env, dict[str, float | int]], None]
 RebuildFn = Callable[[dict[str, float | int]], gym.Env]
 
 
-class ParametricWrapper(gym.Wrapper, ParametricEnv):
+class ParametricWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs, ParametricEnv):
     """Declare a task space on any Gymnasium env, without writing an env class.
 
     Exactly one of:
@@ -142,6 +142,7 @@ class ParametricWrapper(gym.Wrapper, ParametricEnv):
             raise TypeError("ParametricWrapper needs exactly one of apply= or rebuild=")
         if not isinstance(space, TaskSpace):
             raise TypeError(f"space must be a TaskSpace, got {type(space).__name__}")
+        gym.utils.RecordConstructorArgs.__init__(self, space=space, apply=apply, rebuild=rebuild)
         gym.Wrapper.__init__(self, env)
         self._apply = apply
         self._rebuild = rebuild

@@ -281,7 +281,7 @@ class TaskSpace:
     def _validate_array(self, array: np.ndarray, *, what: str = "task") -> np.ndarray:
         for value, axis in zip(array, self.axes):
             if not math.isfinite(value):
-                raise InvalidTaskError(f"{what}: axis {axis.name!r} got {value!r}; expected a finite number")
+                raise InvalidTaskError(f"{what}: axis {axis.name!r} got {float(value)}; expected a finite number")
             if value < axis.low or value > axis.high:
                 raise InvalidTaskError(
                     f"{what}: axis {axis.name!r} got {value:g}, outside its bounds [{axis.low:g}, {axis.high:g}]"

@@ -93,6 +93,21 @@ class Teacher(ABC):
     def sample(self) -> np.ndarray:
         """The next training task: a valid point of the space, shape (dim,)."""
 
+    def sample_level(self) -> tuple[np.ndarray, int | None]:
+        """The next task and, for teachers that replay levels, the level seed to play it on.
+
+        ``None`` lets the wrapper draw a fresh level seed. Replay-based teachers override this.
+        """
+        return self.sample(), None
+
+    def abandon(self, task: np.ndarray) -> None:
+        """A task handed out by :meth:`sample` will never be observed (its episode was cut short
+        by a reset). Teachers waiting for that return (CURATE's evaluation samples) re-offer it."""
+
+    def reseed(self, seed: int | None) -> None:
+        """Re-seed the teacher's generator (``env.reset(seed=...)`` seeds the whole curriculum)."""
+        self.rng = np.random.default_rng(seed)
+
     def sample_batch(self, n: int) -> np.ndarray:
         """``n`` tasks in a row, shape (n, dim)."""
         return np.stack([self.sample() for _ in range(n)]) if n else np.zeros((0, self.space.dim))

@@ -1,0 +1,249 @@
+"""Hyperparameter presets of the reference learner, one per column of the paper's Table 2.
+
+* :class:`PPOConfig` — every PPO hyperparameter the trainer reads (frozen dataclass, JSON-safe).
+* :data:`PRESETS` — ``multiroom`` (Table 2, MiniGrid column), ``procgen`` (Table 2, Procgen
+  column), ``bipedal`` (the BipedalWalker agent of the CURATE code base).
+* :func:`get_preset`, :func:`preset_for_env` — look a preset up by name or by gym id.
+
+A preset bundles the network (``model``, see :mod:`agents_torchrl.models`) with its PPO
+settings, because the two were tuned together; a run may still override any single field
+(``dataclasses.replace`` / :meth:`PPOConfig.with_overrides`).
+
+Example:
+    >>> preset = preset_for_env("CurriculumMultiRoom-v0")
+    >>> preset.name, preset.ppo.gamma, preset.ppo.num_envs, preset.ppo.recurrent
+    ('multiroom', 0.995, 32, True)
+    >>> preset.ppo.frames_per_batch, preset.ppo.minibatch_size
+    (8192, 8192)
+    >>> get_preset("procgen").ppo.minibatch_size   # 64 envs × 512 steps / 16 minibatches
+    2048
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from curriculum_envs.errors import UnknownNameError
+
+__all__ = ["PPOConfig", "Preset", "PRESETS", "get_preset", "preset_for_env", "preset_names"]
+
+ValueLoss = Literal["l2", "smooth_l1", "l1"]
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """PPO hyperparameters (names follow Table 2 of the paper).
+
+    ``frames_per_batch`` = ``num_envs × rollout_length`` frames are collected per PPO update;
+    each of ``epochs`` passes over them is split into ``minibatches`` minibatches. A recurrent
+    agent is trained on whole ``[env, time]`` rows, so ``num_envs`` must be divisible by
+    ``minibatches`` there; a feed-forward agent on shuffled single transitions.
+    """
+
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    rollout_length: int = 256
+    epochs: int = 4
+    minibatches: int = 4
+    clip_epsilon: float = 0.2
+    clip_value_loss: bool = False
+    num_envs: int = 16
+    lr: float = 3e-4
+    adam_eps: float = 1e-5
+    entropy_coef: float = 0.0
+    value_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    normalize_advantage: bool = True
+    normalize_returns: bool = False
+    value_loss: ValueLoss = "l2"
+    recurrent: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("rollout_length", "epochs", "minibatches", "num_envs"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+                raise ValueError(f"PPOConfig.{name} must be a positive integer, got {value!r}")
+        for name in ("gamma", "gae_lambda"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"PPOConfig.{name} must lie in [0, 1], got {getattr(self, name)!r}")
+        if self.lr <= 0:
+            raise ValueError(f"PPOConfig.lr must be positive, got {self.lr!r}")
+        if self.value_loss not in ("l2", "smooth_l1", "l1"):
+            raise ValueError(f"PPOConfig.value_loss must be 'l2', 'smooth_l1' or 'l1', got {self.value_loss!r}")
+        if self.recurrent and self.num_envs % self.minibatches:
+            raise ValueError(
+                f"a recurrent agent trains on whole env rows: num_envs={self.num_envs} must be divisible by "
+                f"minibatches={self.minibatches}"
+            )
+        if not self.recurrent and self.frames_per_batch % self.minibatches:
+            raise ValueError(
+                f"num_envs × rollout_length = {self.frames_per_batch} is not divisible by minibatches={self.minibatches}"
+            )
+
+    @property
+    def frames_per_batch(self) -> int:
+        """Frames collected per PPO update (``num_envs × rollout_length``)."""
+        return self.num_envs * self.rollout_length
+
+    @property
+    def minibatch_size(self) -> int:
+        """Transitions per minibatch."""
+        return self.frames_per_batch // self.minibatches
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> PPOConfig:
+        """A copy with some fields replaced; unknown names raise with the list of known ones."""
+        known = {f.name: f for f in dataclasses.fields(self)}
+        unknown = sorted(set(overrides) - set(known))
+        if unknown:
+            raise UnknownNameError(f"unknown PPO hyperparameter(s) {unknown}; known: {', '.join(sorted(known))}")
+        coerced = {}
+        for name, value in overrides.items():
+            current = getattr(self, name)
+            if isinstance(current, bool):
+                coerced[name] = _as_bool(value, name)
+            elif isinstance(current, int):
+                coerced[name] = int(value)
+            elif isinstance(current, float):
+                coerced[name] = float(value)
+            else:
+                coerced[name] = value
+        return dataclasses.replace(self, **coerced)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def _as_bool(value: Any, name: str) -> bool:
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, str) and value.lower() in ("1", "true", "yes", "on", "0", "false", "no", "off"):
+        return value.lower() in ("1", "true", "yes", "on")
+    if isinstance(value, int) and value in (0, 1):
+        return bool(value)
+    raise ValueError(f"PPO hyperparameter {name} must be a boolean, got {value!r}")
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A network (``model``, a name known to :func:`agents_torchrl.models.build_policy`) and its PPO settings.
+
+    ``env_patterns`` are substrings of gym ids that select this preset (case-insensitive).
+    """
+
+    name: str
+    model: str
+    ppo: PPOConfig
+    env_patterns: tuple[str, ...] = field(default=())
+    description: str = ""
+
+
+PRESETS: dict[str, Preset] = {
+    # Table 2, MiniGrid column: the DCD MiniGrid agent (Jiang et al., 2021a).
+    "multiroom": Preset(
+        name="multiroom",
+        model="multiroom",
+        ppo=PPOConfig(
+            gamma=0.995,
+            gae_lambda=0.95,
+            rollout_length=256,
+            epochs=5,
+            minibatches=1,
+            clip_epsilon=0.2,
+            clip_value_loss=True,
+            num_envs=32,
+            lr=1e-4,
+            adam_eps=1e-5,
+            entropy_coef=0.0,
+            value_coef=0.5,
+            max_grad_norm=0.5,
+            normalize_advantage=True,
+            normalize_returns=False,
+            value_loss="l2",
+            recurrent=True,
+        ),
+        env_patterns=("multiroom", "minigrid"),
+        description="DCD MiniGrid agent: conv + direction embedding + LSTM(256), Table 2 MiniGrid column",
+    ),
+    # Table 2, Procgen column: IMPALA-CNN of Cobbe et al. (2020) as used by PLR.
+    "procgen": Preset(
+        name="procgen",
+        model="procgen",
+        ppo=PPOConfig(
+            gamma=0.999,
+            gae_lambda=0.95,
+            rollout_length=512,
+            epochs=3,
+            minibatches=16,
+            clip_epsilon=0.2,
+            clip_value_loss=True,
+            num_envs=64,
+            lr=5e-4,
+            adam_eps=1e-5,
+            entropy_coef=0.01,
+            value_coef=0.5,
+            max_grad_norm=0.5,
+            normalize_advantage=True,
+            normalize_returns=True,
+            value_loss="l2",
+            recurrent=False,
+        ),
+        env_patterns=("procgen", "leaper"),
+        description="IMPALA-CNN 16/32/32, Table 2 Procgen column",
+    ),
+    # BipedalWalker agent (not in Table 2): separate Tanh MLPs, state-independent log-std.
+    "bipedal": Preset(
+        name="bipedal",
+        model="bipedal",
+        ppo=PPOConfig(
+            gamma=0.99,
+            gae_lambda=0.9,
+            rollout_length=2048,
+            epochs=5,
+            minibatches=32,
+            clip_epsilon=0.2,
+            clip_value_loss=False,
+            num_envs=16,
+            lr=3e-4,
+            adam_eps=1e-5,
+            entropy_coef=1e-3,
+            value_coef=0.5,
+            max_grad_norm=0.5,
+            normalize_advantage=True,
+            normalize_returns=True,
+            value_loss="smooth_l1",
+            recurrent=False,
+        ),
+        env_patterns=("bipedal",),
+        description="separate 64-64 Tanh MLPs, diagonal Gaussian, BipedalWalker",
+    ),
+}
+"""The built-in presets, by name."""
+
+
+def preset_names() -> list[str]:
+    return sorted(PRESETS)
+
+
+def get_preset(name: str | Preset) -> Preset:
+    """The preset called ``name`` (a Preset is returned as it is)."""
+    if isinstance(name, Preset):
+        return name
+    try:
+        return PRESETS[name.strip().lower()]
+    except (KeyError, AttributeError):
+        raise UnknownNameError(f"unknown preset {name!r}; known presets: {', '.join(preset_names())}") from None
+
+
+def preset_for_env(env_id: str) -> Preset:
+    """The preset whose ``env_patterns`` match ``env_id`` (e.g. ``CurriculumMultiRoom-v0`` → multiroom)."""
+    lowered = env_id.lower()
+    matches = [p for p in PRESETS.values() if any(pattern in lowered for pattern in p.env_patterns)]
+    if len(matches) != 1:
+        raise UnknownNameError(
+            f"cannot pick a preset for env {env_id!r} ({'several match' if matches else 'none matches'}); "
+            f"pass one of {', '.join(preset_names())} explicitly (--preset)"
+        )
+    return matches[0]

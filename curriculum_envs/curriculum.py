@@ -1,0 +1,410 @@
+"""Curriculum wrappers: a teacher embedded in the env, invisible to the agent code.
+
+* :class:`CurriculumEnv` — a single ParametricEnv whose every episode plays the teacher's task.
+* :class:`CurriculumVectorEnv` — a Gymnasium ``VectorEnv`` over N parametric sub-envs (sync or
+  async), one teacher in the main process choosing every sub-env's tasks.
+
+Both report ``info["task"]`` (the task the returned observation belongs to) and, on the step an
+episode ends, ``info["episode_task"]`` / ``info["episode_return"]`` (the finished episode's task
+and return, the pair the teacher learned from). A finished episode's return is always attributed
+to the task it was played on, in every autoreset mode.
+
+How tasks reach sub-envs (no extra round trip on ordinary steps): each sub-env is wrapped in a
+:class:`TaskSlot`. An explicit reset carries every sub-env's task in the reset options (each slot
+picks its own row); an autoreset consumes the slot's *pending* task, which the main process writes
+right after the episode ends (``NEXT_STEP``: the reset happens at the next step, so the teacher's
+choice already knows the return that just came in; ``SAME_STEP``: the reset happens inside the
+step that ended the episode, so each slot holds its next task one episode ahead).
+
+Determinism: ``reset(seed=s)`` seeds the teacher's generator and the generator of level seeds, so
+the same seeds give the same task sequence and the same levels, in sync and async mode alike.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv, VectorEnv
+
+from curriculum_envs.parametric import LEVEL_SEED_KEY, TASK_KEY, task_space_of
+from curriculum_envs.spaces import TaskSpace
+from curriculum_envs.teachers import Episode, Teacher, make_teacher
+
+__all__ = ["CurriculumEnv", "CurriculumVectorEnv", "TaskSlot", "LEVEL_SEED_BOUND"]
+
+LEVEL_SEED_BOUND = 2**31 - 1
+"""Level seeds are drawn in [0, LEVEL_SEED_BOUND) so every backend (Procgen included) accepts them."""
+
+_BATCH_KEY = "curriculum_batch"
+_PENDING_ATTR = "curriculum_pending"
+
+Assignment = tuple[list[float], int | None]
+"""(task as a list, level seed) — what travels to a sub-env; plain types so it pickles cheaply."""
+
+
+def _resolve_teacher(
+    teacher: str | Teacher, space: TaskSpace, teacher_kwargs: Mapping[str, Any] | None, seed: int | None
+) -> Teacher:
+    kwargs = dict(teacher_kwargs or {})
+    if isinstance(teacher, str) and seed is not None:
+        kwargs.setdefault("seed", seed)
+    return make_teacher(teacher, space, **kwargs)
+
+
+class _Attribution:
+    """Per-slot bookkeeping of the running episodes: task, level seed, return, length.
+
+    Pure bookkeeping (no env, no teacher), shared by the single and the vector wrapper.
+    """
+
+    def __init__(self, num_envs: int, dim: int) -> None:
+        self.task = np.zeros((num_envs, dim), dtype=np.float64)
+        self.level_seed = np.full(num_envs, -1, dtype=np.int64)
+        self.episode_return = np.zeros(num_envs, dtype=np.float64)
+        self.length = np.zeros(num_envs, dtype=np.int64)
+
+    def start(self, index: int, task: np.ndarray, level_seed: int | None) -> None:
+        self.task[index] = task
+        self.level_seed[index] = -1 if level_seed is None else level_seed
+        self.episode_return[index] = 0.0
+        self.length[index] = 0
+
+    def finish(self, index: int) -> Episode:
+        seed = int(self.level_seed[index])
+        return Episode(
+            task=self.task[index].copy(),
+            episode_return=float(self.episode_return[index]),
+            length=int(self.length[index]),
+            level_seed=None if seed < 0 else seed,
+        )
+
+
+class TaskSlot(gym.Wrapper):
+    """Sub-env side of :class:`CurriculumVectorEnv`: knows its index and its pending task.
+
+    At reset it plays, in order of precedence: its row of ``options["curriculum_batch"]`` (an
+    explicit reset from the main process), else its pending task (an autoreset), else whatever
+    ``options`` say (plain ParametricEnv behaviour).
+    """
+
+    def __init__(self, env: gym.Env, index: int) -> None:
+        super().__init__(env)
+        self.index = index
+        self.curriculum_pending: Assignment | None = None
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        options = dict(options or {})
+        batch = options.pop(_BATCH_KEY, None)
+        assignment = batch[self.index] if batch is not None else self.curriculum_pending
+        if batch is None:
+            self.curriculum_pending = None
+        if assignment is not None:
+            task, level_seed = assignment
+            options[TASK_KEY] = task
+            options[LEVEL_SEED_KEY] = level_seed
+        return self.env.reset(seed=seed, options=options or None)
+
+
+def _slot_factory(env_fn: Callable[[], gym.Env], index: int) -> Callable[[], TaskSlot]:
+    def make() -> TaskSlot:
+        return TaskSlot(env_fn(), index)
+
+    return make
+
+
+class CurriculumVectorEnv(VectorEnv):
+    """N parametric sub-envs whose tasks one teacher chooses; a plain ``VectorEnv`` to the agent.
+
+    Args:
+        env_fns: constructors of the sub-envs; each must build a ParametricEnv (an env whose
+            ``metadata["task_space"]`` is a TaskSpace and whose reset honours ``options["task"]``).
+        teacher: a teacher name (see :func:`~curriculum_envs.teachers.make_teacher`) or instance.
+        teacher_kwargs: keyword arguments for a teacher built by name.
+        asynchronous: run sub-envs in worker processes (gymnasium's AsyncVectorEnv).
+        autoreset_mode: any gymnasium ``AutoresetMode``; with ``DISABLED``, finished sub-envs are
+            reset with ``reset(options={"reset_mask": mask})`` and receive new tasks then.
+        seed: seeds the teacher (when built by name) and the level seeds, as ``reset(seed=)`` does.
+        pin_levels: draw a level seed for every episode, so each (task, level) can be replayed.
+        vector_kwargs: passed to SyncVectorEnv / AsyncVectorEnv (e.g. ``context``, ``shared_memory``).
+
+    Example:
+        >>> import gymnasium as gym, curriculum_envs
+        >>> envs = gym.make_vec("CurriculumMultiRoom-v0", num_envs=4, teacher="dr")
+        >>> obs, info = envs.reset(seed=0)
+        >>> info["task"].shape
+        (4, 1)
+        >>> envs.close()
+    """
+
+    def __init__(
+        self,
+        env_fns: Sequence[Callable[[], gym.Env]],
+        teacher: str | Teacher = "curate",
+        *,
+        teacher_kwargs: Mapping[str, Any] | None = None,
+        asynchronous: bool = False,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        seed: int | None = None,
+        pin_levels: bool = True,
+        vector_kwargs: Mapping[str, Any] | None = None,
+    ) -> None:
+        if not env_fns:
+            raise ValueError("CurriculumVectorEnv needs at least one sub-env constructor")
+        self.autoreset_mode = AutoresetMode(autoreset_mode)
+        slot_fns = [_slot_factory(fn, i) for i, fn in enumerate(env_fns)]
+        vector_cls = AsyncVectorEnv if asynchronous else SyncVectorEnv
+        self.env: SyncVectorEnv | AsyncVectorEnv = vector_cls(
+            slot_fns, autoreset_mode=self.autoreset_mode, **dict(vector_kwargs or {})
+        )
+        self.asynchronous = asynchronous
+        self.num_envs = self.env.num_envs
+        self.single_observation_space = self.env.single_observation_space
+        self.single_action_space = self.env.single_action_space
+        self.observation_space = self.env.observation_space
+        self.action_space = self.env.action_space
+        self.render_mode = self.env.render_mode
+        space = self.env.metadata.get("task_space")
+        if not isinstance(space, TaskSpace):
+            raise TypeError(
+                "CurriculumVectorEnv sub-envs must be ParametricEnvs declaring metadata['task_space'], "
+                f"got metadata keys {sorted(self.env.metadata)}"
+            )
+        self.task_space = space
+        self.metadata = {**self.env.metadata, "autoreset_mode": self.autoreset_mode, "task_space": space}
+        self.teacher = _resolve_teacher(teacher, space, teacher_kwargs, seed)
+        self.pin_levels = pin_levels
+        self._level_rng = np.random.default_rng(seed)
+        self._episodes = _Attribution(self.num_envs, space.dim)
+        self._pending: list[Assignment | None] = [None] * self.num_envs  # mirror of each TaskSlot
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)  # NEXT_STEP: reset happens next step
+        self._needs_reset = np.ones(self.num_envs, dtype=bool)  # DISABLED: waiting for reset_mask
+        self.episodes_finished = 0
+
+    # ------------------------------------------------------------ teacher side
+    def _draw(self) -> Assignment:
+        """The teacher's next task plus the level it is played on."""
+        task, level_seed = self.teacher.sample_level()
+        task = self.task_space.validate(task)
+        if level_seed is None and self.pin_levels:
+            level_seed = int(self._level_rng.integers(LEVEL_SEED_BOUND))
+        return task.tolist(), level_seed
+
+    def _send_pending(self, indices: Sequence[int]) -> None:
+        """Write the pending task of the given slots, touching only those sub-envs."""
+        for i in indices:
+            self._pending[i] = self._draw()
+        if isinstance(self.env, SyncVectorEnv):
+            for i in indices:
+                self.env.envs[i].curriculum_pending = self._pending[i]
+            return
+        # AsyncVectorEnv: gymnasium's worker protocol, addressed to the needed workers only
+        # (set_attr would wait on all N workers for every finished episode).
+        self.env._assert_is_running()
+        for i in indices:
+            self.env.parent_pipes[i].send(("_setattr", (_PENDING_ATTR, self._pending[i])))
+        successes = [self.env.parent_pipes[i].recv()[1] for i in indices]
+        self.env._raise_if_errors(successes)
+
+    def _observe_finished(self, index: int) -> None:
+        self.teacher.observe(self._episodes.finish(index))
+        self.episodes_finished += 1
+
+    def _start_from_info(self, infos: Mapping[str, Any], index: int, fallback: Assignment | None) -> None:
+        """Record the new episode of slot ``index``, trusting what the sub-env echoed."""
+        if TASK_KEY in infos and infos.get(f"_{TASK_KEY}", np.ones(self.num_envs, bool))[index]:
+            task = np.asarray(infos[TASK_KEY][index], dtype=np.float64)
+            seed = infos.get(LEVEL_SEED_KEY)
+            level_seed = None if seed is None or int(seed[index]) < 0 else int(seed[index])
+        elif fallback is not None:
+            task, level_seed = np.asarray(fallback[0]), fallback[1]
+        else:
+            raise RuntimeError(f"sub-env {index} reset without reporting info['task']: is it a ParametricEnv?")
+        self._episodes.start(index, task, level_seed)
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
+        """Reset sub-envs with fresh teacher tasks.
+
+        ``reset(seed=s)`` seeds the teacher and the level seeds (then sub-env i gets seed s + i).
+        ``options["reset_mask"]`` (``DISABLED`` mode) resets only the masked sub-envs; episodes
+        cut short by a reset are not reported to the teacher (their tasks are handed back).
+        """
+        options = dict(options or {})
+        if TASK_KEY in options or _BATCH_KEY in options:
+            raise ValueError(
+                "CurriculumVectorEnv chooses tasks itself; to play given tasks use the Parametric* env"
+            )
+        mask = options.get("reset_mask")
+        indices = range(self.num_envs) if mask is None else np.flatnonzero(np.asarray(mask, dtype=bool))
+        if seed is not None:
+            base = seed if isinstance(seed, int) else seed[0]
+            self._seed_curriculum(base)
+        for i in indices:  # unfinished episodes (and unplayed pending tasks) go back to the teacher
+            if not self._needs_reset[i] and not self._autoreset[i]:
+                self.teacher.abandon(self._episodes.task[i].copy())
+            if self._pending[i] is not None:
+                self.teacher.abandon(np.asarray(self._pending[i][0]))
+                self._pending[i] = None
+        batch: list[Assignment | None] = [None] * self.num_envs
+        for i in indices:
+            batch[i] = self._draw()
+        options[_BATCH_KEY] = batch
+        obs, infos = self.env.reset(seed=seed, options=options)
+        for i in indices:
+            self._start_from_info(infos, i, batch[i])
+            self._autoreset[i] = False
+            self._needs_reset[i] = False
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            self._send_pending(list(indices))
+        return obs, self._with_tasks(infos)
+
+    def _seed_curriculum(self, seed: int) -> None:
+        self.teacher.reseed(seed)
+        self._level_rng = np.random.default_rng(seed)
+
+    # ------------------------------------------------------------------- step
+    def step(self, actions: Any):
+        if self.autoreset_mode == AutoresetMode.DISABLED and self._needs_reset.any():
+            waiting = np.flatnonzero(self._needs_reset).tolist()
+            raise RuntimeError(
+                f"sub-envs {waiting} finished their episodes: with autoreset DISABLED call "
+                "reset(options={'reset_mask': mask}) before stepping them again"
+            )
+        restarting = self._autoreset.copy()
+        obs, rewards, terminations, truncations, infos = self.env.step(actions)
+        done = np.logical_or(terminations, truncations)
+        episodes = self._episodes
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            for i in np.flatnonzero(restarting):
+                self._start_from_info(infos, i, self._pending[i])
+                self._pending[i] = None
+            running = ~restarting
+            episodes.episode_return[running] += rewards[running]
+            episodes.length[running] += 1
+        else:
+            episodes.episode_return += rewards
+            episodes.length += 1
+        finished = np.flatnonzero(done)
+        if finished.size:
+            infos = dict(infos)
+            infos["episode_task"] = episodes.task.copy()
+            infos["_episode_task"] = done.copy()
+            infos["episode_return"] = np.where(done, episodes.episode_return, 0.0)
+            infos["_episode_return"] = done.copy()
+            for i in finished:
+                self._observe_finished(i)
+            if self.autoreset_mode == AutoresetMode.SAME_STEP:
+                final = infos  # the reset info of the new episode is merged at the top level
+                for i in finished:
+                    self._start_from_info(final, i, self._pending[i])
+                self._send_pending(finished.tolist())
+            elif self.autoreset_mode == AutoresetMode.NEXT_STEP:
+                self._send_pending(finished.tolist())
+                self._autoreset[finished] = True
+            else:
+                self._needs_reset[finished] = True
+        self._autoreset &= done if self.autoreset_mode == AutoresetMode.NEXT_STEP else False
+        return obs, rewards, terminations, truncations, self._with_tasks(infos)
+
+    def _with_tasks(self, infos: Mapping[str, Any]) -> dict[str, Any]:
+        infos = dict(infos)
+        infos[TASK_KEY] = self._episodes.task.copy()
+        infos[f"_{TASK_KEY}"] = np.ones(self.num_envs, dtype=bool)
+        infos[LEVEL_SEED_KEY] = self._episodes.level_seed.copy()
+        infos[f"_{LEVEL_SEED_KEY}"] = np.ones(self.num_envs, dtype=bool)
+        return infos
+
+    # ----------------------------------------------------------- pass-through
+    def render(self):
+        return self.env.render()
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self.env.close(**kwargs)
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        return self.env.call(name, *args, **kwargs)
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        return self.env.get_attr(name)
+
+    def set_attr(self, name: str, values: Any) -> None:
+        self.env.set_attr(name, values)
+
+    def __repr__(self) -> str:
+        return (
+            f"CurriculumVectorEnv({self.task_space.name or 'task space'}, num_envs={self.num_envs}, "
+            f"teacher={self.teacher.name}, {'async' if self.asynchronous else 'sync'}, "
+            f"autoreset={self.autoreset_mode.value})"
+        )
+
+
+class CurriculumEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """A single ParametricEnv whose episodes play the teacher's tasks.
+
+    ``reset()`` asks the teacher for a task (and draws a level seed); ``step`` accumulates the
+    return and, when the episode ends, reports it to the teacher. A reset with an explicit
+    ``options["task"]`` plays that task and keeps the episode away from the teacher (use it for
+    evaluation). ``reset(seed=s)`` seeds the teacher and the level seeds.
+
+    Example:
+        >>> import gymnasium as gym, curriculum_envs
+        >>> env = gym.make("CurriculumMultiRoom-v0", teacher="incremental")
+        >>> obs, info = env.reset(seed=0)
+        >>> info["task"].tolist()
+        [1.0]
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        teacher: str | Teacher = "curate",
+        *,
+        teacher_kwargs: Mapping[str, Any] | None = None,
+        seed: int | None = None,
+        pin_levels: bool = True,
+    ) -> None:
+        gym.utils.RecordConstructorArgs.__init__(
+            self, teacher=teacher, teacher_kwargs=teacher_kwargs, seed=seed, pin_levels=pin_levels
+        )
+        gym.Wrapper.__init__(self, env)
+        self.task_space = task_space_of(env)
+        self.teacher = _resolve_teacher(teacher, self.task_space, teacher_kwargs, seed)
+        self.pin_levels = pin_levels
+        self._level_rng = np.random.default_rng(seed)
+        self._episode = _Attribution(1, self.task_space.dim)
+        self._reporting = False  # True while the running episode belongs to the teacher
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        if seed is not None:
+            self.teacher.reseed(seed)
+            self._level_rng = np.random.default_rng(seed)
+        if self._reporting:  # the running episode is cut short: hand its task back
+            self.teacher.abandon(self._episode.task[0].copy())
+        options = dict(options or {})
+        self._reporting = TASK_KEY not in options
+        if self._reporting:
+            task, level_seed = self.teacher.sample_level()
+            if level_seed is None and self.pin_levels:
+                level_seed = int(self._level_rng.integers(LEVEL_SEED_BOUND))
+            options[TASK_KEY] = self.task_space.validate(task)
+            options[LEVEL_SEED_KEY] = level_seed
+        obs, info = self.env.reset(seed=seed, options=options)
+        echoed = info.get(LEVEL_SEED_KEY, options.get(LEVEL_SEED_KEY))
+        self._episode.start(0, np.asarray(info.get(TASK_KEY, options.get(TASK_KEY))), None if echoed in (None, -1) else int(echoed))
+        return obs, info
+
+    def step(self, action: Any):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._episode.episode_return[0] += float(reward)
+        self._episode.length[0] += 1
+        info = {**info, TASK_KEY: self._episode.task[0].copy()}
+        if terminated or truncated:
+            info["episode_task"] = self._episode.task[0].copy()
+            info["episode_return"] = float(self._episode.episode_return[0])
+            if self._reporting:
+                self.teacher.observe(self._episode.finish(0))
+                self._reporting = False
+        return obs, reward, terminated, truncated, info

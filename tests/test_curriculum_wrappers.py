@@ -1,0 +1,218 @@
+"""CurriculumVectorEnv / CurriculumEnv: attribution, autoreset modes, determinism, registration."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from gymnasium.vector import AutoresetMode
+
+import curriculum_envs
+from curriculum_envs.multiroom import MULTIROOM_TASK_SPACE
+from curriculum_envs import CurriculumEnv, CurriculumVectorEnv, UnknownNameError
+from curriculum_envs.registry import IndependentCurriculaWarning
+from curriculum_envs.teachers import Episode, Teacher
+from toy_envs import ECHO_SPACE, TaskEchoEnv, echo_return
+
+MODES = [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED]
+
+
+class RecordingTeacher(Teacher):
+    """Uniform tasks; remembers every observed episode (a real teacher, not a mock)."""
+
+    name = "recording"
+
+    def __init__(self, space, seed=None):
+        super().__init__(space, seed=seed)
+        self.observed: list[Episode] = []
+        self.abandoned: list[np.ndarray] = []
+
+    def sample(self):
+        return self.space.sample(self.rng)
+
+    def observe(self, episode):
+        super().observe(episode)
+        self.observed.append(episode)
+
+    def abandon(self, task):
+        self.abandoned.append(task)
+
+
+def drive(envs, steps: int, seed: int = 0):
+    """Random actions; resets masked sub-envs in DISABLED mode. Yields (infos, done) per step."""
+    rng = np.random.default_rng(seed)
+    disabled = envs.metadata["autoreset_mode"] == AutoresetMode.DISABLED
+    for _ in range(steps):
+        obs, rewards, term, trunc, infos = envs.step(envs.action_space.sample() * 0 + rng.integers(0, 2, envs.num_envs))
+        done = term | trunc
+        yield infos, done
+        if disabled and done.any():
+            envs.reset(options={"reset_mask": done})
+
+
+@pytest.mark.parametrize("asynchronous", [False, True])
+@pytest.mark.parametrize("mode", MODES)
+def test_every_episode_is_attributed_to_the_task_it_played(mode, asynchronous):
+    teacher = RecordingTeacher(ECHO_SPACE)
+    envs = CurriculumVectorEnv(
+        [TaskEchoEnv] * 4, teacher, asynchronous=asynchronous, autoreset_mode=mode
+    )
+    envs.reset(seed=3)
+    reported = []
+    for infos, done in drive(envs, 60):
+        for i in np.flatnonzero(done):
+            reported.append((infos["episode_task"][i].copy(), infos["episode_return"][i]))
+    envs.close()
+    assert len(teacher.observed) == len(reported) >= 30
+    for episode, (task, ret) in zip(teacher.observed, reported):
+        # the return is 10·θ of the task really played: attribution is right
+        assert episode.episode_return == pytest.approx(echo_return(episode.task))
+        np.testing.assert_array_equal(episode.task, task)
+        assert ret == pytest.approx(episode.episode_return)
+        assert episode.level_seed is not None
+    tasks = {float(e.task[0]) for e in teacher.observed}
+    assert len(tasks) >= 4  # many different tasks were really handed out
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_async_multiroom_attribution_matches_rooms_placed(mode):
+    """Real MiniGrid in worker processes: the teacher hears each episode with the room count the
+    sub-env actually built for it."""
+    teacher = RecordingTeacher(MULTIROOM_TASK_SPACE)
+    envs = gym.make_vec("CurriculumMultiRoom-v0", num_envs=3, teacher=teacher, asynchronous=True, autoreset_mode=mode, max_steps=12)
+    obs, infos = envs.reset(seed=0)
+    rooms = infos["rooms"].astype(float).copy()
+    rng = np.random.default_rng(0)
+    finished = []
+    for _ in range(70):
+        obs, rew, term, trunc, infos = envs.step(rng.integers(0, 7, 3))
+        done = term | trunc
+        if mode == AutoresetMode.NEXT_STEP and "_rooms" in infos:
+            rooms[infos["_rooms"] & ~done] = infos["rooms"][infos["_rooms"] & ~done]
+        for i in np.flatnonzero(done):
+            finished.append(rooms[i])
+            assert infos["episode_task"][i][0] == rooms[i]
+        if mode == AutoresetMode.SAME_STEP and done.any():
+            rooms[done] = infos["rooms"][done]
+        if mode == AutoresetMode.DISABLED and done.any():
+            _, reset_infos = envs.reset(options={"reset_mask": done})
+            rooms[done] = reset_infos["rooms"][done]
+    envs.close()
+    assert len(finished) >= 12
+    assert [e.task[0] for e in teacher.observed] == finished
+
+
+def _sequence(asynchronous: bool, mode: AutoresetMode):
+    envs = gym.make_vec(
+        "CurriculumMultiRoom-v0", num_envs=3, teacher="dr", asynchronous=asynchronous, autoreset_mode=mode, max_steps=10
+    )
+    envs.reset(seed=11)
+    seq = []
+    for infos, done in drive(envs, 40, seed=5):
+        for i in np.flatnonzero(done):
+            seq.append((i, float(infos["episode_task"][i][0]), int(infos["level_seed"][i]) if mode != AutoresetMode.SAME_STEP else None))
+    grids = envs.call("grid")
+    envs.close()
+    return seq, [g.encode().tobytes() for g in grids]
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED])
+def test_seeded_runs_are_deterministic_in_sync_and_async(mode):
+    sync_a, grids_a = _sequence(False, mode)
+    sync_b, grids_b = _sequence(False, mode)
+    async_a, grids_c = _sequence(True, mode)
+    assert len(sync_a) >= 9
+    assert sync_a == sync_b == async_a
+    assert grids_a == grids_b == grids_c  # the same levels, not only the same tasks
+
+
+def test_disabled_mode_requires_reset_and_assigns_only_masked_envs():
+    teacher = RecordingTeacher(ECHO_SPACE, seed=0)
+    envs = CurriculumVectorEnv([TaskEchoEnv] * 3, teacher, autoreset_mode=AutoresetMode.DISABLED)
+    _, infos = envs.reset(seed=0)
+    before = infos["task"].copy()
+    done = np.zeros(3, bool)
+    while not done.any():
+        *_, term, trunc, infos = envs.step(np.zeros(3, dtype=np.int64))
+        done = term | trunc
+    with pytest.raises(RuntimeError, match="reset_mask"):
+        envs.step(np.zeros(3, dtype=np.int64))
+    _, infos = envs.reset(options={"reset_mask": done})
+    np.testing.assert_array_equal(infos["task"][~done], before[~done])
+    sampled_for_reset = teacher.episodes_observed
+    assert sampled_for_reset == int(done.sum())
+    envs.close()
+
+
+def test_full_reset_hands_unfinished_tasks_back():
+    teacher = RecordingTeacher(ECHO_SPACE, seed=0)
+    envs = CurriculumVectorEnv([TaskEchoEnv] * 2, teacher)
+    _, infos = envs.reset(seed=0)
+    running = infos["task"].copy()
+    envs.reset()
+    assert len(teacher.abandoned) == 2
+    np.testing.assert_array_equal(np.stack(teacher.abandoned), running)
+    assert teacher.observed == []  # cut-short episodes never reach observe()
+
+
+def test_make_vec_builds_one_teacher_for_all_sub_envs():
+    envs = gym.make_vec("CurriculumMultiRoom-v0", num_envs=4, teacher="incremental")
+    assert isinstance(envs, CurriculumVectorEnv)
+    assert envs.teacher.name == "incremental"
+    obs, infos = envs.reset(seed=0)
+    assert obs["image"].shape == (4, 7, 7, 3)
+    np.testing.assert_array_equal(infos["task"], np.ones((4, 1)))
+    envs.close()
+
+
+def test_explicit_sync_vectorization_warns_about_independent_teachers():
+    with pytest.warns(IndependentCurriculaWarning, match="independent teacher"):
+        envs = gym.make_vec("CurriculumMultiRoom-v0", num_envs=2, vectorization_mode="sync", teacher="dr")
+    envs.close()
+
+
+def test_teacher_instance_or_name_and_clear_errors():
+    teacher = RecordingTeacher(MULTIROOM_TASK_SPACE)
+    env = gym.make("CurriculumMultiRoom-v0", teacher=teacher)
+    assert env.unwrapped is not None and env.get_wrapper_attr("teacher") is teacher
+    with pytest.raises(UnknownNameError, match="unknown teacher 'curriculum_magic'.*curate"):
+        gym.make("CurriculumMultiRoom-v0", teacher="curriculum_magic")
+    with pytest.raises(gym.error.Error):
+        gym.make("CurriculumNoSuchDomain-v0")
+    with pytest.raises(TypeError, match="ParametricEnv"):
+        CurriculumVectorEnv([lambda: gym.make("CartPole-v1")], "dr")
+
+
+def test_single_env_reports_to_teacher_and_explicit_task_is_evaluation():
+    teacher = RecordingTeacher(ECHO_SPACE, seed=1)
+    env = CurriculumEnv(TaskEchoEnv(), teacher)
+    for _ in range(5):
+        _, info = env.reset()
+        done = False
+        while not done:
+            *_, term, trunc, info = env.step(0)
+            done = term or trunc
+        assert info["episode_return"] == pytest.approx(echo_return(info["episode_task"]))
+    assert len(teacher.observed) == 5
+    env.reset(options={"task": [5]})
+    done = False
+    while not done:
+        *_, term, trunc, info = env.step(0)
+        done = term or trunc
+    assert len(teacher.observed) == 5  # evaluation episode kept away from the teacher
+    np.testing.assert_array_equal(info["episode_task"], [5.0])
+
+
+@pytest.mark.parametrize("env_id", ["ParametricMultiRoom-v0", "CurriculumMultiRoom-v0"])
+@pytest.mark.parametrize("teacher", ["curate", "incremental", "dr", "nc"])
+def test_registered_envs_pass_gymnasium_env_checker(env_id, teacher):
+    kwargs = {} if env_id.startswith("Parametric") else {"teacher": teacher}
+    if env_id.startswith("Parametric") and teacher != "curate":
+        pytest.skip("one check of the parametric env is enough")
+    env = gym.make(env_id, **kwargs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IndependentCurriculaWarning)
+        check_env(env.unwrapped if env_id.startswith("Parametric") else env, skip_render_check=True)
