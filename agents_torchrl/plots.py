@@ -667,12 +667,22 @@ def _draw_return_history(ax: Any, run: Run) -> None:
 
 def _draw_history(ax: Any, figure: Figure, history: CurriculumHistory, integer: bool) -> None:
     if integer and history.values.size <= MAX_STACKED_VALUES:
-        fractions = np.nan_to_num(history.fractions.T)
-        labels = [f"{history.axis} = {v:g}" for v in history.values]
-        ax.stackplot(history.updates, fractions, labels=labels, alpha=0.85)
+        # piecewise-constant stacked areas over each block's update range: the blocks are a
+        # discretization, so interpolating between block centres would invent transitions
+        cumulative = np.cumsum(np.nan_to_num(history.fractions), axis=1)
+        cumulative = np.vstack([cumulative, cumulative[-1:]])  # step="post" needs the last edge
+        lower = np.zeros(len(history.update_edges))
+        for j, (value, color) in enumerate(zip(history.values, _colors(history.values.size))):
+            upper = cumulative[:, j]
+            ax.fill_between(
+                history.update_edges, lower, upper, step="post", color=color, alpha=0.85,
+                linewidth=0, label=f"{history.axis} = {value:g}",
+            )
+            lower = upper
+        ax.set_xlim(history.update_edges[0], history.update_edges[-1])
         ax.set_ylim(0, 1)
         ax.set_ylabel("fraction of episodes")
-        ax.legend(loc="upper left", fontsize="small", ncol=min(4, len(labels)))
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
     else:
         mesh = ax.pcolormesh(
             history.update_edges,
@@ -685,7 +695,10 @@ def _draw_history(ax: Any, figure: Figure, history: CurriculumHistory, integer: 
         figure.colorbar(mesh, ax=ax, label="fraction of episodes")
         ax.set_ylabel(history.axis)
         ax.legend(loc="upper left", fontsize="small")
-    ax.set_xlabel(f"PPO updates (averaged over blocks of {history.window})")
+
+
+def _blocks_label(window: int) -> str:
+    return f"PPO updates (curriculum averaged over blocks of {window})"
 
 
 def plot_curriculum_1d(run: Run, path: str | Path, *, window: int = DEFAULT_WINDOW) -> Path:
@@ -696,6 +709,7 @@ def plot_curriculum_1d(run: Run, path: str | Path, *, window: int = DEFAULT_WIND
     top, bottom = figure.subplots(2, 1, sharex=True, height_ratios=[1, 1.3])
     _draw_return_history(top, run)
     _draw_history(bottom, figure, history, bool(space.integer_mask[0]))
+    bottom.set_xlabel(_blocks_label(window))
     return _save(figure, Path(path))
 
 
@@ -751,6 +765,7 @@ def plot_axis_histories(run: Run, path: str | Path, *, window: int = DEFAULT_WIN
         history = curriculum_history(run, axis, window=window)
         # always a heat map here: stacked areas do not compare well across stacked panels
         _draw_history(axes[axis + 1], figure, history, integer=False)
+    axes[-1].set_xlabel(_blocks_label(window))
     return _save(figure, Path(path))
 
 
@@ -788,7 +803,9 @@ def make_plots(
         if not run.curriculum or run.space is None:
             if warn is not None:
                 reason = (
-                    f"no {RUN_FILES['curriculum']}" if not run.curriculum else "no task space in config.json"
+                    f"{RUN_FILES['curriculum']} is missing or empty"
+                    if not run.curriculum
+                    else f"no task space in {RUN_FILES['config']}"
                 )
                 warn(f"{run.path}: {reason}; skipping its curriculum plots")
             continue
@@ -837,18 +854,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     keys = tuple(k.strip() for k in args.group_by.split(",") if k.strip()) or ("teacher",)
     try:
         runs = [load_run(path) for path in args.runs]
+        out = args.out if args.out is not None else (runs[0].path / "plots" if len(runs) == 1 else Path("plots"))
+        written = make_plots(
+            runs,
+            out,
+            window=args.window,
+            spread=args.spread,
+            keys=keys,
+            warn=lambda message: print(f"curate-plot: warning: {message}", file=sys.stderr),
+        )
     except (RunDirectoryError, RunFormatError) as exc:
         print(f"curate-plot: error: {exc}", file=sys.stderr)
         return 1
-    out = args.out if args.out is not None else (runs[0].path / "plots" if len(runs) == 1 else Path("plots"))
-    written = make_plots(
-        runs,
-        out,
-        window=args.window,
-        spread=args.spread,
-        keys=keys,
-        warn=lambda message: print(f"curate-plot: warning: {message}", file=sys.stderr),
-    )
     for path in written:
         print(path)
     return 0

@@ -18,7 +18,9 @@ The model, on normalized axes x = ``space.normalize(θ)`` ∈ [0, 1]^dim:
 
 * skill s ∈ ℝ^dim (one frontier per axis, starting at ``initial_skill``);
 * expected return R(θ) = R_max · Π_k σ((s_k − x_k) / w), σ the logistic function, over the axes of
-  non-zero extent; a played episode adds N(0, noise²) and is clipped to [0, R_max];
+  non-zero extent; a played episode adds noise of standard deviation up to ``noise`` (largest on
+  half-solved tasks, zero on impossible or mastered ones, see :meth:`SimulatedStudent.returns`)
+  and is clipped to [0, R_max];
 * one update on a batch of tasks moves s by η · mean over the batch of
 
       L(x) · p(x_k − s_k),    L(x) = Π_j exp(−(max(x_j − s_j, 0) / δ_0)²),
@@ -83,7 +85,8 @@ class SimulatedStudent:
         frontier_scale: δ_0, the decay of learnability beyond the frontier.
         inside_scale: δ_in, the decay of the gain from tasks inside the frontier.
         initial_skill: s at the start, on every axis (0: the easiest task returns R_max/2 per axis).
-        noise: the standard deviation of a played episode's return around R(θ).
+        noise: the standard deviation of a played episode's return around R(θ) where
+            R(θ) = R_max/2; it shrinks to 0 towards R = 0 and R = R_max.
 
     Attributes:
         skill: the current s, shape (dim,), on the normalized axes.
@@ -129,8 +132,8 @@ class SimulatedStudent:
 
     def _normalized(self, tasks: np.ndarray | Sequence[Sequence[float]]) -> np.ndarray:
         array = np.asarray(tasks, dtype=np.float64)
-        if array.ndim == 1:
-            array = array.reshape(-1, self.space.dim) if self.space.dim > 1 else array.reshape(-1, 1)
+        if array.ndim == 1:  # one task of a multi-axis space, or n tasks of a 1-D space
+            array = array.reshape(1, -1) if self.space.dim > 1 else array.reshape(-1, 1)
         if array.ndim != 2 or array.shape[1] != self.space.dim:
             raise ValueError(f"tasks must have shape (n, {self.space.dim}), got {np.shape(tasks)}")
         return self.space.normalize(array)
@@ -144,11 +147,19 @@ class SimulatedStudent:
     def returns(self, tasks: np.ndarray | Sequence[Sequence[float]]) -> np.ndarray:
         """The returns of one played episode per task: R(θ) + noise, clipped to [0, R_max].
 
+        The noise is heteroscedastic, N(0, (2·noise·R_max)²·p(1 − p)) with p = R(θ)/R_max, the
+        spread of an average of success/failure outcomes: largest (``noise``) on half-solved tasks
+        and vanishing on tasks out of reach or mastered. A sparse-reward task beyond the agent's
+        competence returns 0, not 0 ± noise; homoscedastic noise would let lucky draws on
+        impossible tasks outweigh CURATE's small L_diff pull towards easy ones.
+
         Usable as a teacher's evaluator (``teacher.set_evaluator(student.returns)``).
         """
         expected = self.expected_returns(tasks)
         if self.noise > 0:
-            expected = expected + self.rng.normal(0.0, self.noise, size=expected.shape)
+            p = expected / self.r_max
+            scale = 2.0 * self.noise * self.r_max * np.sqrt(p * (1.0 - p))
+            expected = expected + scale * self.rng.standard_normal(expected.shape)
         return np.clip(expected, 0.0, self.r_max)
 
     def gains(self, tasks: np.ndarray | Sequence[Sequence[float]]) -> np.ndarray:

@@ -206,13 +206,16 @@ def test_single_env_reports_to_teacher_and_explicit_task_is_evaluation():
     np.testing.assert_array_equal(info["episode_task"], [5.0])
 
 
-@pytest.mark.parametrize("env_id", ["ParametricMultiRoom-v0", "CurriculumMultiRoom-v0"])
+def test_parametric_multiroom_passes_gymnasium_env_checker():
+    check_env(gym.make("ParametricMultiRoom-v0").unwrapped, skip_render_check=True)
+
+
+@pytest.mark.filterwarnings("ignore:.*different from the unwrapped:UserWarning")
 @pytest.mark.parametrize("teacher", ["curate", "incremental", "dr", "nc"])
-def test_registered_envs_pass_gymnasium_env_checker(env_id, teacher):
-    kwargs = {} if env_id.startswith("Parametric") else {"teacher": teacher}
-    if env_id.startswith("Parametric") and teacher != "curate":
-        pytest.skip("one check of the parametric env is enough")
-    env = gym.make(env_id, **kwargs)
+def test_curriculum_multiroom_passes_gymnasium_env_checker(teacher):
+    """check_env resets twice with the same seed and expects the same observation: a seeded reset
+    re-seeds the curriculum, and CURATE re-offers the evaluation sample a reset cut short."""
+    env = gym.make("CurriculumMultiRoom-v0", teacher=teacher)
     with warnings.catch_warnings():
         warnings.simplefilter("error", IndependentCurriculaWarning)
-        check_env(env.unwrapped if env_id.startswith("Parametric") else env, skip_render_check=True)
+        check_env(env, skip_render_check=True)

@@ -234,6 +234,12 @@ def test_load_state_dict_rejects_other_curricula():
     del broken["incremental"]
     with pytest.raises(CheckpointError):
         teacher.load_state_dict(broken)
+    other_window = IncrementalCurriculum(MULTIROOM, seed=1, window_frames=10)
+    _feed(other_window, 1.0, 1)
+    before = other_window.state_dict()
+    with pytest.raises(CheckpointError, match="settings"):
+        other_window.load_state_dict(state)  # saved with window_frames=8192
+    assert other_window.state_dict() == before  # a rejected state changes nothing
 
 
 def test_invalid_arguments():

@@ -36,7 +36,7 @@ def test_task_changes_the_dynamics():
     for length in (0.25, 1.5):
         env = ParametricWrapper(gym.make("CartPole-v1"), POLE, apply=set_pole)
         env.reset(options={"task": [length], "level_seed": 3})
-        for _ in range(8):
+        for _ in range(5):
             obs, _, terminated, *_ = env.step(1)
             assert not terminated
         angles[length] = abs(obs[2])

@@ -91,7 +91,9 @@ def generate_incremental_curriculum(
     if not (np.isfinite(theta_e).all() and np.isfinite(theta_t).all()):
         raise ValueError(f"θ_e and θ_t must be finite, got {theta_e} and {theta_t}")
     if (theta_t < theta_e).any():
-        raise ValueError(f"θ_t must be at least θ_e on every axis (axes ordered by difficulty), got {theta_e} → {theta_t}")
+        raise ValueError(
+            f"θ_t must be at least θ_e on every axis (axes are ordered by difficulty), got {theta_e} → {theta_t}"
+        )
     n_d = theta_e.shape[0]  # N_d
     delta = np.broadcast_to(np.asarray(step, dtype=np.float64), (n_d,)).copy()  # Δ_θ
     if not (np.isfinite(delta).all() and (delta > 0).all()):
@@ -181,7 +183,8 @@ class IncrementalState:
 class IncrementalCurriculum(Teacher):
     """The incremental curriculum baseline: Algorithm 3's stages, advanced when R_S ≤ R_D.
 
-    Every episode plays the current stage's task; once the finished episodes on that task since
+    Every episode plays the current stage's task (but the ``off_curriculum`` fraction, which
+    rehearses a passed stage); once the finished episodes on that task since
     the last check add up to ``window_frames`` frames, their mean return R_D is compared with R_S
     (App. D: "R_S is used by the incremental curriculum baseline to indicate when it is time to
     advance"), the curriculum advances one stage if it is reached, and a new window opens. The
@@ -296,33 +299,53 @@ class IncrementalCurriculum(Teacher):
         return info
 
     # ------------------------------------------------------------ checkpoint
-    def state_dict(self) -> dict[str, Any]:
-        state = super().state_dict()
-        state["incremental"] = asdict(self.state)
-        state["stages"] = self.stages.tolist()
-        state["config"] = {
+    def _config(self) -> dict[str, Any]:
+        return {
             "solved_threshold": self.r_s,
             "window_frames": self.window_frames,
             "off_curriculum": self.off_curriculum,
         }
+
+    def state_dict(self) -> dict[str, Any]:
+        state = super().state_dict()
+        state["incremental"] = asdict(self.state)
+        state["stages"] = self.stages.tolist()
+        state["config"] = self._config()
         return state
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
-        super().load_state_dict(state)
+        """Restore a :meth:`state_dict`; a malformed or mismatched one raises
+        :class:`CheckpointError` before anything changes.
+
+        The settings must match this teacher's: with another R_S, window or off-curriculum rate
+        the resumed run would not continue the saved one.
+        """
+        if not isinstance(state, Mapping):
+            raise CheckpointError(f"{self.name}: teacher state must be a mapping, got {type(state).__name__}")
         try:
             stages = np.asarray(state["stages"], dtype=np.float64)
+            config = dict(state["config"])
             own = dict(state["incremental"])
             loaded = IncrementalState(
                 stage=int(own["stage"]),
                 window_frames=int(own["window_frames"]),
                 window_episodes=int(own["window_episodes"]),
                 window_return_sum=float(own["window_return_sum"]),
-                advances_at_frame=[int(f) for f in own.get("advances_at_frame") or []],
+                advances_at_frame=[int(f) for f in own.get("advances_at_frame", [])],
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise CheckpointError(f"{self.name}: corrupt teacher state ({exc!r})") from None
         if stages.shape != self.stages.shape or not np.array_equal(stages, self.stages):
-            raise CheckpointError(f"{self.name}: the saved stages {stages.tolist()} differ from this space's curriculum")
+            raise CheckpointError(
+                f"{self.name}: the saved stages {stages.tolist()} differ from this space's curriculum"
+            )
+        if config != self._config():
+            raise CheckpointError(
+                f"{self.name}: state was saved with settings {config}, this teacher has {self._config()}"
+            )
         if not 0 <= loaded.stage < self.num_stages:
             raise CheckpointError(f"{self.name}: saved stage {loaded.stage} outside 0..{self.num_stages - 1}")
+        if loaded.window_frames < 0 or loaded.window_episodes < 0:
+            raise CheckpointError(f"{self.name}: negative window counts in {own}")
+        super().load_state_dict(state)
         self.state = loaded

@@ -1,0 +1,446 @@
+"""``curate-eval``: how well a trained checkpoint does across the task space Θ.
+
+Training only ever reports returns on the curriculum's tasks and on θ_t; the paper's Q3 (is
+the agent broadly capable?) and Fig. 12 (transfer to nearby, harder tasks) need returns on
+many tasks. ``curate-eval runs/NAME --tasks grid`` plays the checkpoint's stochastic policy on
+a grid over Θ (or on tasks given as ``"1;2;4"`` / ``"0,0;3,3"``), prints a table, writes it as
+CSV and draws it: a bar chart over a 1-D space, a heat map over a 2-D one (a table alone for
+more axes, where no single picture is honest).
+
+The module is split so that everything but the playing is pure and testable without a model:
+
+* :func:`task_grid`, :func:`parse_tasks`, :func:`resolve_tasks` — which tasks to play;
+* :class:`TaskResult`, :func:`format_table`, :func:`write_table` — the table;
+* :func:`plot_results` — the figure;
+* :func:`evaluate_run` — loads the checkpoint and plays episodes. It imports the trainer's
+  modules (``agents_torchrl.checkpoint``, ``.models``, ``.envs``) lazily, so the rest of this
+  module, and ``curate-eval --help``, work without torch installed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import itertools
+import math
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from curriculum_envs.errors import CurriculumEnvsError, InvalidTaskError
+from curriculum_envs.spaces import TaskSpace
+
+__all__ = [
+    "TaskResult",
+    "task_grid",
+    "parse_tasks",
+    "resolve_tasks",
+    "format_table",
+    "write_table",
+    "plot_results",
+    "evaluate_run",
+    "EvaluationError",
+    "main",
+    "DEFAULT_POINTS_PER_AXIS",
+    "MAX_GRID_TASKS",
+]
+
+DEFAULT_POINTS_PER_AXIS = 5
+"""Grid points on each continuous axis for ``--tasks grid`` (integer axes use every value)."""
+
+MAX_GRID_TASKS = 10_000
+"""A grid larger than this is refused: at ``episodes`` each it would run for hours unnoticed."""
+
+
+# ------------------------------------------------------------------------------ task choice
+def task_grid(space: TaskSpace, points_per_axis: int = DEFAULT_POINTS_PER_AXIS) -> np.ndarray:
+    """Every combination of per-axis grid values, shape (n, dim), first axis varying slowest.
+
+    Integer axes contribute every value from low to high (their tasks are discrete, so a
+    linspace would repeat or skip some); continuous axes contribute ``points_per_axis`` evenly
+    spaced values including both ends; a fixed axis (low == high) contributes its one value.
+    """
+    if isinstance(points_per_axis, bool) or not isinstance(points_per_axis, (int, np.integer)):
+        raise ValueError(f"points_per_axis must be an integer, got {points_per_axis!r}")
+    values = []
+    for axis in space.axes:
+        if axis.extent == 0:
+            values.append(np.array([axis.low]))
+        elif axis.is_integer:
+            values.append(np.arange(axis.low, axis.high + 1.0))
+        else:
+            if points_per_axis < 2:
+                raise ValueError(
+                    f"points_per_axis must be at least 2 to span continuous axis {axis.name!r} "
+                    f"[{axis.low:g}, {axis.high:g}], got {points_per_axis}"
+                )
+            values.append(np.linspace(axis.low, axis.high, int(points_per_axis)))
+    size = math.prod(len(v) for v in values)
+    if size > MAX_GRID_TASKS:
+        raise ValueError(
+            f"the grid over {list(space.names)} has {size} tasks (> {MAX_GRID_TASKS}); "
+            "lower points_per_axis or list the tasks to evaluate"
+        )
+    return np.array(list(itertools.product(*values)), dtype=np.float64).reshape(size, space.dim)
+
+
+def parse_tasks(text: str, space: TaskSpace) -> np.ndarray:
+    """Parse ``"1;2;4"`` or ``"0,0;3,3"`` into validated tasks of shape (n, dim).
+
+    Tasks are separated by ``;`` and their axis values by ``,``; ``target`` and ``easiest``
+    stand for θ_t and θ_e. Every error is an :class:`InvalidTaskError` that quotes the item
+    (bad number, wrong count of values, out of bounds, fractional value on an integer axis).
+    """
+    if not isinstance(text, str):
+        raise InvalidTaskError(f"tasks must be given as text like '1;2;4', got {text!r}")
+    body = text.strip()
+    if body.endswith(";"):
+        body = body[:-1]
+    if not body.strip():
+        raise InvalidTaskError(
+            f"no tasks in {text!r}; separate tasks with ';' and axis values with ',' (e.g. "
+            f"{_example(space)!r}), or use 'grid'"
+        )
+    tasks = []
+    for number, item in enumerate(body.split(";"), start=1):
+        item = item.strip()
+        where = f"task {number} ({item!r}) in {text!r}"
+        if not item:
+            raise InvalidTaskError(f"task {number} in {text!r} is empty")
+        if item.lower() in ("target", "easiest"):
+            tasks.append(space.target_task if item.lower() == "target" else space.easiest)
+            continue
+        values = []
+        for cell in item.split(","):
+            try:
+                value = float(cell)
+            except ValueError:
+                raise InvalidTaskError(f"{where}: {cell.strip()!r} is not a number") from None
+            values.append(value)
+        if len(values) != space.dim:
+            hint = " (separate tasks with ';', e.g. '1;2;4')" if space.dim == 1 else ""
+            raise InvalidTaskError(
+                f"{where} has {len(values)} value(s); this space has {space.dim} axes "
+                f"{list(space.names)}{hint}"
+            )
+        try:
+            tasks.append(space.validate(values))
+        except InvalidTaskError as exc:
+            raise InvalidTaskError(f"{where}: {exc}") from None
+    return np.array(tasks, dtype=np.float64).reshape(len(tasks), space.dim)
+
+
+def resolve_tasks(text: str, space: TaskSpace, points_per_axis: int = DEFAULT_POINTS_PER_AXIS) -> np.ndarray:
+    """``--tasks``: ``grid`` → :func:`task_grid`, anything else → :func:`parse_tasks`."""
+    if isinstance(text, str) and text.strip().lower() == "grid":
+        return task_grid(space, points_per_axis)
+    return parse_tasks(text, space)
+
+
+def _example(space: TaskSpace) -> str:
+    return ";".join(",".join(f"{v:g}" for v in task) for task in (space.easiest, space.target_task))
+
+
+# ------------------------------------------------------------------------------------ table
+@dataclass(frozen=True)
+class TaskResult:
+    """The returns of the episodes played on one task.
+
+    ``task`` maps axis names to values (ints on integer axes), so a table needs no space to be
+    written; ``solved_threshold`` (R_S) decides the ``solved`` column when known.
+    """
+
+    task: Mapping[str, float | int]
+    returns: tuple[float, ...]
+    solved_threshold: float | None = None
+
+    @property
+    def episodes(self) -> int:
+        return len(self.returns)
+
+    @property
+    def mean(self) -> float:
+        return float(np.mean(self.returns)) if self.returns else math.nan
+
+    @property
+    def std(self) -> float:
+        return float(np.std(self.returns)) if self.returns else math.nan
+
+    @property
+    def min(self) -> float:
+        return float(np.min(self.returns)) if self.returns else math.nan
+
+    @property
+    def max(self) -> float:
+        return float(np.max(self.returns)) if self.returns else math.nan
+
+    @property
+    def solved(self) -> bool | None:
+        """Mean return ≥ R_S, as the trainer decides whether θ_t is solved; None without R_S."""
+        if self.solved_threshold is None or not self.returns:
+            return None
+        return self.mean >= self.solved_threshold
+
+    def row(self) -> dict[str, Any]:
+        """The CSV row: one column per axis, then the return statistics."""
+        row: dict[str, Any] = dict(self.task)
+        row.update(
+            episodes=self.episodes,
+            mean_return=self.mean,
+            std_return=self.std,
+            min_return=self.min,
+            max_return=self.max,
+        )
+        if self.solved_threshold is not None:
+            row["solved"] = self.solved
+        return row
+
+
+def _columns(results: Sequence[TaskResult]) -> list[str]:
+    if not results:
+        raise ValueError("no results to tabulate")
+    columns: list[str] = []
+    for result in results:
+        for key in result.row():
+            if key not in columns:
+                columns.append(key)
+    return columns
+
+
+def _cell(value: Any) -> str:
+    if isinstance(value, bool) or value is None:
+        return "" if value is None else str(value).lower()
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return "nan" if math.isnan(value) else f"{float(value):.6g}"
+    return str(value)
+
+
+def format_table(results: Sequence[TaskResult]) -> str:
+    """The results as an aligned text table for the terminal (numbers to 4 significant digits)."""
+    columns = _columns(results)
+    rows = []
+    for result in results:
+        row = result.row()
+        cells = []
+        for column in columns:
+            value = row.get(column)
+            if isinstance(value, float) and not math.isnan(value):
+                cells.append(f"{value:.4g}")
+            else:
+                cells.append(_cell(value))
+        rows.append(cells)
+    widths = [max(len(c), *(len(r[i]) for r in rows)) for i, c in enumerate(columns)]
+    lines = ["  ".join(c.rjust(w) for c, w in zip(columns, widths))]
+    lines.append("  ".join("-" * w for w in widths))
+    lines += ["  ".join(cell.rjust(w) for cell, w in zip(row, widths)) for row in rows]
+    return "\n".join(lines)
+
+
+def write_table(results: Sequence[TaskResult], path: str | Path) -> Path:
+    """Write the results as CSV (axis columns, episodes, mean/std/min/max return, solved)."""
+    columns = _columns(results)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(columns)
+        for result in results:
+            row = result.row()
+            writer.writerow([_cell(row.get(column)) for column in columns])
+    return path
+
+
+# ------------------------------------------------------------------------------------- plot
+def _edges(values: np.ndarray) -> np.ndarray:
+    """Cell edges halfway between sorted values (±0.5 or ±half the spacing at the ends)."""
+    if values.size == 1:
+        return np.array([values[0] - 0.5, values[0] + 0.5])
+    middle = (values[:-1] + values[1:]) / 2.0
+    return np.concatenate([[values[0] - (middle[0] - values[0])], middle, [values[-1] + (values[-1] - middle[-1])]])
+
+
+def plot_results(
+    space: TaskSpace, tasks: np.ndarray, returns: np.ndarray | Sequence[Any], path: str | Path
+) -> Path | None:
+    """Draw mean return per task: bars over a 1-D space, a heat map over a 2-D one.
+
+    ``returns`` is either the mean return per task, shape (n,), or per-episode returns, shape
+    (n, episodes) (then the bars get ±1 std error bars). Tasks need not form a full grid: cells
+    of the heat map no task was played on stay blank. Returns the path written, or None for
+    spaces of more than two axes, where the table is the result.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    tasks = np.asarray(tasks, dtype=np.float64).reshape(-1, space.dim)
+    if len(returns) != tasks.shape[0]:
+        raise ValueError(f"{tasks.shape[0]} tasks but {len(returns)} returns")
+    per_episode = any(np.ndim(r) > 0 for r in returns)
+    # per-episode lists may be ragged (tasks played a different number of times)
+    means = np.array([np.mean(r) if np.size(r) else np.nan for r in returns], dtype=np.float64)
+    stds = np.array([np.std(r) if np.size(r) else np.nan for r in returns], dtype=np.float64)
+    if space.dim > 2:
+        return None
+    threshold = space.solved_threshold
+    target = space.target_task
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if space.dim == 1:
+        figure = Figure(figsize=(max(5.0, 0.6 * len(tasks) + 2), 4), layout="constrained")
+        FigureCanvasAgg(figure)
+        ax = figure.subplots()
+        order = np.argsort(tasks[:, 0], kind="stable")
+        positions = np.arange(len(order))
+        is_target = np.isclose(tasks[order, 0], target[0])
+        colors = ["tab:red" if t else "tab:blue" for t in is_target]
+        errors = stds[order] if per_episode else None
+        ax.bar(positions, means[order], color=colors, yerr=errors, capsize=3 if per_episode else 0)
+        ax.set_xticks(positions, [f"{v:g}" for v in tasks[order, 0]])
+        for label, target_bar in zip(ax.get_xticklabels(), is_target):
+            if target_bar:
+                label.set_color("tab:red")
+        ax.set_xlabel(space.names[0] + ("  (θ_t in red)" if is_target.any() else ""))
+        ax.set_ylabel("mean return" + (" ± std" if per_episode else ""))
+        if threshold is not None:
+            ax.axhline(threshold, color="0.3", linestyle="--", linewidth=1, label=f"R_S = {threshold:g}")
+            ax.legend(loc="best", fontsize="small")
+        ax.grid(axis="y", alpha=0.3)
+    else:
+        xs, ys = np.unique(tasks[:, 0]), np.unique(tasks[:, 1])
+        grid = np.full((ys.size, xs.size), np.nan)
+        sums = np.zeros_like(grid)
+        counts = np.zeros_like(grid)
+        for (x, y), mean in zip(tasks, means):
+            i, j = np.searchsorted(ys, y), np.searchsorted(xs, x)
+            sums[i, j] += mean
+            counts[i, j] += 1
+        np.divide(sums, counts, out=grid, where=counts > 0)
+        figure = Figure(figsize=(max(5.0, 0.5 * xs.size + 3), max(4.0, 0.45 * ys.size + 2)), layout="constrained")
+        FigureCanvasAgg(figure)
+        ax = figure.subplots()
+        mesh = ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(grid), cmap="viridis", shading="flat")
+        figure.colorbar(mesh, ax=ax, label="mean return")
+        if xs.size * ys.size <= 400:
+            finite = grid[np.isfinite(grid)]
+            middle = (finite.min() + finite.max()) / 2 if finite.size else 0.0
+            for i, y in enumerate(ys):
+                for j, x in enumerate(xs):
+                    if np.isfinite(grid[i, j]):
+                        color = "black" if grid[i, j] > middle else "white"
+                        ax.text(x, y, f"{grid[i, j]:.2f}", ha="center", va="center", fontsize=7, color=color)
+        x_edges, y_edges = _edges(xs), _edges(ys)
+        tx, ty = np.isclose(xs, target[0]), np.isclose(ys, target[1])
+        if tx.any() and ty.any():  # outline θ_t's cell rather than cover its number
+            j, i = int(np.argmax(tx)), int(np.argmax(ty))
+            from matplotlib.patches import Rectangle
+
+            ax.add_patch(Rectangle(
+                (x_edges[j], y_edges[i]), x_edges[j + 1] - x_edges[j], y_edges[i + 1] - y_edges[i],
+                fill=False, edgecolor="tab:red", linewidth=2.5, label="θ_t",
+            ))
+        else:
+            ax.scatter([target[0]], [target[1]], marker="*", s=160, color="tab:red", edgecolor="white", label="θ_t")
+        if xs.size <= 20:
+            ax.set_xticks(xs, [f"{v:g}" for v in xs])
+        if ys.size <= 20:
+            ax.set_yticks(ys, [f"{v:g}" for v in ys])
+        ax.set_xlabel(space.names[0])
+        ax.set_ylabel(space.names[1])
+        title = "mean return per task; θ_t in red"
+        ax.set_title(title if threshold is None else f"{title}; R_S = {threshold:g}", fontsize="medium")
+    figure.savefig(path, dpi=110)
+    return path
+
+
+# ------------------------------------------------------------------------------ evaluation
+class EvaluationError(CurriculumEnvsError, RuntimeError):
+    """The checkpoint cannot be evaluated (trainer modules missing, no checkpoint, ...)."""
+
+
+def evaluate_run(
+    run_dir: str | Path,
+    tasks: np.ndarray,
+    episodes: int = 10,
+    device: str = "cpu",
+    *,
+    seed: int = 0,
+) -> list[TaskResult]:
+    """Play the checkpoint's current stochastic policy for ``episodes`` episodes on each task.
+
+    The stochastic policy (not its mode) is what training was evaluated with, so these numbers
+    are comparable with ``target_return`` in ``metrics.csv``.
+    """
+    raise EvaluationError("evaluate_run is not implemented yet")
+
+
+# ------------------------------------------------------------------------------ entry point
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="curate-eval",
+        description="Evaluate a run's checkpoint on a grid of tasks or on given tasks; write a CSV "
+        "table and a figure (bar chart for 1-D task spaces, heat map for 2-D).",
+    )
+    parser.add_argument("run", type=Path, help="run directory (runs/NAME) with config.json and checkpoint/")
+    parser.add_argument(
+        "--tasks",
+        default="grid",
+        help="'grid' (default), or tasks separated by ';' with axis values separated by ',', "
+        "e.g. '1;2;4' or '0,0;3,3'; 'target' and 'easiest' are accepted as tasks",
+    )
+    parser.add_argument(
+        "--points",
+        type=int,
+        default=DEFAULT_POINTS_PER_AXIS,
+        help="grid points per continuous axis (integer axes use every value)",
+    )
+    parser.add_argument("--episodes", type=int, default=10, help="episodes per task")
+    parser.add_argument("--device", default="cpu", help="torch device for the policy")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation episodes")
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default: RUN/eval)")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Console entry point ``curate-eval``; prints the table and the files written."""
+    from agents_torchrl.plots import RunDirectoryError, RunFormatError, read_config, space_from_config
+
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error(f"--episodes must be at least 1, got {args.episodes}")
+    try:
+        config = read_config(args.run)
+        space = space_from_config(config)
+        if space is None:
+            raise RunFormatError(
+                f"{args.run / 'config.json'}: no 'task_space' and env {config.get('env')!r} "
+                "could not be built to read it"
+            )
+        tasks = resolve_tasks(args.tasks, space, args.points)
+    except (RunDirectoryError, RunFormatError, InvalidTaskError, ValueError) as exc:
+        print(f"curate-eval: error: {exc}", file=sys.stderr)
+        return 1
+    try:
+        results = evaluate_run(args.run, tasks, args.episodes, args.device, seed=args.seed)
+    except (EvaluationError, RunDirectoryError, RunFormatError) as exc:
+        print(f"curate-eval: error: {exc}", file=sys.stderr)
+        return 1
+    out = args.out if args.out is not None else args.run / "eval"
+    print(format_table(results))
+    written = [write_table(results, out / "eval.csv")]
+    figure = plot_results(space, tasks, [list(r.returns) for r in results], out / "eval.png")
+    if figure is not None:
+        written.append(figure)
+    for path in written:
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,975 @@
+"""CURATE: a Gaussian curriculum policy π_c over Θ, learned by REPS policy search (Alg. 1 and 2).
+
+* :func:`competence_reward` — Eq. 5, R_comp = R_j / R_S on unsolved tasks, 0 on solved ones.
+* :func:`difficulty_penalty` — Eq. 6, L_diff = λ_θ ‖θ_j − θ_e‖.
+* :func:`orthogonal_distance`, :func:`distance_penalty` — Eq. 7, L_dist = λ_d ‖(θ_j−θ_i) ⊥ (θ_t−θ_i)‖.
+* :func:`curriculum_reward` — Eq. 4, ν_j = R_comp − L_diff (initial update) or R_comp − L_dist.
+* :func:`farthest_corner`, :func:`automatic_hyperparameters` — App. B.1's heuristics.
+* :func:`sample_gaussian`, :func:`discretized_gaussian_sample` — N(μ, Σ) and DISCRETIZEGAUSSIAN.
+* :class:`CurateConfig` — the teacher's settings (plain JSON values).
+* :class:`CurriculumUpdate` — the loop state of one UPDATECURRICULUM call in progress.
+* :class:`Curate` — the teacher (registered as ``"curate"``).
+
+The maths are pure functions of arrays so golden values can be checked by hand; the teacher only
+holds state and calls them in the order of the algorithm boxes.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+
+from curriculum_envs.errors import CheckpointError
+from curriculum_envs.spaces import TaskSpace
+from curriculum_envs.teachers.base import Episode, Teacher, register_teacher
+from curriculum_envs.teachers.reps import reps_update
+
+__all__ = [
+    "competence_reward",
+    "difficulty_penalty",
+    "orthogonal_distance",
+    "distance_penalty",
+    "curriculum_reward",
+    "farthest_corner",
+    "CurateHyperparameters",
+    "automatic_hyperparameters",
+    "sample_gaussian",
+    "discretized_gaussian_sample",
+    "CurateConfig",
+    "CurriculumUpdate",
+    "Curate",
+]
+
+_MAX_ENUMERATED_AXES = 16
+"""Up to this many free axes, :func:`farthest_corner` checks all 2^k corners of the box."""
+
+
+# ----------------------------------------------------------------------------- Eq. 4-7
+def _scalar_or_array(values: np.ndarray) -> float | np.ndarray:
+    return float(values) if values.ndim == 0 else values
+
+
+def competence_reward(
+    returns: float | Sequence[float] | np.ndarray, solved_threshold: float
+) -> float | np.ndarray:
+    """Eq. 5: R_comp = (R_j / R_S)·1[R_j < R_S].
+
+    Rewards competence on tasks not yet solved: the highest-return unsolved tasks score highest,
+    and a solved task (R_j ≥ R_S) scores 0 because there is nothing left to learn there.
+
+    >>> competence_reward([0.35, 0.7, 1.0, 0.0], solved_threshold=0.7).tolist()
+    [0.5, 0.0, 0.0, 0.0]
+    """
+    threshold = float(solved_threshold)
+    if not np.isfinite(threshold) or threshold <= 0:
+        raise ValueError(f"the competence reward R_j / R_S needs a positive R_S, got {solved_threshold!r}")
+    r = np.asarray(returns, dtype=np.float64)
+    return _scalar_or_array(np.where(r < threshold, r / threshold, 0.0))
+
+
+def difficulty_penalty(thetas: np.ndarray, theta_e: np.ndarray, lambda_theta: float) -> float | np.ndarray:
+    """Eq. 6: L_diff = λ_θ ‖θ_j − θ_e‖₂, for one θ_j (shape (dim,)) or a batch (n, dim).
+
+    A small pull towards the easiest task θ_e in the initial update, so that a curriculum whose
+    samples all return zero still moves towards easy tasks instead of staying uniform.
+    """
+    theta = np.asarray(thetas, dtype=np.float64)
+    return _scalar_or_array(float(lambda_theta) * np.linalg.norm(theta - np.asarray(theta_e, float), axis=-1))
+
+
+def orthogonal_distance(thetas: np.ndarray, theta_i: np.ndarray, theta_t: np.ndarray) -> float | np.ndarray:
+    """‖(θ_j − θ_i) ⊥ (θ_t − θ_i)‖₂: the distance of θ_j from the line through θ_i and θ_t.
+
+    The vector rejection v − (v·u / u·u) u of v = θ_j − θ_i from u = θ_t − θ_i. When θ_t = θ_i
+    there is no line; the projection onto the zero vector is zero, so the rejection is all of v
+    and the result is ‖θ_j − θ_i‖ (no division by zero).
+
+    >>> orthogonal_distance(np.array([1.0, 1.0]), np.zeros(2), np.array([2.0, 0.0]))
+    1.0
+    """
+    theta = np.asarray(thetas, dtype=np.float64)
+    v = theta - np.asarray(theta_i, dtype=np.float64)
+    u = np.asarray(theta_t, dtype=np.float64) - np.asarray(theta_i, dtype=np.float64)
+    uu = float(u @ u)
+    rejection = v if uu == 0.0 else v - np.multiply.outer(v @ u / uu, u)
+    return _scalar_or_array(np.linalg.norm(rejection, axis=-1))
+
+
+def distance_penalty(
+    thetas: np.ndarray, theta_i: np.ndarray, theta_t: np.ndarray, lambda_d: float
+) -> float | np.ndarray:
+    """Eq. 7: L_dist = λ_d ‖(θ_j − θ_i) ⊥ (θ_t − θ_i)‖₂.
+
+    Task directedness: keeps later updates near the straight line from the learned starting point
+    θ_i to the target θ_t instead of meandering through Θ.
+    """
+    return _scalar_or_array(float(lambda_d) * np.asarray(orthogonal_distance(thetas, theta_i, theta_t)))
+
+
+def curriculum_reward(
+    thetas: np.ndarray,
+    returns: Sequence[float] | np.ndarray,
+    *,
+    solved_threshold: float,
+    theta_e: np.ndarray,
+    theta_t: np.ndarray,
+    lambda_theta: float = 0.0,
+    lambda_d: float = 0.0,
+    use_diff: bool = False,
+    use_dist: bool = False,
+    theta_i: np.ndarray | None = None,
+) -> np.ndarray:
+    """Eq. 4: ν_j = R_comp − L_diff (``use_diff``, the initial update) and/or − L_dist (``use_dist``).
+
+    Written as Algorithm 2 computes it, so both flags may be set; CURATE sets exactly one.
+
+    Args:
+        thetas: the continuous samples θ_j, shape (N_s, dim).
+        returns: R_j, shape (N_s,).
+        theta_i: the start of the learned curriculum; required with ``use_dist``.
+    """
+    theta = np.atleast_2d(np.asarray(thetas, dtype=np.float64))
+    r = np.asarray(returns, dtype=np.float64).reshape(-1)
+    if r.shape[0] != theta.shape[0]:
+        raise ValueError(f"{r.shape[0]} returns for {theta.shape[0]} samples θ_j")
+    # Alg. 2: ν_j ← R_j / R_S if R_j < R_S else 0 (Eq. 5)
+    nu = np.asarray(competence_reward(r, solved_threshold), dtype=np.float64).reshape(-1)
+    if use_diff:  # Alg. 2: ν_j ← ν_j − λ_θ ‖θ_j − θ_e‖ (Eq. 6)
+        nu = nu - np.asarray(difficulty_penalty(theta, theta_e, lambda_theta)).reshape(-1)
+    if use_dist:  # Alg. 2: ν_j ← ν_j − λ_d ‖(θ_j − θ_i) ⊥ (θ_t − θ_i)‖ (Eq. 7)
+        if theta_i is None:
+            raise ValueError("the orthogonal distance loss L_dist needs θ_i")
+        nu = nu - np.asarray(distance_penalty(theta, theta_i, theta_t, lambda_d)).reshape(-1)
+    return nu
+
+
+# ------------------------------------------------------------------------- App. B.1
+def farthest_corner(space: TaskSpace) -> np.ndarray:
+    """θ_d: the corner of the box Θ farthest from the line through θ_e and θ_t.
+
+    The distance to a line is convex, so its maximum over the box lies at a corner. Up to 16
+    axes of positive extent every corner is checked; beyond that (2^k corners would be too many)
+    a single-axis-flip local search from θ_e returns a local maximum. Fixed axes stay fixed.
+    """
+    theta_e, theta_t = space.easiest, space.target_task
+    free = np.flatnonzero(space.high > space.low)
+    base = space.low.copy()
+
+    def distance(corner: np.ndarray) -> np.ndarray:
+        return np.asarray(orthogonal_distance(corner, theta_e, theta_t))
+
+    if free.size <= _MAX_ENUMERATED_AXES:
+        choices = np.array(list(itertools.product((0, 1), repeat=int(free.size))), dtype=bool)
+        choices = choices.reshape(-1, free.size)
+        corners = np.repeat(base[None, :], choices.shape[0], axis=0)
+        corners[:, free] = np.where(choices, space.high[free], space.low[free])
+        return corners[int(np.argmax(distance(corners)))]
+    corner, best = base, float(distance(base))
+    improved = True
+    while improved:
+        improved = False
+        for axis in free:
+            flipped = corner.copy()
+            flipped[axis] = space.high[axis] if corner[axis] == space.low[axis] else space.low[axis]
+            value = float(distance(flipped))
+            if value > best:
+                corner, best, improved = flipped, value, True
+    return corner
+
+
+@dataclass(frozen=True)
+class CurateHyperparameters:
+    """App. B.1's automatically determined quantities for one task space.
+
+    Attributes:
+        mean0, cov0: INITIALIZERANDOMCURRICULUMPOLICY's (μ_0, Σ_0), the Gaussian closest to U(Θ).
+        delta_mean: Δμ, the curriculum advancement on solve.
+        cov_update: Σ_u, the covariance every later update starts from.
+        lambda_theta: λ_θ, weight of L_diff (Eq. 6).
+        lambda_d: λ_d, weight of L_dist (Eq. 7).
+        corner: θ_d, the corner used for λ_d.
+    """
+
+    mean0: np.ndarray
+    cov0: np.ndarray
+    delta_mean: np.ndarray
+    cov_update: np.ndarray
+    lambda_theta: float
+    lambda_d: float
+    corner: np.ndarray
+
+
+def automatic_hyperparameters(space: TaskSpace, min_variance: float = 1e-6) -> CurateHyperparameters:
+    """App. B.1 with θ_e = ``space.easiest`` and θ_t = ``space.target_task``.
+
+    1. INITIALIZERANDOMCURRICULUMPOLICY: μ_0 = the centre of the box and Σ_0 =
+       ``space.uniform_gaussian()``, the moment-matched Gaussian, which is the exact KL(U‖N)
+       minimizer, so no numerical optimization is needed. (B.1 writes μ_0 = (θ_e + θ_t)/2, the
+       same point when θ_t = max(Θ).)
+    2. Δμ = (θ_t − θ_e)/10, the advancement on solve.
+    3. Σ_u = diag(((θ_t − θ_e)/5)²); axes where θ_t = θ_e get ``min_variance`` so Σ_u stays
+       positive definite.
+    4. λ_θ = 0.1 / ‖θ_t − θ_e‖. **Deviation from the printed formula:** B.1 writes
+       λ_θ = 0.1·‖θ_t − θ_e‖, yet says "the penalty on the curriculum reward will be no worse
+       than 0.1". Only the reciprocal does that (L_diff(θ_t) = 0.1 on any scale of Θ), so the
+       stated intent is implemented. λ_θ = 0 when θ_t = θ_e.
+    5. λ_d = 0.5 / ‖(θ_d − θ_e) ⊥ (θ_t − θ_e)‖, θ_d being the corner of Θ farthest from the
+       θ_e→θ_t line (:func:`farthest_corner`). B.1 again prints a product; it is read the same
+       way, as the reciprocal, so the orthogonal distance loss is 0.5 at the most off-line corner.
+       λ_d = 0 when no corner lies off the line (e.g. any 1-D space, where L_dist is 0 anyway).
+
+    >>> from curriculum_envs.spaces import Axis
+    >>> box = TaskSpace([Axis("a", 0, 3, kind="int"), Axis("b", 0, 3, kind="int")])
+    >>> hp = automatic_hyperparameters(box)
+    >>> hp.delta_mean.tolist(), np.diag(hp.cov_update).round(4).tolist()
+    ([0.3, 0.3], [0.36, 0.36])
+    >>> round(hp.lambda_theta, 5), round(hp.lambda_d, 5)
+    (0.02357, 0.2357)
+    """
+    theta_e, theta_t = space.easiest, space.target_task
+    span = theta_t - theta_e
+    mean0, cov0 = space.uniform_gaussian(min_variance=min_variance)
+    delta_mean = span / 10.0
+    cov_update = np.diag(np.maximum((span / 5.0) ** 2, min_variance))
+    length = float(np.linalg.norm(span))
+    lambda_theta = 0.1 / length if length > 0 else 0.0
+    corner = farthest_corner(space)
+    off_line = float(orthogonal_distance(corner, theta_e, theta_t))
+    scale = max(1.0, float(np.linalg.norm(space.high - space.low)))
+    lambda_d = 0.5 / off_line if off_line > 1e-12 * scale else 0.0
+    return CurateHyperparameters(mean0, cov0, delta_mean, cov_update, lambda_theta, lambda_d, corner)
+
+
+# ------------------------------------------------------------------ DISCRETIZEGAUSSIAN
+def sample_gaussian(mean: np.ndarray, cov: np.ndarray, rng: np.random.Generator, n: int) -> np.ndarray:
+    """n draws from N(μ, Σ), shape (n, dim), as μ + z Lᵀ with L the Cholesky factor of Σ.
+
+    A Σ that is only positive semi-definite (no ridge) falls back to its eigen-decomposition
+    with negative round-off eigenvalues clipped to 0.
+    """
+    mu = np.asarray(mean, dtype=np.float64)
+    sigma = np.asarray(cov, dtype=np.float64)
+    try:
+        factor = np.linalg.cholesky(sigma)
+    except np.linalg.LinAlgError:
+        eigenvalues, eigenvectors = np.linalg.eigh((sigma + sigma.T) / 2.0)
+        factor = eigenvectors * np.sqrt(np.clip(eigenvalues, 0.0, None))
+    z = rng.standard_normal((int(n), mu.shape[0]))
+    return mu + z @ factor.T
+
+
+def discretized_gaussian_sample(
+    space: TaskSpace, mean: np.ndarray, cov: np.ndarray, rng: np.random.Generator, n: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Draw θ_j ~ N(μ, Σ) and map them to playable tasks: (continuous θ_j, discretize(θ_j)).
+
+    DISCRETIZEGAUSSIAN as a sampler: clip into the bounds and round integer axes
+    (``space.discretize``). CURATE scores ν_j on the continuous θ_j and plays the discrete task.
+    """
+    thetas = sample_gaussian(mean, cov, rng, n)
+    return thetas, space.discretize(thetas)
+
+
+# ------------------------------------------------------------------------ the teacher
+def _check_int(value: Any, what: str, minimum: int) -> int:
+    """An integer setting; whole floats (``4.194304e6`` in a YAML file) are accepted as such."""
+    whole = isinstance(value, (int, np.integer)) or (
+        isinstance(value, (float, np.floating)) and np.isfinite(value) and float(value).is_integer()
+    )
+    if isinstance(value, bool) or not whole or int(value) < minimum:
+        raise ValueError(f"curate: {what} must be an integer ≥ {minimum}, got {value!r}")
+    return int(value)
+
+
+def _check_float(
+    value: Any, what: str, *, minimum: float = 0.0, strict: bool = False, maximum: float | None = None
+) -> float:
+    ok = not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating))
+    number = float(value) if ok else float("nan")
+    ok = ok and np.isfinite(number) and (number > minimum if strict else number >= minimum)
+    ok = ok and (maximum is None or number <= maximum)
+    if not ok:
+        bound = f"> {minimum:g}" if strict else f"≥ {minimum:g}"
+        bound += "" if maximum is None else f" and ≤ {maximum:g}"
+        raise ValueError(f"curate: {what} must be a finite number {bound}, got {value!r}")
+    return number
+
+
+@dataclass(frozen=True)
+class CurateConfig:
+    """The settings of a :class:`Curate` teacher (see its arguments); all plain JSON values.
+
+    Saved in the teacher's ``state_dict`` so a checkpoint is only loaded into a teacher that
+    would continue it identically.
+    """
+
+    solved_threshold: float
+    initial_rounds: int
+    rounds: int
+    samples_per_round: int
+    epsilon: float
+    eta_min: float
+    sync_frames: int
+    window_frames: int
+    off_curriculum: float
+    lambda_theta: float | None
+    lambda_d: float | None
+    ridge: float
+    match_tolerance: float
+    solved_memory: int
+
+    def __post_init__(self) -> None:
+        checked = {
+            "solved_threshold": _check_float(self.solved_threshold, "solved_threshold R_S", strict=True),
+            "initial_rounds": _check_int(self.initial_rounds, "initial_rounds N_r", 1),
+            "rounds": _check_int(self.rounds, "rounds N_r", 1),
+            "samples_per_round": _check_int(self.samples_per_round, "samples_per_round N_s", 2),
+            "epsilon": _check_float(self.epsilon, "epsilon ε", strict=True),
+            "eta_min": _check_float(self.eta_min, "eta_min η", strict=True),
+            "sync_frames": _check_int(self.sync_frames, "sync_frames Δf_sync", 1),
+            "window_frames": _check_int(self.window_frames, "window_frames", 1),
+            "off_curriculum": _check_float(self.off_curriculum, "off_curriculum", maximum=1.0),
+            "ridge": _check_float(self.ridge, "ridge"),
+            "match_tolerance": _check_float(self.match_tolerance, "match_tolerance"),
+            "solved_memory": _check_int(self.solved_memory, "solved_memory", 0),
+        }
+        for name in ("lambda_theta", "lambda_d"):
+            value = getattr(self, name)
+            checked[name] = None if value is None else _check_float(value, name)
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
+
+
+_KINDS = ("initial", "solved", "sync")
+
+
+def _bad(what: str, problem: str) -> CheckpointError:
+    """A CheckpointError that names the state entry at fault."""
+    return CheckpointError(f"curate: state entry {what!r} {problem}")
+
+
+def _state_array(value: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise _bad(what, f"is not numeric: {value!r}") from None
+    if array.shape != shape:
+        raise _bad(what, f"has shape {array.shape}, expected {shape}")
+    if not np.isfinite(array).all():
+        raise _bad(what, "contains non-finite values")
+    return array
+
+
+def _state_int(value: Any, what: str, minimum: int = 0) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise _bad(what, f"must be an integer ≥ {minimum}, got {value!r}")
+    return value
+
+
+def _state_float(value: Any, what: str, *, optional: bool = False) -> float | None:
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        raise _bad(what, f"must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _state_covariance(value: Any, dim: int, what: str) -> np.ndarray:
+    cov = _state_array(value, (dim, dim), what)
+    scale = max(1.0, float(np.abs(cov).max()))
+    if not np.allclose(cov, cov.T, rtol=0.0, atol=1e-9 * scale):
+        raise _bad(what, "is not symmetric")
+    if float(np.linalg.eigvalsh(cov).min()) < -1e-9 * scale:
+        raise _bad(what, "is not positive semi-definite")
+    return cov
+
+
+@dataclass
+class CurriculumUpdate:
+    """Algorithm 2's loop state while an UPDATECURRICULUM call is in progress.
+
+    In agent-ignorant mode an update spans many ``sample``/``observe`` calls: the round's N_s
+    samples are played as training tasks and their returns R_j arrive with finished episodes.
+
+    Attributes:
+        kind: why the update runs: ``"initial"``, ``"solved"`` (R_S ≤ R_D) or ``"sync"`` (Δf_sync).
+        use_diff, use_dist: which loss Eq. 4 applies.
+        rounds: N_r for this update.
+        round_index: rounds already completed.
+        mean, cov: the (μ, Σ) being searched; θ_j of the current round were drawn from them.
+        thetas: the current round's continuous θ_j, shape (N_s, dim).
+        tasks: discretize(θ_j), the tasks played.
+        handed_out: how many of ``tasks`` ``sample()`` has returned (in order).
+        returns: R_j per sample, None while outstanding.
+    """
+
+    kind: str
+    use_diff: bool
+    use_dist: bool
+    rounds: int
+    round_index: int
+    mean: np.ndarray
+    cov: np.ndarray
+    thetas: np.ndarray
+    tasks: np.ndarray
+    handed_out: int = 0
+    returns: list[float | None] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "use_diff": self.use_diff,
+            "use_dist": self.use_dist,
+            "rounds": self.rounds,
+            "round_index": self.round_index,
+            "mean": self.mean.tolist(),
+            "cov": self.cov.tolist(),
+            "thetas": self.thetas.tolist(),
+            "tasks": self.tasks.tolist(),
+            "handed_out": self.handed_out,
+            "returns": list(self.returns or []),
+        }
+
+    @classmethod
+    def from_dict(cls, data: Any, space: TaskSpace, samples_per_round: int) -> CurriculumUpdate:
+        """Parse and check a saved update; raises :class:`CheckpointError` naming the bad entry."""
+        if not isinstance(data, Mapping):
+            raise _bad("update", f"must be a mapping or null, got {data!r}")
+        expected = {field.name for field in fields(cls)}
+        if set(data) != expected:
+            raise _bad("update", f"has keys {sorted(data)}; expected {sorted(expected)}")
+        if data["kind"] not in _KINDS:
+            raise _bad("update.kind", f"is {data['kind']!r}; expected one of {_KINDS}")
+        for flag in ("use_diff", "use_dist"):
+            if not isinstance(data[flag], bool):
+                raise _bad(f"update.{flag}", f"must be a boolean, got {data[flag]!r}")
+        dim, n = space.dim, samples_per_round
+        rounds = _state_int(data["rounds"], "update.rounds", 1)
+        round_index = _state_int(data["round_index"], "update.round_index")
+        if round_index >= rounds:
+            raise _bad("update.round_index", f"({round_index}) must be < rounds ({rounds})")
+        tasks = _state_array(data["tasks"], (n, dim), "update.tasks")
+        if not np.array_equal(space.discretize(tasks), tasks):
+            raise _bad("update.tasks", "holds tasks outside the task space")
+        handed_out = _state_int(data["handed_out"], "update.handed_out")
+        if handed_out > n:
+            raise _bad("update.handed_out", f"({handed_out}) exceeds N_s = {n}")
+        raw_returns = data["returns"]
+        if not isinstance(raw_returns, list) or len(raw_returns) != n:
+            raise _bad("update.returns", f"must be a list of {n} entries")
+        returns = [_state_float(r, f"update.returns[{j}]", optional=True) for j, r in enumerate(raw_returns)]
+        if any(r is not None for r in returns[handed_out:]):
+            raise _bad("update.returns", "has returns for samples not handed out")
+        if all(r is not None for r in returns):
+            raise _bad("update.returns", "is complete but the round was not finished")
+        return cls(
+            kind=data["kind"],
+            use_diff=data["use_diff"],
+            use_dist=data["use_dist"],
+            rounds=rounds,
+            round_index=round_index,
+            mean=_state_array(data["mean"], (dim,), "update.mean"),
+            cov=_state_covariance(data["cov"], dim, "update.cov"),
+            thetas=_state_array(data["thetas"], (n, dim), "update.thetas"),
+            tasks=tasks,
+            handed_out=handed_out,
+            returns=returns,
+        )
+
+
+@register_teacher(aliases=())
+class Curate(Teacher):
+    """CURATE (Algorithm 1's curriculum side, Algorithm 2 for every update).
+
+    The curriculum policy π_c is a Gaussian N(μ, Σ) over Θ, discretized to playable tasks. It is
+    learned by REPS policy search on sampled tasks θ_j, rewarded by ν_j (Eq. 4-7):
+
+    * the **initial update** (use_diff, L_diff) runs before the first training task, starting
+      from the Gaussian closest to U(Θ); afterwards θ_i ← μ, the start of the learned curriculum;
+    * after every window of ``window_frames`` finished training frames, R_D is the mean training
+      return in that window: if R_S ≤ R_D the agent has mastered π_c and an update starts from
+      (μ + Δμ, Σ_u); else, if Δf_sync frames passed since the last update, one starts from
+      (μ, Σ_u); both use L_dist around θ_i. No trigger fires while an update is in progress.
+
+    Two ways to obtain the returns R_j of the samples (Algorithm 2's EVALUATEAGENT):
+
+    * **evaluator mode** — with an evaluator installed (:meth:`set_evaluator`), each update runs
+      completely inside the call that triggers it (the first :meth:`sample`, or :meth:`observe`).
+      If the evaluator fails, the teacher is left as it was before the update and the error
+      propagates.
+    * **agent-ignorant mode** (no evaluator, the default) — the N_s samples of each round are
+      handed out by :meth:`sample` as ordinary training tasks, before any draw from π_c; a
+      finished episode whose task equals an outstanding handed-out sample (``np.array_equal``, or
+      within ``match_tolerance``) supplies its R_j. When all N_s returns are in, REPS runs and the
+      next round starts, or the update ends. Other episodes are ordinary training episodes. An
+      update keeps the mode it started in.
+
+    Args:
+        space: the task space Θ; θ_e = ``space.easiest``, θ_t = ``space.target_task``.
+        seed: seeds the teacher's generator (all sampling goes through it).
+        solved_threshold: R_S for training tasks; defaults to the space's training threshold.
+            Must be positive (Eq. 5 divides by it).
+        initial_rounds: N_r of the initial update (Table 2: 4).
+        rounds: N_r of every later update (Table 2: 2).
+        samples_per_round: N_s (Table 2: 8 on MultiRoom, 16 on Leaper).
+        epsilon: REPS relative entropy bound ε (0.75).
+        eta_min: REPS minimum temperature η (0.05).
+        sync_frames: Δf_sync, the most frames between updates (MultiRoom: 2^20 ≈ 1.049e6).
+        window_frames: frames of finished training episodes that form one rollout and one R_D
+            (MultiRoom: 32 envs × 256 steps = 8192).
+        off_curriculum: a fraction of the training tasks drawn from π_c is instead drawn
+            uniformly from tasks the teacher has seen solved (R ≥ R_S, in any episode or
+            evaluation), to rehearse them; 0 (the paper) disables it. Falls back to π_c while no
+            task has been solved. Never replaces an update's samples.
+        lambda_theta, lambda_d: override App. B.1's automatic λ_θ / λ_d (e.g. λ_d = 0 for the
+            App. G ablation); None keeps the automatic value.
+        ridge: added to the diagonal of every fitted Σ to keep it positive definite.
+        match_tolerance: 0 matches episodes to samples by exact equality; a positive value
+            accepts an absolute difference up to it (for wrappers that round tasks to float32).
+        solved_memory: how many distinct solved tasks ``off_curriculum`` remembers (oldest go).
+
+    Example:
+        >>> from curriculum_envs.spaces import Axis
+        >>> space = TaskSpace([Axis("rooms", 1, 4, kind="int")], solved_threshold=0.7)
+        >>> teacher = Curate(space, seed=0)
+        >>> teacher.set_evaluator(lambda tasks: (tasks[:, 0] <= 1).astype(float))
+        >>> task = teacher.sample()          # runs the initial update first
+        >>> teacher.updates, teacher.phase, space.contains(task)
+        (1, 'training', True)
+    """
+
+    name = "curate"
+
+    def __init__(
+        self,
+        space: TaskSpace,
+        *,
+        seed: int | None = None,
+        solved_threshold: float | None = None,
+        initial_rounds: int = 4,
+        rounds: int = 2,
+        samples_per_round: int = 8,
+        epsilon: float = 0.75,
+        eta_min: float = 0.05,
+        sync_frames: int = 1_048_576,
+        window_frames: int = 8192,
+        off_curriculum: float = 0.0,
+        lambda_theta: float | None = None,
+        lambda_d: float | None = None,
+        ridge: float = 1e-6,
+        match_tolerance: float = 0.0,
+        solved_memory: int = 1024,
+    ) -> None:
+        super().__init__(space, seed=seed)
+        self.config = CurateConfig(
+            solved_threshold=self.train_threshold if solved_threshold is None else solved_threshold,
+            initial_rounds=initial_rounds,
+            rounds=rounds,
+            samples_per_round=samples_per_round,
+            epsilon=epsilon,
+            eta_min=eta_min,
+            sync_frames=sync_frames,
+            window_frames=window_frames,
+            off_curriculum=off_curriculum,
+            lambda_theta=lambda_theta,
+            lambda_d=lambda_d,
+            ridge=ridge,
+            match_tolerance=match_tolerance,
+            solved_memory=solved_memory,
+        )
+        hyper = automatic_hyperparameters(space)
+        if lambda_theta is not None:
+            hyper = replace(hyper, lambda_theta=self.config.lambda_theta)
+        if lambda_d is not None:
+            hyper = replace(hyper, lambda_d=self.config.lambda_d)
+        self.hyperparameters = hyper
+        # Alg. 1, Initialize: π_c, μ, Σ ← INITIALIZERANDOMCURRICULUMPOLICY(); f_prev ← 0
+        self._mean = hyper.mean0.copy()
+        self._cov = hyper.cov0.copy()
+        self._theta_i: np.ndarray | None = None
+        self._updates = 0
+        self._update: CurriculumUpdate | None = None
+        self._history: list[tuple[int, np.ndarray]] = []
+        self._last_update_frames = 0
+        self._rollout_frames = 0
+        self._rollout_return_sum = 0.0
+        self._rollout_episodes = 0
+        self._last_rollout_return: float | None = None
+        self._last_eta: float | None = None
+        self._solved: list[tuple[float, ...]] = []
+        self._solved_set: set[tuple[float, ...]] = set()
+
+    # ------------------------------------------------------------------ views
+    @property
+    def solved_threshold(self) -> float:
+        """R_S used for Eq. 5 and the solve trigger."""
+        return self.config.solved_threshold
+
+    @property
+    def mean(self) -> np.ndarray:
+        """μ of the current curriculum policy π_c."""
+        return self._mean.copy()
+
+    @property
+    def cov(self) -> np.ndarray:
+        """Σ of the current curriculum policy π_c."""
+        return self._cov.copy()
+
+    @property
+    def theta_i(self) -> np.ndarray | None:
+        """θ_i, μ after the initial update (None before it finishes)."""
+        return None if self._theta_i is None else self._theta_i.copy()
+
+    @property
+    def updates(self) -> int:
+        """Completed UPDATECURRICULUM calls, the initial one included."""
+        return self._updates
+
+    @property
+    def history(self) -> list[tuple[int, np.ndarray]]:
+        """(frames observed, μ) after each completed update, for plotting the curriculum."""
+        return [(frames, mean.copy()) for frames, mean in self._history]
+
+    @property
+    def phase(self) -> str:
+        """``"initial"`` until the initial update ends, ``"updating"`` during a later one, else
+        ``"training"``."""
+        if self._updates == 0:
+            return "initial"
+        return "updating" if self._update is not None else "training"
+
+    @property
+    def last_rollout_return(self) -> float | None:
+        """R_D of the last complete rollout window."""
+        return self._last_rollout_return
+
+    @property
+    def pending_samples(self) -> int:
+        """Samples θ_j of the current round whose return R_j has not arrived yet."""
+        if self._update is None or self._update.returns is None:
+            return 0
+        return sum(r is None for r in self._update.returns)
+
+    # ---------------------------------------------------------- Algorithm 1
+    def sample(self) -> np.ndarray:
+        # Alg. 1: π_c, μ, Σ ← UPDATECURRICULUM(π_c, μ, Σ, π, use_diff=True), before training starts.
+        if self._updates == 0 and self._update is None:
+            self._begin_update("initial")
+        # Alg. 2, EVALUATEAGENT(π, M_θj), agent-ignorant: the round's θ_j are played for training.
+        update = self._update
+        if update is not None and update.handed_out < update.tasks.shape[0]:
+            task = update.tasks[update.handed_out].copy()
+            update.handed_out += 1
+            return task
+        # Alg. 1: θ ~ π_c; M_θ ← TASKGENERATOR(θ)
+        return self._sample_curriculum()
+
+    def observe(self, episode: Episode) -> None:
+        episode_return = float(episode.episode_return)
+        if not np.isfinite(episode_return):
+            raise ValueError(f"curate: episode return must be finite, got {episode.episode_return!r}")
+        super().observe(episode)
+        task = np.asarray(episode.task, dtype=np.float64).reshape(-1)
+        self._remember_solved(task, episode_return)
+        update = self._update
+        if update is not None:
+            # Alg. 2: R_j ← EVALUATEAGENT(π, M_θj), the return of a handed-out sample's episode.
+            j = self._match(update, task)
+            if j is not None:
+                update.returns[j] = episode_return
+                if all(r is not None for r in update.returns):
+                    self._finish_round(np.array(update.returns, dtype=np.float64))
+            return  # no triggers while an update is in progress
+        if self._updates == 0:
+            return  # the initial update has not run yet
+        # Alg. 1: D, R_D ← ROLLOUTAGENTONPARALLELTASKS; f ← f + NUMFRAMES(D)
+        self._rollout_frames += int(episode.length)
+        self._rollout_return_sum += episode_return
+        self._rollout_episodes += 1
+        if self._rollout_frames < self.config.window_frames:
+            return
+        rollout_return = self._rollout_return_sum / self._rollout_episodes
+        self._last_rollout_return = rollout_return
+        self._reset_rollout()
+        if self.solved_threshold <= rollout_return:
+            # Alg. 1: if R_S ≤ R_D: UPDATECURRICULUM(π_c, μ + Δμ, Σ_u, π, use_dist, θ_i)
+            self._begin_update("solved")
+        elif self.config.sync_frames <= self.frames_observed - self._last_update_frames:
+            # Alg. 1: elif Δf_sync ≤ f − f_prev: UPDATECURRICULUM(π_c, μ, Σ_u, π, use_dist, θ_i)
+            self._begin_update("sync")
+
+    def abandon(self, task: np.ndarray) -> None:
+        """A handed-out task will never be observed (a reset cut its episode short).
+
+        If it is one of the round's θ_j still waiting for its R_j, it goes back to the front of
+        the queue so the next ``sample()`` offers it again — otherwise the round would wait for a
+        return that never comes. The sample is swapped with the last handed-out one, keeping each
+        (θ_j, task_j, R_j) triple together, so no extra state is needed.
+        """
+        update = self._update
+        if update is None:
+            return
+        j = self._match(update, np.asarray(task, dtype=np.float64).reshape(-1))
+        if j is None:
+            return
+        last = update.handed_out - 1
+        for array in (update.thetas, update.tasks):
+            array[[j, last]] = array[[last, j]]
+        update.returns[j], update.returns[last] = update.returns[last], update.returns[j]
+        update.handed_out = last
+
+    # ---------------------------------------------------------- Algorithm 2
+    def _begin_update(self, kind: str) -> None:
+        """UPDATECURRICULUM's Initialize: μ ← μ_0, Σ ← Σ_0; then the first round's samples."""
+        snapshot = self.state_dict() if self.evaluator is not None else None
+        hyper = self.hyperparameters
+        if kind == "initial":
+            mean0, cov0, rounds = hyper.mean0, hyper.cov0, self.config.initial_rounds
+        elif kind == "solved":
+            mean0 = self.space.clip(self._mean + hyper.delta_mean)
+            cov0, rounds = hyper.cov_update, self.config.rounds
+        else:
+            mean0, cov0, rounds = self._mean, hyper.cov_update, self.config.rounds
+        empty = np.zeros((0, self.space.dim))
+        self._update = CurriculumUpdate(
+            kind=kind,
+            use_diff=kind == "initial",
+            use_dist=kind != "initial",
+            rounds=rounds,
+            round_index=0,
+            mean=np.array(mean0, dtype=np.float64),
+            cov=np.array(cov0, dtype=np.float64),
+            thetas=empty,
+            tasks=empty,
+        )
+        self._reset_rollout()
+        self._draw_round()
+        if snapshot is None:
+            return  # agent-ignorant: the returns arrive through observe()
+        try:
+            while self._update is not None:
+                # Alg. 2: R_j ← EVALUATEAGENT(π, M_θj) for the whole round at once.
+                tasks = self._update.tasks
+                returns = self.evaluate(tasks)
+                for task, value in zip(tasks, returns):
+                    self._remember_solved(task, float(value))
+                self._finish_round(returns)
+        except Exception:
+            self.load_state_dict(snapshot)
+            raise
+
+    def _draw_round(self) -> None:
+        """Alg. 2: reset buffers; θ_j ~ N(μ, Σ) and M_θj ← TASKGENERATOR(θ_j) for j = 1..N_s."""
+        update = self._update
+        assert update is not None
+        update.thetas, update.tasks = discretized_gaussian_sample(
+            self.space, update.mean, update.cov, self.rng, self.config.samples_per_round
+        )
+        update.handed_out = 0
+        update.returns = [None] * self.config.samples_per_round
+
+    def _finish_round(self, returns: np.ndarray) -> None:
+        """Alg. 2: ν_j (Eq. 4-7) on the continuous θ_j; REPSUPDATE; π_c ← DISCRETIZEGAUSSIAN(μ, Σ)."""
+        update = self._update
+        assert update is not None
+        hyper = self.hyperparameters
+        nu = curriculum_reward(
+            update.thetas,
+            returns,
+            solved_threshold=self.solved_threshold,
+            theta_e=self.space.easiest,
+            theta_t=self.space.target_task,
+            lambda_theta=hyper.lambda_theta,
+            lambda_d=hyper.lambda_d,
+            use_diff=update.use_diff,
+            use_dist=update.use_dist,
+            theta_i=self._theta_i,
+        )
+        # Alg. 2: μ, Σ ← REPSUPDATE(θ_eval, ν_eval, ε, η); μ is kept inside Θ.
+        config = self.config
+        mean, cov, eta = reps_update(update.thetas, nu, config.epsilon, config.eta_min, ridge=config.ridge)
+        update.mean, update.cov = self.space.clip(mean), cov
+        self._last_eta = eta
+        # Alg. 2: π_c ← DISCRETIZEGAUSSIAN(μ, Σ)
+        self._mean, self._cov = update.mean.copy(), update.cov.copy()
+        update.round_index += 1
+        if update.round_index < update.rounds:
+            self._draw_round()
+        else:
+            self._finish_update()
+
+    def _finish_update(self) -> None:
+        """End of UPDATECURRICULUM; Alg. 1: θ_i ← μ after the initial update; f_prev ← f."""
+        update = self._update
+        assert update is not None
+        self._update = None
+        self._updates += 1
+        if update.kind == "initial":
+            self._theta_i = self._mean.copy()
+        self._last_update_frames = self.frames_observed
+        self._history.append((self.frames_observed, self._mean.copy()))
+        self._reset_rollout()
+
+    # ------------------------------------------------------------- helpers
+    def _sample_curriculum(self) -> np.ndarray:
+        if self.config.off_curriculum > 0.0 and self.rng.random() < self.config.off_curriculum and self._solved:
+            return np.array(self._solved[int(self.rng.integers(len(self._solved)))], dtype=np.float64)
+        _, tasks = discretized_gaussian_sample(self.space, self._mean, self._cov, self.rng, 1)
+        return tasks[0]
+
+    def _match(self, update: CurriculumUpdate, task: np.ndarray) -> int | None:
+        """The first handed-out sample still waiting for a return whose task equals ``task``."""
+        if task.shape != (self.space.dim,) or update.returns is None:
+            return None
+        tolerance = self.config.match_tolerance
+        for j in range(update.handed_out):
+            if update.returns[j] is not None:
+                continue
+            candidate = update.tasks[j]
+            if tolerance == 0.0:
+                equal = np.array_equal(candidate, task)
+            else:
+                equal = np.allclose(candidate, task, rtol=0.0, atol=tolerance)
+            if equal:
+                return j
+        return None
+
+    def _remember_solved(self, task: np.ndarray, episode_return: float) -> None:
+        if self.config.solved_memory == 0 or episode_return < self.solved_threshold:
+            return
+        key = tuple(float(v) for v in np.asarray(task).reshape(-1))
+        if key in self._solved_set or not self.space.contains(np.array(key)):
+            return
+        self._solved.append(key)
+        self._solved_set.add(key)
+        if len(self._solved) > self.config.solved_memory:
+            self._solved_set.discard(self._solved.pop(0))
+
+    def _reset_rollout(self) -> None:
+        self._rollout_frames = 0
+        self._rollout_return_sum = 0.0
+        self._rollout_episodes = 0
+
+    # -------------------------------------------------------- logs, state
+    def describe(self) -> dict[str, Any]:
+        summary = super().describe()
+        summary.update(
+            {
+                "mean": self._mean.tolist(),
+                "std": np.sqrt(np.clip(np.diag(self._cov), 0.0, None)).tolist(),
+                "updates": self._updates,
+                "phase": self.phase,
+                "theta_i": None if self._theta_i is None else self._theta_i.tolist(),
+                "last_R_D": self._last_rollout_return,
+                "last_eta": self._last_eta,
+            }
+        )
+        return summary
+
+    def state_dict(self) -> dict[str, Any]:
+        state = super().state_dict()
+        state["curate"] = {
+            "config": asdict(self.config),
+            "mean": self._mean.tolist(),
+            "cov": self._cov.tolist(),
+            "theta_i": None if self._theta_i is None else self._theta_i.tolist(),
+            "updates": self._updates,
+            "history": [[frames, mean.tolist()] for frames, mean in self._history],
+            "last_update_frames": self._last_update_frames,
+            "rollout": {
+                "frames": self._rollout_frames,
+                "return_sum": self._rollout_return_sum,
+                "episodes": self._rollout_episodes,
+            },
+            "last_R_D": self._last_rollout_return,
+            "last_eta": self._last_eta,
+            "solved_tasks": [list(task) for task in self._solved],
+            "update": None if self._update is None else self._update.to_dict(),
+        }
+        return state
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        """Restore a :meth:`state_dict`; a malformed one raises :class:`CheckpointError` and changes nothing."""
+        previous = Teacher.state_dict(self)
+        super().load_state_dict(state)
+        try:
+            parsed = self._parse_state(state.get("curate"))
+        except CheckpointError:
+            Teacher.load_state_dict(self, previous)
+            raise
+        for name, value in parsed.items():
+            setattr(self, name, value)
+
+    def _parse_state(self, data: Any) -> dict[str, Any]:
+        """Check a saved ``state["curate"]`` entry by entry; returns the attributes to set."""
+        if not isinstance(data, Mapping):
+            raise _bad("curate", f"must be a mapping, got {type(data).__name__}")
+        expected = {
+            "config", "mean", "cov", "theta_i", "updates", "history", "last_update_frames",
+            "rollout", "last_R_D", "last_eta", "solved_tasks", "update",
+        }  # fmt: skip
+        if set(data) != expected:
+            missing, unknown = sorted(expected - set(data)), sorted(set(data) - expected)
+            raise _bad("curate", f"is missing {missing} and has unknown {unknown}")
+        config = data["config"]
+        mine = asdict(self.config)
+        if not isinstance(config, Mapping) or set(config) != set(mine):
+            raise _bad("config", f"must have the keys {sorted(mine)}")
+        differing = [
+            f"{key}: saved {config[key]!r}, this teacher {mine[key]!r}" for key in mine if config[key] != mine[key]
+        ]
+        if differing:
+            raise CheckpointError("curate: state was saved with other settings (" + "; ".join(differing) + ")")
+        dim = self.space.dim
+        updates = _state_int(data["updates"], "updates")
+        theta_i = None if data["theta_i"] is None else _state_array(data["theta_i"], (dim,), "theta_i")
+        if (theta_i is None) != (updates == 0):
+            raise _bad("theta_i", f"is {data['theta_i']!r} after {updates} updates")
+        history_raw = data["history"]
+        if not isinstance(history_raw, list) or len(history_raw) != updates:
+            raise _bad("history", f"must be a list of {updates} [frames, mean] pairs")
+        history = []
+        for k, item in enumerate(history_raw):
+            if not isinstance(item, list) or len(item) != 2:
+                raise _bad(f"history[{k}]", f"must be [frames, mean], got {item!r}")
+            frames = _state_int(item[0], f"history[{k}].frames")
+            history.append((frames, _state_array(item[1], (dim,), f"history[{k}].mean")))
+        rollout = data["rollout"]
+        if not isinstance(rollout, Mapping) or set(rollout) != {"frames", "return_sum", "episodes"}:
+            raise _bad("rollout", "must have the keys ['episodes', 'frames', 'return_sum']")
+        solved_raw = data["solved_tasks"]
+        if not isinstance(solved_raw, list):
+            raise _bad("solved_tasks", "must be a list of tasks")
+        solved = []
+        for k, task in enumerate(solved_raw):
+            array = _state_array(task, (dim,), f"solved_tasks[{k}]")
+            if not self.space.contains(array):
+                raise _bad(f"solved_tasks[{k}]", f"= {task!r} is not a task of the space")
+            solved.append(tuple(float(v) for v in array))
+        if len(set(solved)) != len(solved) or len(solved) > self.config.solved_memory:
+            raise _bad("solved_tasks", "has repeated tasks or more than solved_memory")
+        update = None
+        if data["update"] is not None:
+            update = CurriculumUpdate.from_dict(data["update"], self.space, self.config.samples_per_round)
+            if (update.kind == "initial") != (updates == 0):
+                raise _bad("update.kind", f"is {update.kind!r} after {updates} completed updates")
+        return {
+            "_mean": _state_array(data["mean"], (dim,), "mean"),
+            "_cov": _state_covariance(data["cov"], dim, "cov"),
+            "_theta_i": theta_i,
+            "_updates": updates,
+            "_history": history,
+            "_last_update_frames": _state_int(data["last_update_frames"], "last_update_frames"),
+            "_rollout_frames": _state_int(rollout["frames"], "rollout.frames"),
+            "_rollout_return_sum": _state_float(rollout["return_sum"], "rollout.return_sum"),
+            "_rollout_episodes": _state_int(rollout["episodes"], "rollout.episodes"),
+            "_last_rollout_return": _state_float(data["last_R_D"], "last_R_D", optional=True),
+            "_last_eta": _state_float(data["last_eta"], "last_eta", optional=True),
+            "_solved": solved,
+            "_solved_set": set(solved),
+            "_update": update,
+        }

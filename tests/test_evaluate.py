@@ -1,0 +1,162 @@
+"""Tests of ``curate-eval`` (agents_torchrl.evaluate).
+
+The grid, parsing, table and figure functions are pure and are tested without a model; the
+end-to-end test trains a checkpoint for a couple of PPO updates with the trainer's own code.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import matplotlib.image
+import numpy as np
+import pytest
+
+from agents_torchrl import evaluate
+from agents_torchrl.evaluate import TaskResult, parse_tasks, plot_results, task_grid, write_table
+from curriculum_envs.errors import InvalidTaskError
+from curriculum_envs.spaces import Axis, TaskSpace
+
+ROOMS = TaskSpace([Axis("rooms", 1, 4, kind="int")], solved_threshold=0.7, name="MultiRoom")
+PLANE = TaskSpace(
+    [Axis("x", 0, 3, kind="int"), Axis("y", 0, 3, kind="int")], solved_threshold=0.5, name="plane"
+)
+MIXED = TaskSpace([Axis("size", 1, 3, kind="int"), Axis("speed", 0.0, 1.0), Axis("fixed", 2.0, 2.0)])
+CUBE = TaskSpace([Axis(name, 0.0, 1.0) for name in "abc"])
+
+
+def assert_png(path: Path) -> None:
+    assert path.is_file() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert path.stat().st_size > 5_000
+    image = matplotlib.image.imread(path)
+    assert image.shape[0] > 200 and image[..., :3].std() > 0.01
+
+
+# --------------------------------------------------------------------------------- grid
+def test_task_grid_integer_axis_uses_every_value() -> None:
+    np.testing.assert_array_equal(task_grid(ROOMS, 2), [[1], [2], [3], [4]])
+
+
+def test_task_grid_mixed_axes_golden() -> None:
+    grid = task_grid(MIXED, 3)
+    assert grid.shape == (9, 3)
+    expected = [[s, v, 2.0] for s in (1, 2, 3) for v in (0.0, 0.5, 1.0)]  # first axis slowest
+    np.testing.assert_allclose(grid, expected)
+    assert all(MIXED.contains(task) for task in grid)
+
+
+def test_task_grid_2d_and_errors() -> None:
+    grid = task_grid(PLANE)
+    assert grid.shape == (16, 2)
+    np.testing.assert_array_equal(grid[:5], [[0, 0], [0, 1], [0, 2], [0, 3], [1, 0]])
+    with pytest.raises(ValueError, match="at least 2 to span continuous axis 'speed'"):
+        task_grid(MIXED, 1)
+    with pytest.raises(ValueError, match="integer"):
+        task_grid(CUBE, 2.5)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="grid over .* has 1000000 tasks"):
+        task_grid(CUBE, 100)
+
+
+# -------------------------------------------------------------------------------- parse
+def test_parse_tasks_golden() -> None:
+    np.testing.assert_array_equal(parse_tasks("1;2;4", ROOMS), [[1], [2], [4]])
+    np.testing.assert_array_equal(parse_tasks(" 0,0 ; 3, 3 ;", PLANE), [[0, 0], [3, 3]])
+    np.testing.assert_array_equal(parse_tasks("target;easiest", PLANE), [[3, 3], [0, 0]])
+    assert parse_tasks("2", ROOMS).shape == (1, 1)
+    assert evaluate.resolve_tasks("grid", ROOMS).shape == (4, 1)
+    assert evaluate.resolve_tasks("3", ROOMS).tolist() == [[3.0]]
+
+
+@pytest.mark.parametrize(
+    ("text", "space", "message"),
+    [
+        ("", ROOMS, "no tasks in ''"),
+        ("1;;2", ROOMS, "task 2 in '1;;2' is empty"),
+        ("1;two", ROOMS, "task 2 \\('two'\\).*'two' is not a number"),
+        ("1,2,4", ROOMS, "has 3 value\\(s\\); this space has 1 axes \\['rooms'\\].*separate tasks with ';'"),
+        ("0,0;3", PLANE, "task 2 \\('3'\\).*has 1 value"),
+        ("5", ROOMS, "axis 'rooms' got 5, outside its bounds \\[1, 4\\]"),
+        ("0", ROOMS, "outside its bounds"),
+        ("2.5", ROOMS, "integer axis"),
+        ("0,-1", PLANE, "axis 'y' got -1"),
+        ("nan", ROOMS, "finite"),
+    ],
+)
+def test_parse_tasks_errors(text: str, space: TaskSpace, message: str) -> None:
+    with pytest.raises(InvalidTaskError, match=message):
+        parse_tasks(text, space)
+
+
+# -------------------------------------------------------------------------------- table
+def _results() -> list[TaskResult]:
+    return [
+        TaskResult({"rooms": 1}, (1.0, 0.5), solved_threshold=0.7),
+        TaskResult({"rooms": 2}, (0.25, 0.75, 0.5), solved_threshold=0.7),
+        TaskResult({"rooms": 4}, (0.0,), solved_threshold=0.7),
+    ]
+
+
+def test_task_result_statistics() -> None:
+    first, second, third = _results()
+    assert (first.mean, first.std, first.min, first.max, first.episodes) == (0.75, 0.25, 0.5, 1.0, 2)
+    assert first.solved is True and second.solved is False and third.solved is False
+    assert TaskResult({"rooms": 1}, (1.0,)).solved is None
+
+
+def test_write_table_round_trips(tmp_path: Path) -> None:
+    path = write_table(_results(), tmp_path / "eval" / "eval.csv")
+    with path.open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert list(rows[0]) == ["rooms", "episodes", "mean_return", "std_return", "min_return", "max_return", "solved"]
+    assert rows[0]["rooms"] == "1" and rows[0]["mean_return"] == "0.75" and rows[0]["solved"] == "true"
+    assert float(rows[1]["mean_return"]) == pytest.approx(0.5)
+    assert float(rows[1]["std_return"]) == pytest.approx(np.std([0.25, 0.75, 0.5]))
+    assert rows[2]["episodes"] == "1" and rows[2]["solved"] == "false"
+    text = evaluate.format_table(_results())
+    lines = text.splitlines()
+    assert len(lines) == 5 and lines[0].split()[0] == "rooms" and "0.75" in lines[2]
+    with pytest.raises(ValueError, match="no results"):
+        write_table([], tmp_path / "empty.csv")
+
+
+# --------------------------------------------------------------------------------- plot
+def test_plot_results_1d_bar_chart(tmp_path: Path) -> None:
+    tasks = task_grid(ROOMS)
+    path = plot_results(ROOMS, tasks, [[1.0, 0.8], [0.6, 0.7], [0.2, 0.1], [0.0, 0.0]], tmp_path / "bars.png")
+    assert path == tmp_path / "bars.png"
+    assert_png(path)
+    assert_png(plot_results(ROOMS, tasks, np.array([0.9, 0.6, 0.2, 0.0]), tmp_path / "means.png"))
+
+
+def test_plot_results_2d_heat_map_and_partial_grid(tmp_path: Path) -> None:
+    tasks = task_grid(PLANE)
+    returns = 1.0 - tasks.sum(axis=1) / 6.0
+    assert_png(plot_results(PLANE, tasks, returns, tmp_path / "heat.png"))
+    partial = parse_tasks("0,0;3,3;1,2", PLANE)
+    assert_png(plot_results(PLANE, partial, [[1.0], [0.0], [0.5, 0.4]], tmp_path / "partial.png"))
+
+
+def test_plot_results_more_than_2d_is_table_only(tmp_path: Path) -> None:
+    assert plot_results(CUBE, task_grid(CUBE, 2), np.zeros(8), tmp_path / "cube.png") is None
+    assert not (tmp_path / "cube.png").exists()
+    with pytest.raises(ValueError, match="4 tasks but 3 returns"):
+        plot_results(ROOMS, task_grid(ROOMS), [0.0, 0.0, 0.0], tmp_path / "x.png")
+
+
+# ---------------------------------------------------------------------------------- CLI
+def test_main_reports_missing_run_dir(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert evaluate.main([str(tmp_path / "runs" / "missing")]) == 1
+    err = capsys.readouterr().err
+    assert "curate-eval: error:" in err and "missing" in err and "config.json" in err
+
+
+def test_main_reports_bad_tasks_before_loading_a_model(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps({"env": "Toy-v0", "teacher": "curate", "task_space": ROOMS.to_dict()}))
+    assert evaluate.main([str(run), "--tasks", "1;9"]) == 1
+    assert "outside its bounds" in capsys.readouterr().err
