@@ -216,7 +216,7 @@ def _num_actions(action_spec: TensorSpec) -> int:
 # builders
 
 
-def _build_multiroom(observation_spec: Composite, action_spec: TensorSpec, recurrent_backend: str = "scan") -> Agent:
+def _build_multiroom(observation_spec: Composite, action_spec: TensorSpec, recurrent_backend: str = "pad") -> Agent:
     for key in ("image", "direction"):
         if key not in observation_spec.keys():
             raise ValueError(f"the multiroom network needs observation entries 'image' and 'direction'; spec has {list(observation_spec.keys())}")

@@ -7,6 +7,7 @@
 * :func:`compare_teachers` — updates-to-solve statistics of several teachers over seeds, as the
   paper's sample-efficiency tables report them.
 * :func:`simulated_teacher_kwargs` — window and sync sizes that fit the simulated update size.
+* :func:`summarize_updates` — success rate, mean ± std, median ± IQR, min, max of updates-to-solve.
 
 Why a model and what it must reproduce (App. H.1, Fig. 12): training on tasks near what the
 agent can already do raises its returns on nearby harder tasks, and the gain falls with their
@@ -30,10 +31,15 @@ The model, on normalized axes x = ``space.normalize(θ)`` ∈ [0, 1]^dim:
   it, so a task δ_0 beyond the frontier teaches e⁻¹ as much and one 4 δ_0 beyond ≈ 10⁻⁷) and p
   makes tasks already well inside the frontier teach little.
 
-With the defaults (w = 0.1, η = 0.02, δ_0 = 0.25, δ_in = 0.15) an easiest-to-hardest curriculum
-reaches R_S = 0.7 on θ_t = max(Θ) of a 1-D space in ≈ 60-100 updates, uniform tasks (DR) take
-several times longer, and training on θ_t alone (NC) moves s by η·e⁻¹⁶ ≈ 2·10⁻⁹ per update:
-it does not solve θ_t in any practical budget.
+The defaults (w = 0.1, η = 0.02, δ_0 = 0.25, δ_in = 0.15, noise = 0.05) were chosen so that the
+paper's qualitative ordering holds with a margin and runs stay short. w makes one MultiRoom room
+(1/3 of the axis) the difference between half-solved and out of reach; δ_0 = 0.25 lets a student
+that just solved n rooms (s ≈ x_n + 0.085) still learn on n + 1 (e⁻¹ ≈ 0.37 of full speed) but
+not on n + 3 (≈ 10⁻⁶); η puts an easiest-to-hardest run at about 70 updates. Measured with 32
+episodes per update: on the 1-D MultiRoom-like space the incremental curriculum solves θ_t in
+≈ 71 updates, CURATE in 75-95, uniform tasks (DR) in ≈ 210; on a 2-D box IC ≈ 140, CURATE
+130-250, DR ≈ 470. Training on θ_t alone (NC) moves s by η·e⁻¹⁶ ≈ 2·10⁻⁹ per update: it does
+not solve θ_t in any budget.
 
 Example:
     >>> from curriculum_envs.spaces import Axis, TaskSpace

@@ -6,8 +6,6 @@ Importing this package registers every built-in teacher with :func:`make_teacher
 
 from __future__ import annotations
 
-import importlib
-
 from curriculum_envs.teachers.base import (
     Episode,
     Evaluator,
@@ -16,7 +14,9 @@ from curriculum_envs.teachers.base import (
     register_teacher,
     teacher_names,
 )
+from curriculum_envs.teachers.curate import Curate
 from curriculum_envs.teachers.domain_randomization import DomainRandomization
+from curriculum_envs.teachers.incremental import IncrementalCurriculum
 from curriculum_envs.teachers.target import TargetOnly
 
 __all__ = [
@@ -26,14 +26,9 @@ __all__ = [
     "make_teacher",
     "register_teacher",
     "teacher_names",
+    "Curate",
+    "IncrementalCurriculum",
     "DomainRandomization",
     "TargetOnly",
 ]
 
-# Teachers that live in their own modules register themselves on import.
-for _module in ("curate", "incremental"):
-    try:
-        importlib.import_module(f"curriculum_envs.teachers.{_module}")
-    except ModuleNotFoundError as _exc:  # module not written yet in a partial checkout
-        if _exc.name != f"curriculum_envs.teachers.{_module}":
-            raise
