@@ -22,7 +22,8 @@ the same seeds give the same task sequence and the same levels, in sync and asyn
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections import OrderedDict
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -60,26 +61,59 @@ class _Attribution:
     Pure bookkeeping (no env, no teacher), shared by the single and the vector wrapper.
     """
 
+    RECENT_LIMIT = 65536
+    """Finished episodes kept for late learner scores (``report_scores``)."""
+
     def __init__(self, num_envs: int, dim: int) -> None:
         self.task = np.zeros((num_envs, dim), dtype=np.float64)
         self.level_seed = np.full(num_envs, -1, dtype=np.int64)
         self.episode_return = np.zeros(num_envs, dtype=np.float64)
         self.length = np.zeros(num_envs, dtype=np.int64)
+        self.episode_id = np.full(num_envs, -1, dtype=np.int64)
+        self.replay = np.zeros(num_envs, dtype=bool)
+        self.next_id = 0
+        self.recent: OrderedDict[int, Episode] = OrderedDict()
 
-    def start(self, index: int, task: np.ndarray, level_seed: int | None) -> None:
+    def start(self, index: int, task: np.ndarray, level_seed: int | None, replay: bool = False) -> None:
         self.task[index] = task
         self.level_seed[index] = -1 if level_seed is None else level_seed
         self.episode_return[index] = 0.0
         self.length[index] = 0
+        self.episode_id[index] = self.next_id
+        self.replay[index] = replay
+        self.next_id += 1
 
     def finish(self, index: int) -> Episode:
         seed = int(self.level_seed[index])
-        return Episode(
+        episode = Episode(
             task=self.task[index].copy(),
             episode_return=float(self.episode_return[index]),
             length=int(self.length[index]),
             level_seed=None if seed < 0 else seed,
+            episode_id=int(self.episode_id[index]),
         )
+        self.recent[episode.episode_id] = episode
+        if len(self.recent) > self.RECENT_LIMIT:
+            self.recent.popitem(last=False)
+        return episode
+
+    def restart_numbering(self) -> None:
+        """A seeded reset restarts the episode numbering (same seed → same infos)."""
+        self.next_id = 0
+        self.recent.clear()
+
+    def report_scores(self, teacher: Teacher, episode_ids: Iterable[int], scores: Iterable[float]) -> int:
+        """Forward learner scores of finished episodes to the teacher; returns how many matched."""
+        matched = 0
+        for episode_id, score in zip(episode_ids, scores, strict=True):
+            score = float(score)
+            if not np.isfinite(score):
+                raise ValueError(f"score of episode {episode_id} must be finite, got {score!r}")
+            episode = self.recent.pop(int(episode_id), None)
+            if episode is not None:
+                teacher.observe_score(episode, score)
+                matched += 1
+        return matched
 
 
 class TaskSlot(gym.Wrapper):
@@ -181,13 +215,16 @@ class CurriculumVectorEnv(VectorEnv):
         self._pending: list[Assignment | None] = [None] * self.num_envs  # mirror of each TaskSlot
         self._autoreset = np.zeros(self.num_envs, dtype=bool)  # NEXT_STEP: reset happens next step
         self._needs_reset = np.ones(self.num_envs, dtype=bool)  # DISABLED: waiting for reset_mask
+        self._replays: dict[int, bool] = {}  # replay flags of drawn levels not yet started
         self.episodes_finished = 0
 
     # ------------------------------------------------------------ teacher side
-    def _draw(self) -> Assignment:
-        """The teacher's next task plus the level it is played on."""
+    def _draw(self, index: int) -> Assignment:
+        """The teacher's next task for sub-env ``index`` plus the level it is played on."""
         task, level_seed = self.teacher.sample_level()
         task = self.task_space.validate(task)
+        if self.teacher.is_replay_level(level_seed):
+            self._replays[index] = True
         if level_seed is None and self.pin_levels:
             level_seed = int(self._level_rng.integers(LEVEL_SEED_BOUND))
         return task.tolist(), level_seed
@@ -195,7 +232,7 @@ class CurriculumVectorEnv(VectorEnv):
     def _send_pending(self, indices: Sequence[int]) -> None:
         """Write the pending task of the given slots, touching only those sub-envs."""
         for i in indices:
-            self._pending[i] = self._draw()
+            self._pending[i] = self._draw(i)
         if isinstance(self.env, SyncVectorEnv):
             for i in indices:
                 self.env.envs[i].curriculum_pending = self._pending[i]
@@ -222,7 +259,7 @@ class CurriculumVectorEnv(VectorEnv):
             task, level_seed = np.asarray(fallback[0]), fallback[1]
         else:
             raise RuntimeError(f"sub-env {index} reset without reporting info['task']: is it a ParametricEnv?")
-        self._episodes.start(index, task, level_seed)
+        self._episodes.start(index, task, level_seed, self._replays.pop(index, False))
 
     # ------------------------------------------------------------------ reset
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
@@ -250,7 +287,7 @@ class CurriculumVectorEnv(VectorEnv):
                 self._pending[i] = None
         batch: list[Assignment | None] = [None] * self.num_envs
         for i in indices:
-            batch[i] = self._draw()
+            batch[i] = self._draw(i)
         options[_BATCH_KEY] = batch
         obs, infos = self.env.reset(seed=seed, options=options)
         for i in indices:
@@ -264,6 +301,7 @@ class CurriculumVectorEnv(VectorEnv):
     def _seed_curriculum(self, seed: int) -> None:
         self.teacher.reseed(seed)
         self._level_rng = np.random.default_rng(seed)
+        self._episodes.restart_numbering()
 
     # ------------------------------------------------------------------- step
     def step(self, actions: Any):
@@ -294,6 +332,8 @@ class CurriculumVectorEnv(VectorEnv):
             infos["_episode_task"] = done.copy()
             infos["episode_return"] = np.where(done, episodes.episode_return, 0.0)
             infos["_episode_return"] = done.copy()
+            infos["finished_episode_id"] = np.where(done, episodes.episode_id, -1)
+            infos["_finished_episode_id"] = done.copy()
             for i in finished:
                 self._observe_finished(i)
             if self.autoreset_mode == AutoresetMode.SAME_STEP:
@@ -315,7 +355,20 @@ class CurriculumVectorEnv(VectorEnv):
         infos[f"_{TASK_KEY}"] = np.ones(self.num_envs, dtype=bool)
         infos[LEVEL_SEED_KEY] = self._episodes.level_seed.copy()
         infos[f"_{LEVEL_SEED_KEY}"] = np.ones(self.num_envs, dtype=bool)
+        infos["episode_id"] = self._episodes.episode_id.copy()
+        infos["_episode_id"] = np.ones(self.num_envs, dtype=bool)
+        infos["replay"] = self._episodes.replay.copy()
+        infos["_replay"] = np.ones(self.num_envs, dtype=bool)
         return infos
+
+    def report_scores(self, episode_ids: Iterable[int], scores: Iterable[float]) -> int:
+        """The learner feedback channel: per-episode scores (e.g. PLR's positive value loss).
+
+        ``episode_ids`` are the ``info["finished_episode_id"]`` (or ``info["episode_id"]``) of
+        finished episodes. Returns how many were matched to a recently finished episode; scores
+        for unknown ids (too old, or not finished) are ignored.
+        """
+        return self._episodes.report_scores(self.teacher, episode_ids, scores)
 
     # ----------------------------------------------------------- pass-through
     def render(self):
@@ -381,26 +434,34 @@ class CurriculumEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if seed is not None:
             self.teacher.reseed(seed)
             self._level_rng = np.random.default_rng(seed)
+            self._episode.restart_numbering()
         if self._reporting:  # the running episode is cut short: hand its task back
             self.teacher.abandon(self._episode.task[0].copy())
         options = dict(options or {})
         self._reporting = TASK_KEY not in options
+        replay = False
         if self._reporting:
             task, level_seed = self.teacher.sample_level()
+            replay = self.teacher.is_replay_level(level_seed)
             if level_seed is None and self.pin_levels:
                 level_seed = int(self._level_rng.integers(LEVEL_SEED_BOUND))
             options[TASK_KEY] = self.task_space.validate(task)
             options[LEVEL_SEED_KEY] = level_seed
         obs, info = self.env.reset(seed=seed, options=options)
         echoed = info.get(LEVEL_SEED_KEY, options.get(LEVEL_SEED_KEY))
-        self._episode.start(0, np.asarray(info.get(TASK_KEY, options.get(TASK_KEY))), None if echoed in (None, -1) else int(echoed))
-        return obs, info
+        task = np.asarray(info.get(TASK_KEY, options.get(TASK_KEY)), dtype=np.float64)
+        self._episode.start(0, task, None if echoed in (None, -1) else int(echoed), bool(replay))
+        return obs, {**info, "episode_id": int(self._episode.episode_id[0]), "replay": bool(replay)}
+
+    def report_scores(self, episode_ids: Iterable[int], scores: Iterable[float]) -> int:
+        """Learner feedback channel (see :meth:`CurriculumVectorEnv.report_scores`)."""
+        return self._episode.report_scores(self.teacher, episode_ids, scores)
 
     def step(self, action: Any):
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._episode.episode_return[0] += float(reward)
         self._episode.length[0] += 1
-        info = {**info, TASK_KEY: self._episode.task[0].copy()}
+        info = {**info, TASK_KEY: self._episode.task[0].copy(), "episode_id": int(self._episode.episode_id[0])}
         if terminated or truncated:
             info["episode_task"] = self._episode.task[0].copy()
             info["episode_return"] = float(self._episode.episode_return[0])

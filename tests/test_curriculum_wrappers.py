@@ -219,3 +219,48 @@ def test_curriculum_multiroom_passes_gymnasium_env_checker(teacher):
     with warnings.catch_warnings():
         warnings.simplefilter("error", IndependentCurriculaWarning)
         check_env(env, skip_render_check=True)
+
+
+class ReplayEveryOtherTeacher(RecordingTeacher):
+    """Replays level 7 of task [2] every other episode; records learner scores."""
+
+    name = "replay_every_other"
+
+    def __init__(self, space, seed=None):
+        super().__init__(space, seed=seed)
+        self.count = 0
+        self.scores: list[tuple[int, float]] = []
+
+    def sample_level(self):
+        self.count += 1
+        if self.count % 2 == 0:
+            return np.array([2.0]), 7
+        return self.sample(), None
+
+    def is_replay_level(self, level_seed):
+        return level_seed == 7
+
+    def observe_score(self, episode, score):
+        self.scores.append((episode.episode_id, score))
+
+
+@pytest.mark.parametrize("asynchronous", [False, True])
+def test_replay_flags_and_learner_scores_reach_the_teacher(asynchronous):
+    teacher = ReplayEveryOtherTeacher(ECHO_SPACE, seed=0)
+    envs = CurriculumVectorEnv([TaskEchoEnv] * 2, teacher, asynchronous=asynchronous)
+    _, infos = envs.reset(seed=0)
+    finished_ids = []
+    for infos, done in drive(envs, 30):
+        replay = infos["replay"]
+        # a replayed level is level 7 of task 2, and only those are flagged
+        np.testing.assert_array_equal(replay, infos["level_seed"] == 7)
+        for i in np.flatnonzero(done):
+            finished_ids.append(int(infos["finished_episode_id"][i]))
+    envs.close()
+    assert any(teacher.is_replay_level(e.level_seed) for e in teacher.observed)
+    assert len(set(finished_ids)) == len(finished_ids) == len(teacher.observed)
+    matched = envs.report_scores(finished_ids + [10**9], [0.5] * len(finished_ids) + [1.0])
+    assert matched == len(finished_ids)  # the unknown id is ignored
+    assert [i for i, _ in teacher.scores] == finished_ids
+    with pytest.raises(ValueError, match="must be finite"):
+        envs.report_scores([finished_ids[0]], [float("nan")])

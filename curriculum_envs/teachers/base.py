@@ -42,14 +42,15 @@ class Episode:
     """One finished training episode, as the wrapper reports it to the teacher.
 
     ``level_seed`` pins the level that was played (replay-based teachers use it);
-    ``score`` is an optional learner-reported per-episode score (e.g. a value loss).
+    ``episode_id`` numbers episodes within one wrapper, so a learner's late score
+    (:meth:`Teacher.observe_score`) can be matched to its episode.
     """
 
     task: np.ndarray
     episode_return: float
     length: int
     level_seed: int | None = None
-    score: float | None = None
+    episode_id: int | None = None
 
 
 def rng_state(rng: np.random.Generator) -> dict[str, Any]:
@@ -99,6 +100,22 @@ class Teacher(ABC):
         ``None`` lets the wrapper draw a fresh level seed. Replay-based teachers override this.
         """
         return self.sample(), None
+
+    def is_replay_level(self, level_seed: int | None) -> bool:
+        """True when the level just handed out by :meth:`sample_level` is a replay.
+
+        Replay-based teachers (Robust PLR) say so, and the wrappers put it in ``info["replay"]``
+        so learners can skip gradient updates on replayed levels.
+        """
+        return False
+
+    def observe_score(self, episode: Episode, score: float) -> None:
+        """The optional feedback channel: a learner's score for an episode already observed.
+
+        Learners that compute per-episode scores from their value estimates (e.g. PLR's positive
+        value loss) report them through ``env.report_scores(episode_ids, scores)``, which calls
+        this with the finished :class:`Episode`. Teachers that do not use scores ignore it.
+        """
 
     def abandon(self, task: np.ndarray) -> None:
         """A task handed out by :meth:`sample` will never be observed (its episode was cut short
