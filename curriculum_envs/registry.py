@@ -142,3 +142,9 @@ def curriculum_ids() -> list[str]:
 
 
 register_domain("MultiRoom", "curriculum_envs.multiroom:ParametricMultiRoom")
+
+# BipedalWalker (8-D terrain space) and its zero-shot suite; imports lazily, needs the box2d extra
+# only when an env is made.
+from curriculum_envs.bipedal import register_bipedal_envs  # noqa: E402
+
+register_bipedal_envs()
