@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from curriculum_envs.errors import CurriculumEnvsError, InvalidTaskError
+from curriculum_envs.errors import CheckpointError, CurriculumEnvsError, InvalidTaskError
 from curriculum_envs.spaces import TaskSpace
 
 __all__ = [
@@ -363,6 +363,26 @@ class EvaluationError(CurriculumEnvsError, RuntimeError):
     """The checkpoint cannot be evaluated (trainer modules missing, no checkpoint, ...)."""
 
 
+def _trainer_modules() -> tuple[Any, Any, Any]:
+    """The trainer's checkpoint / models / envs modules, imported only when a model is played."""
+    try:
+        from agents_torchrl import checkpoint, envs, models
+    except ImportError as exc:
+        raise EvaluationError(
+            f"curate-eval needs the reference learner (agents_torchrl.checkpoint, .models, .envs) and "
+            f"torch/torchrl to play a checkpoint; importing them failed: {exc}. "
+            "Install with `pip install -e .[torchrl]`."
+        ) from exc
+    return checkpoint, models, envs
+
+
+def _preset_for(env_id: str) -> str:
+    """The preset a config without one was trained with (the trainer picks it from the env id)."""
+    from agents_torchrl.presets import preset_for_env
+
+    return preset_for_env(env_id).name
+
+
 def evaluate_run(
     run_dir: str | Path,
     tasks: np.ndarray,
@@ -370,13 +390,72 @@ def evaluate_run(
     device: str = "cpu",
     *,
     seed: int = 0,
+    num_envs: int | None = None,
 ) -> list[TaskResult]:
     """Play the checkpoint's current stochastic policy for ``episodes`` episodes on each task.
 
+    ``tasks`` has shape (n, dim) (a flat list is read as n tasks on a 1-D space); each is
+    validated against the run's task space first, so a typo fails before any env is built.
+
     The stochastic policy (not its mode) is what training was evaluated with, so these numbers
-    are comparable with ``target_return`` in ``metrics.csv``.
+    are comparable with ``target_return`` in ``metrics.csv``. Episodes are played in the
+    parametric env behind the run's env id (no teacher), each on a fresh level seed drawn from
+    ``seed``, ``num_envs`` at a time (default: the run's ``eval_envs``, at most 64).
     """
-    raise EvaluationError("evaluate_run is not implemented yet")
+    from agents_torchrl.plots import space_from_config
+
+    checkpoint, models, envs = _trainer_modules()
+    state = checkpoint.load_checkpoint(run_dir)
+    config = state.get("config") or {}
+    env_id = config.get("env")
+    if not env_id:
+        raise EvaluationError(f"{Path(run_dir) / 'config.json'}: no 'env' entry; cannot rebuild the environment")
+    space = space_from_config(config)
+    if space is None:
+        raise EvaluationError(f"{Path(run_dir) / 'config.json'}: no task space recorded and none declared by {env_id!r}")
+    tasks = np.asarray(tasks, dtype=np.float64)
+    if tasks.ndim < 2:  # [1, 2, 4] on a 1-D space is three tasks; on a wider space, one task
+        tasks = tasks.reshape(-1, 1) if space.dim == 1 else tasks.reshape(1, -1)
+    validated = np.array([space.validate(task) for task in tasks]).reshape(len(tasks), space.dim)
+    if episodes < 1:
+        raise ValueError(f"episodes must be at least 1, got {episodes}")
+    env_kwargs = dict(config.get("env_kwargs") or {})
+    eval_id = envs.evaluation_env_id(env_id)
+    total = len(validated) * episodes
+    width = max(1, min(total, num_envs or int(config.get("eval_envs") or 16), 64))
+
+    # The specs the network was built for, from the same wrapper stack the trainer uses.
+    spec_env = envs.to_torchrl(envs.make_vector_env(eval_id, 1, teacher=None, env_kwargs=env_kwargs))
+    try:
+        preset = config.get("preset") or _preset_for(env_id)
+        agent = models.build_policy(preset, spec_env.observation_spec, spec_env.action_spec, device=device)
+        observation_spec = envs.unbatched_observation_spec(spec_env)
+    finally:
+        spec_env.close()
+    try:
+        agent.modules.load_state_dict(state["model"]["agent"])
+    except RuntimeError as exc:  # shape / key mismatch: a checkpoint from another network
+        raise EvaluationError(f"{Path(run_dir) / 'checkpoint'}: the saved agent does not fit the {config.get('preset')!r} network: {exc}") from None
+    agent.modules.eval()
+    evaluator = envs.PolicyEvaluator(
+        eval_id, width, observation_spec, seed=seed, device=device, env_kwargs=env_kwargs
+    ).bind(agent)
+    import torch
+
+    try:
+        # seeded actions as well as levels, so the same --seed reproduces the table; forked so
+        # the caller's global torch RNG is left as it was
+        with torch.random.fork_rng(devices=[] if torch.device(device).type == "cpu" else None):
+            torch.manual_seed(seed)
+            returns = evaluator.play(np.repeat(validated, episodes, axis=0)).reshape(len(validated), episodes)
+    finally:
+        evaluator.close()
+    threshold = config.get("solved_threshold")
+    threshold = space.solved_threshold if threshold is None else float(threshold)
+    return [
+        TaskResult(space.as_mapping(task), tuple(float(r) for r in row), solved_threshold=threshold)
+        for task, row in zip(validated, returns)
+    ]
 
 
 # ------------------------------------------------------------------------------ entry point
@@ -402,6 +481,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--episodes", type=int, default=10, help="episodes per task")
     parser.add_argument("--device", default="cpu", help="torch device for the policy")
     parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation episodes")
+    parser.add_argument("--envs", type=int, default=None, help="envs stepped together (default: the run's eval_envs)")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default: RUN/eval)")
     return parser
 
@@ -427,8 +507,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"curate-eval: error: {exc}", file=sys.stderr)
         return 1
     try:
-        results = evaluate_run(args.run, tasks, args.episodes, args.device, seed=args.seed)
-    except (EvaluationError, RunDirectoryError, RunFormatError) as exc:
+        results = evaluate_run(args.run, tasks, args.episodes, args.device, seed=args.seed, num_envs=args.envs)
+    except (EvaluationError, CheckpointError, RunDirectoryError, RunFormatError) as exc:
         print(f"curate-eval: error: {exc}", file=sys.stderr)
         return 1
     out = args.out if args.out is not None else args.run / "eval"

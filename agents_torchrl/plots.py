@@ -104,7 +104,7 @@ class RunFormatError(CurriculumEnvsError, ValueError):
 
 
 # ---------------------------------------------------------------------------------- reading
-@dataclass
+@dataclass(eq=False)
 class Run:
     """Everything this module reads from one run directory.
 
@@ -195,7 +195,10 @@ def space_from_config(config: Mapping[str, Any]) -> TaskSpace | None:
 
         import curriculum_envs  # noqa: F401  (registers the environments)
 
-        env = gymnasium.make(env_id)
+        # a curriculum id wraps a parametric one (spec kwarg base_id); building that is cheaper
+        # and needs no teacher
+        spec_kwargs = gymnasium.spec(env_id).kwargs or {}
+        env = gymnasium.make(str(spec_kwargs.get("base_id", env_id)))
         try:
             space = env.unwrapped.metadata.get("task_space")
         finally:
@@ -322,7 +325,7 @@ def group_runs(runs: Iterable[Run], keys: Sequence[str] = ("teacher",)) -> dict[
     return dict(sorted(groups.items()))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CurveStats:
     """One method's learning curve over seeds.
 
@@ -473,7 +476,7 @@ def _axis_bins(space: TaskSpace, axis: int, bins: int) -> tuple[np.ndarray, np.n
     return (edges[:-1] + edges[1:]) / 2.0, edges
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CurriculumHistory:
     """Fraction of episodes per θ bin of one axis, per block of ``window`` updates.
 
@@ -541,7 +544,7 @@ def curriculum_history(
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MeanPath:
     """The curriculum's mean task over time, block-averaged, with its start θ_i and target θ_t.
 

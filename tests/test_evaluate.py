@@ -160,3 +160,71 @@ def test_main_reports_bad_tasks_before_loading_a_model(
     (run / "config.json").write_text(json.dumps({"env": "Toy-v0", "teacher": "curate", "task_space": ROOMS.to_dict()}))
     assert evaluate.main([str(run), "--tasks", "1;9"]) == 1
     assert "outside its bounds" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------- end to end (trained)
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real run directory: the trainer's own code, 1 PPO update of 64 frames on MultiRoom.
+
+    Tiny on purpose (2 envs, 32-step rollouts, 12-step episodes): the test checks that a
+    checkpoint is reloaded and played, not that the agent learned anything.
+    """
+    trainer = pytest.importorskip("agents_torchrl.trainer", reason="the reference learner (torch/torchrl) is not installed")
+    from agents_torchrl.config import TrainConfig
+
+    out = tmp_path_factory.mktemp("runs") / "tiny"
+    config = TrainConfig.from_dict({
+        "env": "CurriculumMultiRoom-v0", "teacher": "domain_randomization", "seed": 0, "frames": 64,
+        "out": str(out), "max_updates": 1, "eval_episodes": 2, "eval_envs": 2, "progress": False,
+        "logger": "none", "env_kwargs": {"max_steps": 12},
+        "ppo": {"num_envs": 2, "rollout_length": 32, "minibatches": 1, "epochs": 1},
+    })
+    trainer.train(config)
+    assert (out / "checkpoint" / "model.pt").is_file()
+    return out
+
+
+def test_main_evaluates_a_trained_checkpoint(trained_run: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert evaluate.main([str(trained_run), "--tasks", "1;2", "--episodes", "2", "--envs", "2"]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[0].split()[:3] == ["rooms", "episodes", "mean_return"]
+    with (trained_run / "eval" / "eval.csv").open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert [row["rooms"] for row in rows] == ["1", "2"] and {row["episodes"] for row in rows} == {"2"}
+    assert all(0.0 <= float(row["mean_return"]) <= 1.0 for row in rows)
+    assert str(trained_run / "eval" / "eval.png") in out
+    assert_png(trained_run / "eval" / "eval.png")
+
+
+def test_evaluate_run_is_reproducible_and_validates(trained_run: Path) -> None:
+    tasks = np.array([[1.0], [1.0]])
+    first = evaluate.evaluate_run(trained_run, tasks, episodes=2, device="cpu", seed=7, num_envs=2)
+    again = evaluate.evaluate_run(trained_run, tasks, episodes=2, device="cpu", seed=7, num_envs=2)
+    assert first == again
+    assert [r.task for r in first] == [{"rooms": 1}, {"rooms": 1}] and first[0].solved_threshold == 0.7
+    with pytest.raises(InvalidTaskError, match="outside its bounds"):
+        evaluate.evaluate_run(trained_run, np.array([[7.0]]), episodes=1)
+
+
+def test_main_reports_a_corrupt_checkpoint(trained_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import shutil
+
+    broken = tmp_path / "broken"
+    shutil.copytree(trained_run, broken)
+    (broken / "checkpoint" / "model.pt").write_bytes(b"not a model")
+    assert evaluate.main([str(broken), "--tasks", "1", "--episodes", "1"]) == 1
+    err = capsys.readouterr().err
+    assert "curate-eval: error:" in err and "model.pt" in err
+
+
+def test_curate_plot_reads_the_trainers_run_directory(trained_run: Path, tmp_path: Path) -> None:
+    """The plots and the trainer agree on the run-directory format (a real one, not a fake)."""
+    from agents_torchrl import plots
+
+    assert plots.main([str(trained_run), "--out", str(tmp_path / "plots")]) == 0
+    for name in ("returns_vs_updates.png", "returns_vs_frames.png", "curriculum.png"):
+        assert_png(tmp_path / "plots" / name)
+    run = plots.load_run(trained_run)
+    assert run.space is not None and run.space.names == ("rooms",)
+    assert plots.run_label(run) == "domain_randomization"
