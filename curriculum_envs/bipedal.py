@@ -208,7 +208,30 @@ BIPEDAL_TASK_SPACE = TaskSpace(
             "rounds": 2,
             "epsilon": 0.75,
             "eta_min": 0.05,
-        }
+        },
+        # Robust PLR on BipedalWalker (ACCEL paper's settings): positive value loss, β 0.1, ρ 0.5.
+        "robust_plr": {
+            "score_function": "positive_value_loss",
+            "temperature": 0.1,
+            "staleness_coef": 0.5,
+            "replay_prob": 0.5,
+            "buffer_size": 1000,
+        },
+        # ACCEL on BipedalWalker: replay rate 0.9, edit rate 1.0, 3 edits with ACCEL's own
+        # per-parameter sizes (mutate below), new levels from the easy region (sample_easy).
+        "accel": {
+            "score_function": "positive_value_loss",
+            "temperature": 0.1,
+            "staleness_coef": 0.5,
+            "replay_prob": 0.9,
+            "buffer_size": 1000,
+            "edit_prob": 1.0,
+            "num_edits": 3,
+            "mutation": "curriculum_envs.bipedal:mutate",
+            "new_levels": "curriculum_envs.bipedal:sample_easy",
+        },
+        # ALP-GMM normalizes returns to [0, 1]: a fall costs −100, a fast finish scores about 300.
+        "alp_gmm": {"reward_range": [-100.0, 300.0]},
     },
 )
 """Θ of BipedalWalker: ACCEL's eight terrain axes, θ_e = lows (flat), θ_t = highs, R_S = 230."""

@@ -77,7 +77,28 @@ MULTIROOM_TASK_SPACE = TaskSpace(
             "rounds": 2,
             "epsilon": 0.75,
             "eta_min": 0.05,
-        }
+        },
+        # Table 2 (Jiang et al. 2021b's MultiRoom settings): positive value loss, β 0.3, ρ 0.3.
+        "robust_plr": {
+            "score_function": "positive_value_loss",
+            "temperature": 0.3,
+            "staleness_coef": 0.3,
+            "replay_prob": 0.5,
+            "buffer_size": 4000,
+        },
+        # ACCEL: PLR⊥'s settings, replay rate 0.8, edit rate 1.0, 3 edits of ± one room, from
+        # easy levels (θ_e = 1 room).
+        "accel": {
+            "score_function": "positive_value_loss",
+            "temperature": 0.3,
+            "staleness_coef": 0.3,
+            "replay_prob": 0.8,
+            "buffer_size": 4000,
+            "edit_prob": 1.0,
+            "num_edits": 3,
+            "mutation": "step",
+            "new_levels": "easiest",
+        },
     },
 )
 """Θ of MultiRoom: θ_1 ∈ {1, 2, 3, 4} rooms, target θ_t = 4, solved at return R_S = 0.7."""

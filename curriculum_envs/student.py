@@ -227,6 +227,7 @@ def run_curriculum(
     episode_length: int,
     use_evaluator: bool = False,
     solved_threshold: float | None = None,
+    replay_updates_only: bool | None = None,
 ) -> CurriculumRun:
     """Algorithm 1's loop with the simulated student in place of PPO.
 
@@ -245,6 +246,11 @@ def run_curriculum(
         use_evaluator: install ``student.returns`` as the teacher's evaluator, so that curriculum
             updates evaluate synchronously instead of through training episodes.
         solved_threshold: R_S for the target; defaults to the space's ``solved_threshold``.
+        replay_updates_only: train the student only on the episodes the teacher flags as replays
+            (``teacher.is_replay_level``), as a PLR⊥ / ACCEL learner masks its gradients. ``None``
+            follows the teacher's ``replay_updates_only`` attribute (True for Robust PLR and
+            ACCEL, absent, i.e. False, elsewhere). An update with no replayed episode still
+            counts: its frames were played.
     """
     space = teacher.space
     r_s = space.solved_threshold if solved_threshold is None else float(solved_threshold)
@@ -257,6 +263,8 @@ def run_curriculum(
         )
     if use_evaluator:
         teacher.set_evaluator(student.returns)
+    if replay_updates_only is None:
+        replay_updates_only = bool(getattr(teacher, "replay_updates_only", False))
     target = space.theta_t[None, :]
     tasks_log: list[np.ndarray] = []
     target_returns: list[float] = []
@@ -264,15 +272,22 @@ def run_curriculum(
     solved_at: int | None = None
     frames = 0
     for update in range(1, max_updates + 1):
-        # Sample tasks from the curriculum.
-        tasks = np.asarray(teacher.sample_batch(episodes_per_update), dtype=np.float64)
+        # Sample tasks (levels, for replay-based teachers) from the curriculum.
+        levels = []
+        for _ in range(episodes_per_update):
+            task, level_seed = teacher.sample_level()
+            levels.append((task, level_seed, teacher.is_replay_level(level_seed)))
+        tasks = np.stack([np.asarray(task, dtype=np.float64) for task, _, _ in levels])
         # Collect experience.
         returns = student.returns(tasks)
-        for task, episode_return in zip(tasks, returns):
-            teacher.observe(Episode(task=task, episode_return=float(episode_return), length=int(episode_length)))
+        for (task, level_seed, _), episode_return in zip(levels, returns):
+            teacher.observe(
+                Episode(task=task, episode_return=float(episode_return), length=int(episode_length), level_seed=level_seed)
+            )
         frames += episodes_per_update * episode_length
-        # Update policy.
-        student.train(tasks)
+        # Update policy (PLR⊥: on replayed levels only).
+        replayed = np.array([replay for _, _, replay in levels], dtype=bool)
+        student.train(tasks[replayed] if replay_updates_only else tasks)
         # Evaluate the agent on the target task.
         r_t = float(student.expected_returns(target)[0])
         tasks_log.append(tasks)

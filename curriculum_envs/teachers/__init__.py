@@ -1,7 +1,8 @@
 """Teachers: curriculum algorithms behind one interface (:class:`Teacher`).
 
 Importing this package registers every built-in teacher with :func:`make_teacher`:
-``curate``, ``incremental`` (``ic``), ``domain_randomization`` (``dr``), ``target`` (``nc``).
+``curate``, ``incremental`` (``ic``), ``domain_randomization`` (``dr``), ``target`` (``nc``),
+``robust_plr`` (``plr``, ``plr_perp``), ``accel`` and ``alp_gmm`` (``alpgmm``).
 """
 
 from __future__ import annotations
@@ -18,6 +19,9 @@ from curriculum_envs.teachers.curate import Curate
 from curriculum_envs.teachers.domain_randomization import DomainRandomization
 from curriculum_envs.teachers.incremental import IncrementalCurriculum
 from curriculum_envs.teachers.target import TargetOnly
+from curriculum_envs.teachers.plr import RobustPLR
+from curriculum_envs.teachers.accel import ACCEL
+from curriculum_envs.teachers.alp_gmm import ALPGMM
 
 __all__ = [
     "Episode",
@@ -30,5 +34,7 @@ __all__ = [
     "IncrementalCurriculum",
     "DomainRandomization",
     "TargetOnly",
+    "RobustPLR",
+    "ACCEL",
+    "ALPGMM",
 ]
-

@@ -1,0 +1,225 @@
+"""ACCEL: edits in bounds, at most n axes changed, fresh level seeds, easy bases across the batch."""
+
+from __future__ import annotations
+
+import doctest
+import json
+
+import numpy as np
+import pytest
+
+import curriculum_envs.mutations as mutations
+import curriculum_envs.teachers.accel as accel_module
+from curriculum_envs.bipedal import BIPEDAL_TASK_SPACE, MUTATION_STEPS, mutate
+from curriculum_envs.errors import CheckpointError, InvalidTaskError
+from curriculum_envs.multiroom import MULTIROOM_TASK_SPACE
+from curriculum_envs.mutations import resolve_level_generator, resolve_mutation, step_mutation
+from curriculum_envs.spaces import Axis, TaskSpace
+from curriculum_envs.teachers import ACCEL, Episode, make_teacher
+from curriculum_envs.teachers.accel import ReplayRecord
+from curriculum_envs.teachers.plr_weights import choose_easy_bases, easiness
+
+LINE = TaskSpace([Axis("x", 1, 10, kind="int")], solved_threshold=0.7)
+INTEGER = TaskSpace([Axis("rooms", 1, 4, kind="int"), Axis("doors", 0, 3, kind="int")], solved_threshold=0.7)
+CONTINUOUS = TaskSpace([Axis("size", 0.0, 2.0, step=0.25), Axis("speed", -1.0, 1.0, step=0.5)], solved_threshold=0.7)
+MIXED = TaskSpace(
+    [Axis("rooms", 1, 6, kind="int", step=2), Axis("size", 0.0, 1.0, step=0.1), Axis("fixed", 3.0, 3.0)],
+    solved_threshold=0.7,
+)
+SPACES = {"integer": INTEGER, "continuous": CONTINUOUS, "mixed": MIXED}
+
+
+def test_module_doctests():
+    for module in (accel_module, mutations):
+        failures, tried = doctest.testmod(module)
+        assert tried > 0 and failures == 0, module.__name__
+
+
+# ------------------------------------------------------------------------------ mutations
+@pytest.mark.parametrize("kind", sorted(SPACES))
+@pytest.mark.parametrize("n_edits", [0, 1, 3, 5])
+def test_step_mutation_in_bounds_and_at_most_n_axes(kind, n_edits):
+    space = SPACES[kind]
+    rng = np.random.default_rng(n_edits)
+    steps = space.steps
+    for _ in range(300):
+        theta = space.sample(rng)
+        child = step_mutation(space, theta, rng, n_edits)
+        assert space.contains(child)
+        changed = child != theta
+        assert int(changed.sum()) <= n_edits
+        assert not changed[space.high == space.low].any()  # fixed axes never move
+        # each edit moves one axis by at most its step (clipping can only shorten a move)
+        assert np.all(np.abs(child - theta) <= n_edits * steps + 1e-12)
+        if n_edits == 1 and changed.any():
+            axis = int(np.flatnonzero(changed)[0])
+            at_bound = child[axis] in (space.low[axis], space.high[axis])
+            assert at_bound or np.isclose(abs(child[axis] - theta[axis]), steps[axis])
+
+
+def test_step_mutation_one_edit_is_one_step():
+    rng = np.random.default_rng(0)
+    children = {float(step_mutation(LINE, [5], rng, 1)[0]) for _ in range(50)}
+    assert children == {4.0, 6.0}
+    assert {float(step_mutation(LINE, [1], rng, 1)[0]) for _ in range(50)} == {1.0, 2.0}  # clipped at low
+
+
+def test_bipedal_mutation_uses_accels_edit_sizes_and_a_fresh_seed():
+    rng = np.random.default_rng(0)
+    space = BIPEDAL_TASK_SPACE
+    sizes = np.array([MUTATION_STEPS[name] for name in space.names])
+    seeds = set()
+    for _ in range(300):
+        theta = space.sample(rng)
+        child, seed = mutate(theta, rng, 3)
+        assert space.contains(child) and int(np.count_nonzero(child != theta)) <= 3
+        delta = np.abs(child - theta)
+        assert np.all(delta <= 3 * sizes + 1e-9)
+        seeds.add(seed)
+    assert len(seeds) == 300
+    teacher = make_teacher("accel", space)  # the domain declares its operator and easy levels
+    assert teacher.accel_config.mutation == "curriculum_envs.bipedal:mutate"
+    assert teacher.accel_config.new_levels == "curriculum_envs.bipedal:sample_easy"
+    assert teacher.config.replay_prob == 0.9
+    assert make_teacher("robust_plr", space).config.buffer_size == 1000
+
+
+def test_resolve_mutation_checks_what_the_operator_returns():
+    bad, _ = resolve_mutation(LINE, lambda theta, rng, n: theta + 100)
+    # out-of-bounds results are clipped into Θ (as every sampler here does), a wrong shape is an error
+    assert LINE.contains(bad(np.array([5.0]), np.random.default_rng(0), 1)[0])
+    wrong, _ = resolve_mutation(LINE, lambda theta, rng, n: [1.0, 2.0])
+    with pytest.raises(InvalidTaskError):
+        wrong(np.array([5.0]), np.random.default_rng(0), 1)
+    with pytest.raises(ValueError, match="import path"):
+        resolve_mutation(LINE, "no_colon")
+    with pytest.raises(ValueError, match="n_edits"):
+        step_mutation(LINE, [5], np.random.default_rng(0), -1)
+    generate, name = resolve_level_generator(LINE, "easiest")
+    assert name == "easiest" and generate(np.random.default_rng(0)).tolist() == [1.0]
+
+
+# ------------------------------------------------------------------------------ easy bases
+def test_easiness_and_choice_of_the_highest():
+    values = easiness([0.9, 0.95, 0.3, 0.5], [0.1, 3.0, 0.0, -2.0])
+    np.testing.assert_allclose(values, [0.8, -0.05, 0.3, 1.5])  # |GAE| clamped to [−1, 1]
+    assert choose_easy_bases(values, 2).tolist() == [3, 0]
+    assert choose_easy_bases([0.1, 0.9, 0.5, 0.9], 2).tolist() == [1, 3]
+    with pytest.raises(ValueError, match="positive integer"):
+        choose_easy_bases(values, 0)
+
+
+def _warm_accel(seed: int = 0, **kwargs) -> ACCEL:
+    options = dict(buffer_size=3, min_fill=1.0, replay_prob=1.0, replay_batch=6, num_bases=1, num_edits=1)
+    options.update(kwargs)
+    teacher = ACCEL(LINE, seed=seed, **options)
+    for task, level_seed in ((2, 20), (5, 50), (8, 80)):  # three levels far apart on the line
+        teacher.observe(Episode(np.array([float(task)]), 0.0, 10, level_seed=level_seed))
+    return teacher
+
+
+def test_bases_are_the_easiest_levels_of_the_whole_batch():
+    """Returns and |GAE| per level: 2 → 0.9 − 0.1 = 0.8, 5 → 0.95 − 1 = −0.05, 8 → 0.3 − 0 = 0.3.
+
+    The easiest is θ = 2 wherever it sits in the batch; the reference bugs would pick the first
+    env's level or θ = 5 (the lowest value).
+    """
+    returns, gae = {2.0: 0.9, 5.0: 0.95, 8.0: 0.3}, {2.0: 0.1, 5.0: 3.0, 8.0: 0.0}
+    for seed in range(5):
+        teacher = _warm_accel(seed)
+        episode_id = 0
+        while teacher.accel.edits == 0:
+            task, level_seed = teacher.sample_level()
+            assert teacher.is_replay_level(level_seed)
+            episode = Episode(task, returns[task[0]], 10, level_seed=level_seed, episode_id=episode_id)
+            teacher.observe(episode)
+            teacher.observe_score(episode, gae[task[0]])
+            episode_id += 1
+        assert episode_id == 6
+        children = teacher.accel.children
+        assert len(children) == 6
+        assert all(child[0][0] in (1.0, 3.0) for child in children)  # one edit of θ = 2
+        parent_seeds = {20, 50, 80}
+        child_seeds = [child[1] for child in children]
+        assert len(set(child_seeds)) == 6 and not parent_seeds & set(child_seeds)
+        # children are handed out next, as new levels (not replays: no gradient on them)
+        for child_task, child_seed in [list(c) for c in children]:
+            task, level_seed = teacher.sample_level()
+            assert (task.tolist(), level_seed) == (child_task, child_seed)
+            assert not teacher.is_replay_level(level_seed)
+
+
+def test_base_values_group_by_level_and_fall_back_to_returns():
+    teacher = _warm_accel()
+    batch = [
+        ReplayRecord([2.0], 20, 0, 1.0, None),
+        ReplayRecord([2.0], 20, 1, 0.0, None),
+        ReplayRecord([8.0], 80, 2, 0.6, 0.4),
+    ]
+    keys, values = teacher.base_values(batch)
+    assert keys == [((2.0,), 20), ((8.0,), 80)]
+    # level 2 has no learner score: its return-based score (max 0 − mean 0 = 0, from the buffer) stands in
+    np.testing.assert_allclose(values, [0.5 - 0.0, 0.6 - 0.4])
+
+
+@pytest.mark.parametrize("kind", sorted(SPACES))
+def test_every_space_kind(kind):
+    space = SPACES[kind]
+    teacher = ACCEL(space, seed=2, buffer_size=10, min_fill=0.5, replay_batch=4, num_bases=2)
+    made = set()
+    for step in range(300):
+        task, level_seed = teacher.sample_level()
+        assert space.contains(task)
+        teacher.observe(Episode(task, float(step % 4) / 3, 5, level_seed=level_seed))
+        made.add(tuple(task))
+    assert teacher.accel.edits > 5
+    assert len(made) > 3  # edits move away from θ_e
+
+
+def _drive(teacher, steps, start=0):
+    out = []
+    for step in range(start, start + steps):
+        task, level_seed = teacher.sample_level()
+        out.append((task.tolist(), level_seed, teacher.is_replay_level(level_seed)))
+        episode = Episode(task, float(np.cos(step)) ** 2, 5, level_seed=level_seed, episode_id=step)
+        teacher.observe(episode)
+        if step % 2:
+            teacher.observe_score(episode, float(step % 7) / 7)
+    return out
+
+
+def test_state_dict_json_round_trip_and_determinism():
+    kwargs = dict(buffer_size=8, min_fill=0.5, replay_batch=3, num_bases=2)
+    teacher = ACCEL(MIXED, seed=4, **kwargs)
+    _drive(teacher, 70)
+    assert teacher.accel.edits > 0
+    state = json.loads(json.dumps(teacher.state_dict()))
+    restored = ACCEL(MIXED, seed=0, **kwargs)
+    restored.load_state_dict(state)
+    assert _drive(restored, 60, 70) == _drive(teacher, 60, 70)
+    assert _drive(ACCEL(MIXED, seed=4, **kwargs), 50) == _drive(ACCEL(MIXED, seed=4, **kwargs), 50)
+    with pytest.raises(CheckpointError, match="settings"):
+        ACCEL(MIXED, seed=0, **{**kwargs, "num_edits": 2}).load_state_dict(state)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"edit_prob": 1.5}, "edit_prob"),
+        ({"num_edits": -1}, "num_edits"),
+        ({"num_bases": 0}, "num_bases"),
+        ({"replay_batch": 0}, "replay_batch"),
+        ({"mutation": "curriculum_envs.nothing:here"}, "cannot import"),
+        ({"new_levels": 3}, "new_levels"),
+        ({"temperature": -1}, "temperature"),
+    ],
+)
+def test_bad_hyperparameters(kwargs, message):
+    with pytest.raises(Exception, match=message):
+        ACCEL(LINE, **kwargs)
+
+
+def test_multiroom_defaults():
+    teacher = make_teacher("accel", MULTIROOM_TASK_SPACE)
+    assert (teacher.config.replay_prob, teacher.accel_config.edit_prob, teacher.accel_config.num_edits) == (0.8, 1.0, 3)
+    assert teacher.accel_config.new_levels == "easiest" and teacher.sample_level()[0].tolist() == [1.0]
