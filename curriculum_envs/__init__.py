@@ -6,7 +6,8 @@ Importing the package registers its env ids with Gymnasium (``ParametricMultiRoo
 * :class:`TaskSpace`, :class:`Axis` — declarative, difficulty-ordered task spaces Θ.
 * :class:`ParametricEnv`, :class:`ParametricWrapper` — envs whose task θ is chosen at reset.
 * :class:`CurriculumEnv`, :class:`CurriculumVectorEnv` — a teacher embedded in the env.
-* :func:`make_teacher` — ``curate``, ``incremental``, ``domain_randomization``, ``target``.
+* :func:`make_teacher` — ``curate``, ``incremental``, ``domain_randomization``, ``target``,
+  ``robust_plr``, ``accel``, ``alp_gmm`` (:func:`teacher_names` lists them with aliases).
 """
 
 from __future__ import annotations
