@@ -148,3 +148,12 @@ register_domain("MultiRoom", "curriculum_envs.multiroom:ParametricMultiRoom")
 from curriculum_envs.bipedal import register_bipedal_envs  # noqa: E402
 
 register_bipedal_envs()
+
+# The Procgen Curriculum Suite (ParametricLeaper-v0, CurriculumLeaper-v0, ...): only when the
+# procgen extra is installed. find_spec does not import procgen (which imports the old gym).
+import importlib.util  # noqa: E402
+
+if importlib.util.find_spec("procgen") is not None:
+    from curriculum_envs.procgen_suite.registry import register_procgen_envs  # noqa: E402
+
+    register_procgen_envs()

@@ -1,0 +1,201 @@
+"""Procgen Curriculum Suite: how fast a θ-level starts, and what the curriculum costs per step.
+
+Two measurements, each side by side with its baseline in the same run:
+
+* **level start** — per game of ``GAME_SPECS``: ``LevelGenerator.make(θ, seed)`` (seed jump,
+  stale-field fixes, do(θ), validation, encoding) on fresh seeds with θ uniform over Θ, against
+  constructing a fresh ``ProcgenGym3Env(start_level=seed, num_levels=1)`` for the seed (build +
+  first observation, and build + close, since an env per level must also be torn down); for games
+  realized by state editing also ``make_from_reset`` (the vector env's route for fresh levels:
+  the edit applied to the level Procgen just reset a slot to, no jump). Median
+  and p99, wall clock and CPU time of this process (the machine may be shared: CPU time is what
+  the work itself costs).
+* **vector env** — steps/s of the native ``ProcgenCurriculumVectorEnv`` (64 slots, CURATE
+  teacher, random actions, levels swapped in as episodes end) against a bare
+  ``ProcgenGym3Env(num=64)`` of the same game with the same random actions, as a ratio. The two
+  run in alternating blocks of 50 steps so a change in machine load hits both; the ratio is
+  given over all blocks and as the median over adjacent pairs of blocks (robust to load bursts).
+
+Goals (issue 4): level start median < 1 ms; vector env ≥ 0.9× bare Procgen.
+
+Usage::
+
+    python benchmarks/procgen_levels.py                        # every game, easy, defaults
+    python benchmarks/procgen_levels.py --games Leaper --starts 500 --steps 3000
+    python benchmarks/procgen_levels.py --only-start            # what benchmarks/procgen_reset.py runs
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from curriculum_envs.procgen_suite.games import GAME_SPECS
+from curriculum_envs.procgen_suite.levels import LevelGenerator, make_procgen_env
+from curriculum_envs.procgen_suite.vector import ProcgenCurriculumVectorEnv
+
+
+def _stats(seconds: Sequence[float]) -> tuple[float, float]:
+    """(median, p99) in milliseconds."""
+    ms = np.asarray(seconds) * 1e3
+    return float(np.median(ms)), float(np.percentile(ms, 99))
+
+
+def time_level_starts(name: str, mode: str, starts: int, seed: int = 0) -> dict[str, float]:
+    """Time ``starts`` θ-level starts of one game, and fresh env construction for comparison."""
+    spec = GAME_SPECS[name]
+    generator = LevelGenerator(spec, mode, cache_size=0)
+    space = generator.task_space
+    rng = np.random.default_rng(seed)
+    tasks = [space.sample(rng) for _ in range(starts)]
+    seeds = rng.integers(0, 2**31 - 1, size=starts).tolist()
+    for task, level_seed in zip(tasks[:20], seeds[:20]):  # warm-up (first calls, caches)
+        generator.make(task, level_seed + 1)
+    wall, cpu, jumps = [], [], generator.jumps
+    for task, level_seed in zip(tasks, seeds):
+        w0, c0 = time.perf_counter(), time.process_time()
+        generator.make(task, level_seed)
+        cpu.append(time.process_time() - c0)
+        wall.append(time.perf_counter() - w0)
+    jumps_per_start = (generator.jumps - jumps) / starts
+    adopted = []
+    if spec.intervene is not None:  # the vector env's route for fresh levels: no seed jump
+        for raw, task in zip(_natural_reset_states(spec.game, mode, min(starts, 200), seed), tasks):
+            w0 = time.perf_counter()
+            generator.make_from_reset(raw, task)
+            adopted.append(time.perf_counter() - w0)
+    generator.close()
+
+    fresh_build, fresh_total = [], []
+    for level_seed in seeds[: max(20, starts // 5)]:
+        w0 = time.perf_counter()
+        env = make_procgen_env(spec.game, 1, mode, start_level=int(level_seed), num_levels=1, num_threads=0)
+        env.observe()
+        w1 = time.perf_counter()
+        env.close()
+        fresh_build.append(w1 - w0)
+        fresh_total.append(time.perf_counter() - w0)
+    result = {}
+    result["wall_median"], result["wall_p99"] = _stats(wall)
+    result["cpu_median"], result["cpu_p99"] = _stats(cpu)
+    result["fresh_build_median"], _ = _stats(fresh_build)
+    result["fresh_total_median"], result["fresh_total_p99"] = _stats(fresh_total)
+    result["jumps_per_start"] = jumps_per_start
+    result["from_reset_median"], result["from_reset_p99"] = _stats(adopted) if adopted else (float("nan"), float("nan"))
+    return result
+
+
+def _natural_reset_states(game: str, mode: str, count: int, seed: int) -> list[bytes]:
+    """States of a bare Procgen env right after natural episode ends (random play)."""
+    env = make_procgen_env(game, 16, mode, rand_seed=seed, num_threads=0)
+    rng = np.random.default_rng(seed)
+    states: list[bytes] = []
+    while len(states) < count:
+        env.act(rng.integers(0, 15, size=16).astype(np.int32))
+        first = env.observe()[2]
+        if first.any():
+            raws = env.get_state()
+            states += [raws[i] for i in np.flatnonzero(first)]
+    env.close()
+    return states[:count]
+
+
+def time_vector_env(name: str, mode: str, steps: int, num_envs: int = 64, block: int = 50, seed: int = 0) -> dict[str, float]:
+    """Steps/s of the native curriculum vector env and of bare Procgen, in alternating blocks."""
+    spec = GAME_SPECS[name]
+    curriculum = ProcgenCurriculumVectorEnv(name, num_envs, "curate", distribution_mode=mode, seed=seed)
+    curriculum.reset(seed=seed)
+    bare = make_procgen_env(spec.game, num_envs, mode, rand_seed=seed)  # Procgen's defaults: 4 threads
+    rng = np.random.default_rng(seed)
+    actions = rng.integers(0, 15, size=(block, num_envs)).astype(np.int32)
+
+    def run_curriculum() -> float:
+        t0 = time.perf_counter()
+        for a in actions:
+            curriculum.step(a)
+        return time.perf_counter() - t0
+
+    def run_bare() -> float:
+        t0 = time.perf_counter()
+        for a in actions:
+            bare.act(a)
+            bare.observe()
+        return time.perf_counter() - t0
+
+    run_curriculum(), run_bare()  # warm-up
+    episodes0, loads0 = curriculum.episodes_finished, curriculum.levels_loaded
+    t_curriculum, t_bare, ratios = 0.0, 0.0, []
+    rounds = max(1, steps // block)
+    for k in range(rounds):  # alternate which side goes first; pair adjacent blocks
+        if k % 2:
+            b, c = run_bare(), run_curriculum()
+        else:
+            c, b = run_curriculum(), run_bare()
+        t_curriculum += c
+        t_bare += b
+        ratios.append(b / c)
+    n = rounds * block
+    result = {
+        "curriculum_steps_per_s": n / t_curriculum,
+        "bare_steps_per_s": n / t_bare,
+        "ratio": t_bare / t_curriculum,
+        "ratio_median_pair": float(np.median(ratios)),
+        "episodes_per_step": (curriculum.episodes_finished - episodes0) / n,
+        "levels_loaded": curriculum.levels_loaded - loads0,
+        "steps": n,
+    }
+    curriculum.close()
+    bare.close()
+    return result
+
+
+def machine() -> str:
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load average {load:.1f}, Python {platform.python_version()}"
+
+
+def main(argv: Sequence[str] | None = None, *, only_start: bool = False) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--games", nargs="*", default=list(GAME_SPECS), help=f"games (default: all of {list(GAME_SPECS)})")
+    parser.add_argument("--mode", default="easy", choices=["easy", "hard"])
+    parser.add_argument("--starts", type=int, default=300, help="level starts timed per game")
+    parser.add_argument("--steps", type=int, default=2000, help="vector steps timed per side and game")
+    parser.add_argument("--envs", type=int, default=64, help="slots of the vector envs")
+    parser.add_argument("--only-start", action="store_true", help="only the level-start part")
+    args = parser.parse_args(argv)
+    only_start = only_start or args.only_start
+    unknown = sorted(set(args.games) - set(GAME_SPECS))
+    if unknown:
+        parser.error(f"unknown games {unknown}; known: {list(GAME_SPECS)}")
+    print(f"machine: {machine()}")
+    print(f"\nlevel start ({args.mode}, {args.starts} starts per game, θ uniform over Θ, fresh seeds; ms)")
+    print(f"{'game':<10} {'median':>7} {'p99':>7} {'cpu med':>8} {'cpu p99':>8} {'jumps':>6} | {'from reset':>10} {'p99':>7} | {'fresh env build':>15} {'build+close':>12} {'p99':>7} | {'speed-up':>8}")
+    for name in args.games:
+        r = time_level_starts(name, args.mode, args.starts)
+        print(
+            f"{name:<10} {r['wall_median']:7.3f} {r['wall_p99']:7.3f} {r['cpu_median']:8.3f} {r['cpu_p99']:8.3f} "
+            f"{r['jumps_per_start']:6.2f} | {r['from_reset_median']:10.3f} {r['from_reset_p99']:7.3f} | "
+            f"{r['fresh_build_median']:15.3f} {r['fresh_total_median']:12.3f} "
+            f"{r['fresh_total_p99']:7.3f} | {r['fresh_total_median'] / r['wall_median']:7.1f}×"
+        )
+    if only_start:
+        return 0
+    print(f"\nvector env ({args.mode}, {args.envs} slots, CURATE, random actions, {args.steps} steps per side; steps/s)")
+    print(f"{'game':<10} {'curriculum':>10} {'bare':>8} {'ratio':>6} {'pair median':>12} {'episodes/step':>14}")
+    for name in args.games:
+        r = time_vector_env(name, args.mode, args.steps, args.envs)
+        print(
+            f"{name:<10} {r['curriculum_steps_per_s']:10.1f} {r['bare_steps_per_s']:8.1f} {r['ratio']:6.2f} {r['ratio_median_pair']:12.2f} "
+            f"{r['episodes_per_step']:14.3f}"
+        )
+    print("\ngoals: level start median < 1 ms; vector env ratio >= 0.9")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

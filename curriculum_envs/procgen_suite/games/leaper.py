@@ -1,0 +1,213 @@
+"""Leaper: θ = (road lanes, water lanes), each [0, 3] (easy) / [0, 5] (hard), Table 6; R_S = 8.
+
+Vanilla Leaper draws one difficulty d and makes d road and d water lanes (easy; in hard one of
+them gets an extra lane with probability 1/4 each), so most cells of Θ never occur. do(θ) is
+realized by editing the vanilla level of the same seed (strategies (b) + (c) of the notes):
+
+1. jump to Procgen seed s; its layout is kept: start row, the extra spaces of hard mode
+   (``bottom_road_y`` and the gap between road and water), the agent, the background;
+2. road lanes: the first min(θ_1, vanilla) lanes keep their speed and cars; lanes above that
+   are new, with a speed drawn as vanilla does (uniform magnitude in the mode's range, random
+   sign) and cars placed by replaying vanilla's pre-warm (spawn with probability |v|/6 at the
+   lane's edge unless it would overlap the last car, move every step) for that lane alone;
+3. water lanes: the same with logs (probability |v|/2), shifted up with the new road count;
+   new lanes continue vanilla's alternating directions;
+4. the grid rows, ``bottom_water_y``, ``goal_y`` and the finish line follow the new counts.
+
+New content comes from one counter-based stream per new lane, keyed by (s, kind, lane index), so (θ, s)
+always gives the same level and the levels of one seed are nested across θ.
+(θ_1, θ_2) at the vanilla counts of seed s gives the vanilla level unchanged. As the paper says
+(App. D.2), the intervention also changes the placement of cars and logs on new lanes: the
+realization is right in distribution, not draw for draw. After the edit Procgen keeps drawing
+from its own stream, which now serves the new lane counts.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from curriculum_envs.procgen_suite.codec import SPACE, Entity, ProcgenState
+from curriculum_envs.procgen_suite.levels import GameSpec
+from curriculum_envs.spaces import Axis, TaskSpace
+
+__all__ = ["LEAPER", "LEAPER_TASK_SPACES", "measure_leaper", "intervene_leaper", "LOG", "ROAD", "WATER", "CAR", "FINISH_LINE"]
+
+LOG, ROAD, WATER, CAR, FINISH_LINE = 1, 2, 3, 4, 5
+_CAR_RX, _CAR_RY, _CAR_SPAWN_R = 0.5, 0.25, 0.25  # Entity(x, y, v, 0, 2·MONSTER_RADIUS, MONSTER_RADIUS)
+_LOG_R = 0.45
+_CAR_THEMES = 5
+_PI = float(np.float32(math.pi))
+# (min car, max car, min log, max log) speeds per mode, as vanilla draws them.
+_SPEEDS = {"easy": (0.03, 0.12, 0.025, 0.075), "hard": (0.05, 0.2, 0.05, 0.1)}
+
+_CURATE_DEFAULTS = {
+    # Table 2 (Leaper): N_s = 16, Δf_sync = 4.194M frames, window = 64 envs × 512 rollout.
+    "samples_per_round": 16,
+    "sync_frames": 4194304,
+    "window_frames": 32768,
+    "initial_rounds": 4,
+    "rounds": 2,
+    "epsilon": 0.75,
+    "eta_min": 0.05,
+}
+
+
+def _space(mode: str, high: int) -> TaskSpace:
+    return TaskSpace(
+        [
+            Axis("road_lanes", 0, high, kind="int", description="number of road lanes"),
+            Axis("water_lanes", 0, high, kind="int", description="number of water lanes"),
+        ],
+        solved_threshold=8.0,
+        name=f"Leaper-{mode}",
+        teacher_defaults={"curate": dict(_CURATE_DEFAULTS), "incremental": {"window_frames": 32768}},
+    )
+
+
+LEAPER_TASK_SPACES = {"easy": _space("easy", 3), "hard": _space("hard", 5)}
+"""Θ of Leaper per mode (Table 6): target θ_t = max(Θ) = (3, 3) in easy, (5, 5) in hard."""
+
+
+def measure_leaper(state: ProcgenState) -> np.ndarray:
+    """θ read back from the grid: rows that are all road, rows that are all water."""
+    rows = state.grid.as_array()
+    road = int(np.all(rows == ROAD, axis=1).sum())
+    water = int(np.all(rows == WATER, axis=1).sum())
+    return np.array([road, water], dtype=np.float64)
+
+
+def _new_entity(x: float, y: float, vx: float, rx: float, ry: float, kind: int, theme: int, life: int) -> Entity:
+    # Field defaults of Procgen's Entity(x, y, vx, vy, rx, ry, type) constructor.
+    return Entity(
+        x, y, vx, 0.0, rx, ry, kind, kind, theme, 0, 0, 0, 0.0, _PI if (kind == CAR and vx < 0) else 0.0,
+        0.0, 0, -1, -1, life, -1, 0, 1.0, 0, 0, 1, 1.0, 1.0, -100.0, 1.0, 1.0, 0.0,
+    )  # fmt: skip
+
+
+def _prewarm_lane(draws: np.ndarray, *, kind: int, y: float, speed: float, width: int, iterations: int) -> list[Entity]:
+    """Vanilla's pre-warm for one lane: spawn at the edge with prob. |v|/6 (cars) or |v|/2 (logs)
+    unless the newcomer overlaps the previous one, then move every entity by v; ``iterations``
+    rounds. ``draws`` holds 2·iterations uniforms (spawn decisions, then car themes). Returns
+    the entities inside the world at the end, oldest first."""
+    rx, ry, spawn_r, prob = (
+        (_CAR_RX, _CAR_RY, _CAR_SPAWN_R, abs(speed) / 6.0) if kind == CAR else (_LOG_R, _LOG_R, _LOG_R, abs(speed) / 2.0)
+    )
+    x0 = -spawn_r if speed > 0 else width + spawn_r
+    spawns = np.flatnonzero(draws[:iterations] < prob)
+    if kind == CAR:
+        themes = (draws[iterations:][spawns] * _CAR_THEMES).astype(np.int64)
+    else:
+        themes = np.zeros(spawns.size, dtype=np.int64)
+    entities, last = [], None
+    for k, theme in zip(spawns.tolist(), themes.tolist()):
+        if last is not None and abs(speed) * (k - last) < 2 * rx:  # has_collision with the previous one
+            continue
+        last = k
+        x = x0 + speed * (iterations - k)
+        if x + rx < 0 or x - rx > width:
+            continue  # out of bounds: Procgen erases it on the first step anyway
+        entities.append(_new_entity(x, y, speed, rx, ry, kind, int(theme), iterations - k))
+    return entities
+
+
+_MASK64 = (1 << 64) - 1
+_GOLDEN = 0x9E3779B97F4A7C15
+
+
+def _lane_draws(level_seed: int, kind: int, lane: int, n: int) -> np.ndarray:
+    """``n`` uniforms in [0, 1) for one new lane: its content depends on the level seed and the
+    lane alone (levels of one seed are nested across θ).
+
+    A counter-based SplitMix64 stream keyed by (level seed, kind, lane), vectorized with numpy:
+    seeding a numpy Generator per lane cost more than the rest of the edit.
+    """
+    key = 0
+    for word in (level_seed & _MASK64, level_seed >> 64, kind, lane):
+        key = ((key ^ word) * 0xBF58476D1CE4E5B9 + _GOLDEN) & _MASK64
+        key ^= key >> 31
+    z = np.uint64(key) + np.arange(1, n + 1, dtype=np.uint64) * np.uint64(_GOLDEN)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z ^= z >> np.uint64(31)
+    return (z >> np.uint64(11)).astype(np.float64) * (1.0 / (1 << 53))
+
+
+def intervene_leaper(state: ProcgenState, theta: np.ndarray, level_seed: int, mode: str) -> None:
+    """do(road lanes = θ_1, water lanes = θ_2) on a vanilla Leaper level, in place.
+
+    New lane k of each kind is drawn from its own stream (level seed, kind, k), so levels of
+    one seed are nested: (2, w) and (3, w) share their first two road lanes, car for car, and
+    the road of (r, 1) and (r, 3) is the same.
+    """
+    road, water = int(theta[0]), int(theta[1])
+    tail, base = state.tail, state.base
+    width, height = base.main_width, base.main_height
+    min_car, max_car, min_log, max_log = _SPEEDS[mode]
+    iterations = math.ceil(width / min(np.float32(min_car), np.float32(min_log)))
+    old_road, old_water = list(tail.road_lane_speeds), list(tail.water_lane_speeds)
+    road_y = tail.bottom_road_y
+    gap = tail.bottom_water_y - road_y - len(old_road) - 1
+    water_y = road_y + road + gap + 1
+    shift = water_y - tail.bottom_water_y
+    goal_y = water_y + water + 1
+
+    # lane speeds: keep vanilla's lanes, draw the new ones as vanilla does
+    draws = 2 + 2 * iterations  # sign, speed, then the pre-warm's spawn decisions and themes
+    road_speeds, road_draws = old_road[:road], {}
+    for lane in range(len(road_speeds), road):
+        u = road_draws[lane] = _lane_draws(level_seed, CAR, lane, draws)
+        sign = 1.0 if u[0] < 0.5 else -1.0
+        road_speeds.append(float(np.float32(sign * (min_car + (max_car - min_car) * u[1]))))
+    water_speeds, water_draws = old_water[:water], {}
+    # vanilla alternates directions upwards from a random first one
+    first_sign = math.copysign(1.0, old_water[0]) if old_water else (1.0 if _lane_draws(level_seed, WATER, 99, 1)[0] < 0.5 else -1.0)
+    for lane in range(len(water_speeds), water):
+        u = water_draws[lane] = _lane_draws(level_seed, LOG, lane, draws)
+        sign = first_sign if lane % 2 == 0 else -first_sign
+        water_speeds.append(float(np.float32(sign * (min_log + (max_log - min_log) * u[1]))))
+
+    # entities: agent and kept lanes' cars / logs, then the new lanes, the finish line last
+    kept, finish = [], []
+    for entity in state.entities:
+        if entity.type == CAR:
+            if int(math.floor(entity.y)) - road_y >= road:
+                continue
+        elif entity.type == LOG:
+            if int(math.floor(entity.y)) - tail.bottom_water_y >= water:
+                continue
+            entity.y += shift
+        elif entity.type == FINISH_LINE:
+            entity.y = goal_y - 0.5
+            finish.append(entity)
+            continue
+        kept.append(entity)
+    for lane, u in road_draws.items():
+        kept += _prewarm_lane(u[2:], kind=CAR, y=road_y + lane + 0.5, speed=road_speeds[lane], width=width, iterations=iterations)
+    for lane, u in water_draws.items():
+        kept += _prewarm_lane(u[2:], kind=LOG, y=water_y + lane + 0.5, speed=water_speeds[lane], width=width, iterations=iterations)
+    state.entities = kept + finish
+
+    # grid rows and the layout fields
+    rows = state.grid.as_array()
+    rows[:] = SPACE
+    rows[road_y : road_y + road] = ROAD
+    rows[water_y : water_y + water] = WATER
+    if goal_y > height:  # pragma: no cover - the task spaces keep every layout inside the world
+        raise ValueError(f"Leaper: θ = {theta.tolist()} does not fit a world of height {height}")
+    tail.road_lane_speeds = road_speeds
+    tail.water_lane_speeds = water_speeds
+    tail.bottom_water_y = water_y
+    tail.goal_y = goal_y
+
+
+LEAPER = GameSpec(
+    name="Leaper",
+    game="leaper",
+    task_spaces=LEAPER_TASK_SPACES,
+    max_episode_steps=500,
+    measure=measure_leaper,
+    intervene=intervene_leaper,
+    description="cross the road and the river; θ = (road lanes, water lanes)",
+)

@@ -1,0 +1,468 @@
+"""The native vectorized Procgen curriculum env: one ``ProcgenGym3Env`` with N slots, one teacher.
+
+* :class:`ProcgenCurriculumVectorEnv` — a gymnasium ``VectorEnv`` over one Procgen vector env;
+  a fresh θ-level is swapped into a slot whenever its episode ends.
+* :func:`make_procgen_curriculum_vector_env` — the vector entry point of ``Curriculum<Game>-v0``
+  (``gymnasium.make_vec("CurriculumLeaper-v0", num_envs=64, teacher="curate")``).
+
+The teacher is embedded exactly as in :class:`~curriculum_envs.curriculum.CurriculumVectorEnv`:
+``make_teacher(teacher, space, **teacher_kwargs)``; ``teacher.sample_level()`` gives (θ, level
+seed) (a level seed is drawn when the teacher gives none); every finished episode is reported
+as ``teacher.observe(Episode(θ, return, length, level_seed, episode_id))``; episodes cut short
+by a reset go back through ``teacher.abandon(θ)``; ``teacher.is_replay_level(seed)`` is asked
+right after each ``sample_level`` and reported as ``info["replay"]``; learner scores come back
+through :meth:`ProcgenCurriculumVectorEnv.report_scores`; ``reset(seed=s)`` reseeds the teacher
+and the level seeds and restarts the episode numbering. A teacher that pins a level seed (Robust
+PLR, ACCEL) always gets the same level back: (θ, level seed) fixes the state bytes.
+
+How a level reaches a slot: its state bytes go in with the single-index C call
+``set_state(i, bytes)`` (other slots untouched). Reward, ``first`` and Procgen's info are read
+before a swap (it overwrites them). The bytes come from one of two routes, which give identical
+bytes for the same (θ, level seed):
+
+* a :class:`~curriculum_envs.procgen_suite.levels.LevelGenerator` (its own ``num=1`` Procgen
+  env: seed jump + do(θ)) for levels the teacher pins (replays), seed-conditioned games (Maze)
+  and explicit resets; a few of these are built ahead (``prefetch``) while Procgen's threads step
+  the slots;
+* for a fresh level of a state-editing game (Leaper), the vanilla level Procgen itself just reset
+  the finished slot to, edited in place (``adopt_resets``, no seed jump); its level seed is the
+  seed Procgen drew. Every loaded level fixes that seed in advance (a one-seed range drawn from
+  this env's seeded generator), so the seeds differ between slots and repeat with ``reset(seed=)``.
+
+Autoreset modes (``autoreset_mode=``):
+
+* ``SAME_STEP`` (default): Procgen itself resets inside the step that ends an episode, so this
+  is its native behaviour. The step that ends an episode returns the new θ-level's first
+  observation, the final reward, ``terminated``/``truncated``, and
+  ``info["episode_task"]`` / ``info["episode_return"]`` / ``info["episode_length"]`` for the
+  finished episode, and ``info["final_info"]`` (the finished episodes' own infos: task,
+  measured_task, level_seed, episode_id, replay, prev_level_complete). Procgen never shows the
+  last frame of an episode, so there is no ``info["final_obs"]`` (the integrations treat it as
+  missing).
+* ``DISABLED`` (TorchRL): a finished slot is held until ``reset(options={"reset_mask": mask})``,
+  which gives exactly the masked slots new teacher tasks; stepping before that raises. The
+  observation returned for a finished slot on its last step is Procgen's auto-reset frame.
+* ``NEXT_STEP`` is not supported (Procgen has already reset by then).
+
+Infos on every step and reset (the keys of CurriculumVectorEnv, plus Procgen's): ``task``
+(N, dim) — the task of the episode each returned observation belongs to; ``measured_task`` — θ
+read back from that level's state; ``level_seed``; ``episode_id``; ``replay``;
+``prev_level_complete`` — Procgen's success flag of the step's finished episode. On a step that
+ends episodes also ``episode_task``, ``episode_return``, ``episode_length``,
+``episode_measured_task``, ``episode_level_seed`` and ``finished_episode_id`` (masked by ``_key``).
+Terminated vs truncated: Procgen reports one ``done``; an episode that reaches the game's
+timeout without completing the level is ``truncated``, every other end is ``terminated``.
+
+Example:
+    >>> envs = ProcgenCurriculumVectorEnv("Leaper", num_envs=4, teacher="dr", seed=0)
+    >>> obs, info = envs.reset(seed=0)
+    >>> obs.shape, obs.dtype, info["task"].shape
+    ((4, 64, 64, 3), dtype('uint8'), (4, 2))
+    >>> bool((info["measured_task"] == info["task"]).all())
+    True
+    >>> obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
+    >>> envs.close()
+"""
+
+from __future__ import annotations
+
+import struct
+from collections import deque
+from dataclasses import dataclass
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from curriculum_envs.curriculum import LEVEL_SEED_BOUND, _Attribution
+from curriculum_envs.procgen_suite.games import GAME_SPECS
+from curriculum_envs.procgen_suite.codec import header_offsets
+from curriculum_envs.procgen_suite.levels import MAX_STATE_SIZE, GameSpec, Level, LevelGenerator, make_procgen_env
+from curriculum_envs.procgen_suite.terminal import terminal_rewards
+from curriculum_envs.teachers import Teacher, make_teacher
+
+_INT = struct.Struct("<i")
+
+
+@dataclass(frozen=True)
+class _Draw:
+    """One teacher choice: the task, its level seed (None: fresh), replay flag, built level."""
+
+    task: np.ndarray
+    level_seed: int | None
+    replay: bool
+    level: Level | None
+
+
+__all__ = ["ProcgenCurriculumVectorEnv", "make_procgen_curriculum_vector_env", "resolve_spec", "OBSERVATION_SPACE", "ACTION_SPACE"]
+
+OBSERVATION_SPACE = spaces.Box(0, 255, shape=(64, 64, 3), dtype=np.uint8)
+"""Every Procgen game: a 64×64 RGB frame."""
+ACTION_SPACE = spaces.Discrete(15)
+"""Every Procgen game: 15 actions (8 directions, 6 special keys, no-op)."""
+
+_PROCGEN_OPTIONS = frozenset({"center_agent", "use_backgrounds", "use_monochrome_assets", "restrict_themes", "paint_vel_info"})
+
+
+def resolve_spec(game: str | GameSpec) -> GameSpec:
+    """A GameSpec from itself, a domain name (``"Leaper"``), a Procgen name or an env id."""
+    if isinstance(game, GameSpec):
+        return game
+    if isinstance(game, str):
+        key = game.removeprefix("Parametric").removeprefix("Curriculum").split("-")[0].lower()
+        for spec in GAME_SPECS.values():
+            if key in (spec.name.lower(), spec.game):
+                return spec
+    raise ValueError(f"unknown Procgen curriculum game {game!r}; known: {', '.join(GAME_SPECS)}")
+
+
+def check_procgen_options(options: Mapping[str, Any]) -> dict[str, Any]:
+    unknown = sorted(set(options) - _PROCGEN_OPTIONS)
+    if unknown:
+        raise TypeError(
+            f"unknown Procgen options {unknown}; supported: {sorted(_PROCGEN_OPTIONS)} "
+            "(levels are chosen by the task and level seed, not num_levels / start_level)"
+        )
+    return {k: bool(v) for k, v in options.items()}
+
+
+class ProcgenCurriculumVectorEnv(VectorEnv):
+    """N Procgen slots in one native vector env, every episode a θ-level chosen by one teacher.
+
+    Args:
+        game: a :class:`GameSpec` or its name (``"Leaper"``, ``"maze"``, ``"CurriculumMaze-v0"``).
+        num_envs: number of slots N.
+        teacher: a teacher name (see :func:`~curriculum_envs.teachers.make_teacher`) or instance.
+        teacher_kwargs: keyword arguments for a teacher built by name (over the task space's
+            ``teacher_defaults``).
+        distribution_mode: ``"easy"`` or ``"hard"``; picks the task space (Tables 5-8).
+        autoreset_mode: ``SAME_STEP`` (default) or ``DISABLED``; see the module docstring.
+        seed: seeds the teacher (when built by name), the level seeds and Procgen.
+        pin_levels: accepted for parity with CurriculumVectorEnv; a Procgen level always has a
+            seed, so one is drawn (and reported) for every episode the teacher does not pin.
+        prefetch: how many levels to build ahead while Procgen steps (default ⌈N/16⌉).
+        adopt_resets: for games realized by state editing, build a fresh level (one the
+            teacher does not pin) from the vanilla level Procgen itself just reset the slot to,
+            instead of jumping the generator to a new seed: the level seed is the seed Procgen
+            drew, and the bytes equal ``LevelGenerator.make(θ, that seed)`` exactly (see
+            :meth:`~curriculum_envs.procgen_suite.levels.LevelGenerator.make_from_reset`). It
+            saves the jump, the dominant cost of a level start.
+        terminal_reward: pay only the completion bonus on the done step (the "-T" mode of
+            App. E.2); the teacher then learns from terminal returns too.
+        completion_bonus: the bonus of terminal mode (10, as every Procgen game pays).
+        num_threads: Procgen's stepping threads.
+        render_mode: ``None`` or ``"rgb_array"`` (Procgen's 512×512 frames, slower).
+        **procgen_options: ``center_agent``, ``use_backgrounds``, ``use_monochrome_assets``,
+            ``restrict_themes``, ``paint_vel_info``.
+    """
+
+    def __init__(
+        self,
+        game: str | GameSpec,
+        num_envs: int = 64,
+        teacher: str | Teacher = "curate",
+        *,
+        teacher_kwargs: Mapping[str, Any] | None = None,
+        distribution_mode: str = "easy",
+        autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
+        seed: int | None = None,
+        pin_levels: bool = True,
+        prefetch: int | None = None,
+        adopt_resets: bool = True,
+        terminal_reward: bool = False,
+        completion_bonus: float = 10.0,
+        num_threads: int = 4,
+        render_mode: str | None = None,
+        **procgen_options: Any,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        self.autoreset_mode = AutoresetMode(autoreset_mode)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            raise ValueError(
+                "Procgen resets a slot inside the step that ends its episode: use "
+                "autoreset_mode=SAME_STEP (native) or DISABLED (with reset(options={'reset_mask': mask}))"
+            )
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.spec_game = resolve_spec(game)
+        options = check_procgen_options(procgen_options)
+        self.num_envs = int(num_envs)
+        self.distribution_mode = distribution_mode
+        self.task_space = self.spec_game.task_space(distribution_mode)
+        self.generator = LevelGenerator(self.spec_game, distribution_mode, **options)
+        self.env = make_procgen_env(
+            self.spec_game.game,
+            self.num_envs,
+            distribution_mode,
+            rand_seed=0 if seed is None else int(seed),
+            num_threads=num_threads,
+            render_mode=render_mode,
+            **options,
+        )
+        self.render_mode = render_mode
+        self.single_observation_space = OBSERVATION_SPACE
+        self.single_action_space = ACTION_SPACE
+        self.observation_space = batch_space(OBSERVATION_SPACE, self.num_envs)
+        self.action_space = batch_space(ACTION_SPACE, self.num_envs)
+        self.metadata = {
+            "autoreset_mode": self.autoreset_mode,
+            "task_space": self.task_space,
+            "render_modes": ["rgb_array"],
+        }
+        kwargs = dict(teacher_kwargs or {})
+        if isinstance(teacher, str) and seed is not None:
+            kwargs.setdefault("seed", seed)
+        self.teacher = make_teacher(teacher, self.task_space, **kwargs)
+        self.pin_levels = pin_levels
+        self.prefetch = max(1, -(-self.num_envs // 16)) if prefetch is None else int(prefetch)
+        self.terminal_reward = bool(terminal_reward)
+        self.completion_bonus = float(completion_bonus)
+        self.max_episode_steps = self.spec_game.max_episode_steps
+        self._level_rng = np.random.default_rng(seed)
+        self._queue: deque[_Draw] = deque()  # the teacher's next levels, built ahead where useful
+        self.adopt_resets = bool(adopt_resets) and self.spec_game.intervene is not None
+        self._buffer = self.env._ffi.new(f"char[{MAX_STATE_SIZE}]")
+        self._seed_offsets: tuple[int, int, int] | None = None  # level_seed_low / _high in a state
+        self._header_prefix = b""
+        n = self.num_envs
+        self._episodes = _Attribution(n, self.task_space.dim)
+        self._measured = np.zeros((n, self.task_space.dim))
+        self._running = np.zeros(n, dtype=bool)  # an episode the teacher waits for is in the slot
+        self._needs_reset = np.ones(n, dtype=bool)
+        self._actions = np.zeros(n, dtype=np.int32)
+        self._info_buffers = getattr(self.env, "_info", None)
+        self._every = np.ones(n, dtype=bool)
+        self.episodes_finished = 0
+        self.levels_loaded = 0
+
+    # ----------------------------------------------------------- teacher side
+    def _draw_level(self) -> _Draw:
+        """The teacher's next (θ, level seed); built now unless the slot's own reset will serve."""
+        task, level_seed = self.teacher.sample_level()
+        replay = bool(self.teacher.is_replay_level(level_seed))  # asked right after sample_level
+        task = self.task_space.validate(task)
+        if level_seed is None and self.adopt_resets:  # built at load time (from the slot's reset if it has one)
+            return _Draw(task, None, replay, None)
+        return _Draw(task, level_seed, replay, self._build(task, level_seed))
+
+    def _build(self, task: np.ndarray, level_seed: int | None) -> Level:
+        if level_seed is None:  # a Procgen level always has a seed: draw one (and report it)
+            level_seed = int(self._level_rng.integers(LEVEL_SEED_BOUND))
+        return self.generator.make(task, level_seed)
+
+    def _next_level(self) -> _Draw:
+        return self._queue.popleft() if self._queue else self._draw_level()
+
+    def _top_up(self) -> None:
+        while len(self._queue) < self.prefetch:
+            self._queue.append(self._draw_level())
+
+    def _drop_queue(self) -> None:
+        while self._queue:
+            self.teacher.abandon(self._queue.popleft().task.copy())
+
+    def _slot_state(self, index: int) -> bytes:
+        n = self.env.call_c_func("get_state", int(index), self._buffer, MAX_STATE_SIZE)
+        return bytes(self.env._ffi.buffer(self._buffer, n))
+
+    def _load(self, index: int, drawn: _Draw, *, just_reset: bool = False) -> None:
+        """Put a level into slot ``index`` (one single-index set_state) and start its record.
+
+        ``just_reset``: the slot has just ended an episode, so Procgen already reset it to a fresh
+        vanilla level; a draw without a level is then built from that state (no seed jump).
+        """
+        level = drawn.level
+        if level is None:
+            level = (
+                self.generator.make_from_reset(self._slot_state(index), drawn.task)
+                if just_reset
+                else self._build(drawn.task, None)
+            )
+        data = self._with_next_seed(level.state)
+        self.env.call_c_func("set_state", int(index), data, len(data))
+        self._episodes.start(index, level.task, level.level_seed, drawn.replay)
+        self._measured[index] = level.measured_task
+        self._running[index] = True
+        self._needs_reset[index] = False
+        self.levels_loaded += 1
+
+    def _with_next_seed(self, data: bytes) -> bytes:
+        """The level's bytes with the seed of the slot's next natural reset fixed in advance.
+
+        Procgen's reset draws ``current_level_seed = level_seed_low + x % (level_seed_high −
+        level_seed_low)``; the generator's states carry its ``num_levels=1`` range, so every slot
+        would reset to one seed. Each loaded level gets the range [s, s + 1) with s from this
+        env's seeded generator instead: the vanilla levels Procgen resets the slots to are
+        distinct, and the same ``reset(seed=)`` gives the same ones. Only Procgen's choice of the
+        next level reads these two fields.
+        """
+        if self._seed_offsets is None or data[: self._seed_offsets[2]] != self._header_prefix:
+            offsets = header_offsets(data)
+            self._seed_offsets = (offsets["level_seed_low"], offsets["level_seed_high"], offsets["level_seed_low"])
+            self._header_prefix = data[: offsets["level_seed_low"]]
+        low_at, high_at, _ = self._seed_offsets
+        next_seed = int(self._level_rng.integers(LEVEL_SEED_BOUND))  # < 2**31 - 1, so next_seed + 1 fits
+        patched = bytearray(data)
+        _INT.pack_into(patched, low_at, next_seed)
+        _INT.pack_into(patched, high_at, next_seed + 1)
+        return bytes(patched)
+
+    def report_scores(self, episode_ids: Iterable[int], scores: Iterable[float]) -> int:
+        """The learner feedback channel, as :meth:`CurriculumVectorEnv.report_scores`.
+
+        ``episode_ids`` are ``info["finished_episode_id"]`` (or ``info["episode_id"]``) entries of
+        finished episodes; returns how many matched a recently finished episode.
+        """
+        return self._episodes.report_scores(self.teacher, episode_ids, scores)
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
+        """Give every slot (or the ``options["reset_mask"]`` slots) a fresh teacher θ-level.
+
+        ``reset(seed=s)`` reseeds the teacher and the level seeds and restarts the episode
+        numbering (prefetched levels go back to the teacher), so the same seed gives the same
+        tasks and levels. Episodes cut short are not reported; their tasks are abandoned.
+        """
+        options = dict(options or {})
+        unknown = sorted(set(options) - {"reset_mask"})
+        if unknown:
+            raise ValueError(
+                f"unknown reset options {unknown}: ProcgenCurriculumVectorEnv chooses tasks itself "
+                "(to play given tasks use the Parametric* env); only 'reset_mask' is accepted"
+            )
+        mask = options.get("reset_mask")
+        if mask is None:
+            indices = np.arange(self.num_envs)
+        else:
+            mask = np.asarray(mask, dtype=bool).reshape(-1)
+            if mask.shape[0] != self.num_envs:
+                raise ValueError(f"reset_mask has {mask.shape[0]} entries for {self.num_envs} slots")
+            indices = np.flatnonzero(mask)
+        if seed is not None:  # the same order as CurriculumVectorEnv: reseed, then hand tasks back
+            base = int(seed if isinstance(seed, (int, np.integer)) else seed[0])
+            self._drop_queue()
+            self.teacher.reseed(base)
+            self._level_rng = np.random.default_rng(base)
+            self._episodes.restart_numbering()
+        for i in indices:
+            if self._running[i]:
+                self.teacher.abandon(self._episodes.task[i].copy())
+                self._running[i] = False
+        for i in indices:
+            self._load(i, self._next_level(), just_reset=bool(self._needs_reset[i] and self._episodes.episode_id[i] >= 0))
+        _, ob, _ = self.env.observe()
+        return ob["rgb"], self._infos(np.zeros(self.num_envs, dtype=bool))
+
+    # ------------------------------------------------------------------- step
+    def step(self, actions: Any):
+        if self._needs_reset.any():
+            waiting = np.flatnonzero(self._needs_reset).tolist()
+            raise RuntimeError(
+                f"slots {waiting} need a reset: call reset() first"
+                + ("" if self.autoreset_mode != AutoresetMode.DISABLED else
+                   "; with autoreset DISABLED call reset(options={'reset_mask': mask}) for finished slots")
+            )
+        self._actions[:] = np.asarray(actions).reshape(self.num_envs)
+        self.env.act(self._actions)  # Procgen's threads step every slot ...
+        self._top_up()  # ... while the next levels are built here
+        rew, ob, first = self.env.observe()
+        done = first.astype(bool)
+        complete = self._level_complete()
+        rewards = terminal_rewards(done, complete, self.completion_bonus) if self.terminal_reward else rew
+        episodes = self._episodes
+        episodes.episode_return += rewards
+        episodes.length += 1
+        obs = ob["rgb"]
+        if not done.any():
+            infos = self._infos(complete)
+            return obs, rewards.astype(np.float32, copy=False), done, done.copy(), infos
+        finished = np.flatnonzero(done)
+        truncated = done & ~complete & (episodes.length >= self.max_episode_steps)
+        terminated = done & ~truncated
+        finished_info = {
+            "episode_task": episodes.task.copy(),
+            "episode_measured_task": self._measured.copy(),
+            "episode_return": np.where(done, episodes.episode_return, 0.0),
+            "episode_length": np.where(done, episodes.length, 0),
+            "episode_level_seed": np.where(done, episodes.level_seed, -1),
+            "finished_episode_id": np.where(done, episodes.episode_id, -1),
+        }
+        final_info = {key: value for key, value in self._infos(complete).items() if not key.startswith("_")}
+        final_info = {**final_info, **{f"_{key}": done.copy() for key in final_info}}
+        for i in finished:
+            self.teacher.observe(episodes.finish(int(i)))
+            self._running[i] = False
+            self.episodes_finished += 1
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            for i in finished:
+                self._load(int(i), self._next_level(), just_reset=True)
+            obs[finished] = self.env._ob["rgb"][finished]  # the swapped-in first frames
+        else:
+            self._needs_reset[finished] = True
+        infos = self._infos(complete)
+        for key, value in finished_info.items():
+            infos[key] = value
+            infos[f"_{key}"] = done.copy()
+        infos["final_info"] = final_info  # the finished episodes' own infos (gymnasium's SAME_STEP key)
+        infos["_final_info"] = done.copy()
+        return obs, rewards.astype(np.float32, copy=False), terminated, truncated, infos
+
+    def _level_complete(self) -> np.ndarray:
+        if self._info_buffers is not None:
+            return self._info_buffers["prev_level_complete"].astype(bool)
+        return np.array([bool(i["prev_level_complete"]) for i in self.env.get_info()])
+
+    def _infos(self, complete: np.ndarray) -> dict[str, Any]:
+        """The keys of :class:`~curriculum_envs.curriculum.CurriculumVectorEnv` plus Procgen's."""
+        episodes, every = self._episodes, self._every
+        return {
+            "task": episodes.task.copy(),
+            "_task": every.copy(),
+            "measured_task": self._measured.copy(),
+            "_measured_task": every.copy(),
+            "level_seed": episodes.level_seed.copy(),
+            "_level_seed": every.copy(),
+            "episode_id": episodes.episode_id.copy(),
+            "_episode_id": every.copy(),
+            "replay": episodes.replay.copy(),
+            "_replay": every.copy(),
+            "prev_level_complete": complete,
+            "_prev_level_complete": every.copy(),
+        }
+
+    # ----------------------------------------------------------- pass-through
+    def render(self):
+        """Procgen's 512×512 frames of every slot (``render_mode="rgb_array"``)."""
+        if self.render_mode != "rgb_array":
+            return None
+        return tuple(info["rgb"] for info in self.env.get_info())
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._queue.clear()
+        self.generator.close()
+        self.env.close()
+
+    def __repr__(self) -> str:
+        return (
+            f"ProcgenCurriculumVectorEnv({self.spec_game.name}-{self.distribution_mode}, num_envs={self.num_envs}, "
+            f"teacher={self.teacher.name}, autoreset={self.autoreset_mode.value})"
+        )
+
+
+def make_procgen_curriculum_vector_env(
+    base_id: str,
+    num_envs: int = 64,
+    teacher: str | Teacher = "curate",
+    teacher_kwargs: Mapping[str, Any] | None = None,
+    **kwargs: Any,
+) -> ProcgenCurriculumVectorEnv:
+    """Vector entry point of ``Curriculum<Game>-v0``: one native env, one teacher for all slots.
+
+    Accepts the same arguments as :class:`ProcgenCurriculumVectorEnv` (``distribution_mode``,
+    ``autoreset_mode``, ``seed``, ``terminal_reward``, Procgen options, ...).
+    """
+    return ProcgenCurriculumVectorEnv(base_id, num_envs, teacher, teacher_kwargs=teacher_kwargs, **kwargs)
