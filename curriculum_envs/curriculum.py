@@ -251,7 +251,8 @@ class CurriculumVectorEnv(VectorEnv):
 
     def _start_from_info(self, infos: Mapping[str, Any], index: int, fallback: Assignment | None) -> None:
         """Record the new episode of slot ``index``, trusting what the sub-env echoed."""
-        if TASK_KEY in infos and infos.get(f"_{TASK_KEY}", np.ones(self.num_envs, bool))[index]:
+        mask = infos.get(f"_{TASK_KEY}")
+        if TASK_KEY in infos and (mask is None or mask[index]):
             task = np.asarray(infos[TASK_KEY][index], dtype=np.float64)
             seed = infos.get(LEVEL_SEED_KEY)
             level_seed = None if seed is None or int(seed[index]) < 0 else int(seed[index])
@@ -311,25 +312,22 @@ class CurriculumVectorEnv(VectorEnv):
                 f"sub-envs {waiting} finished their episodes: with autoreset DISABLED call "
                 "reset(options={'reset_mask': mask}) before stepping them again"
             )
-        restarting = self._autoreset.copy()
+        next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
+        # NEXT_STEP: sub-envs that finished last step are reset inside this step (reward 0).
+        restarting = np.flatnonzero(self._autoreset) if next_step else ()
         obs, rewards, terminations, truncations, infos = self.env.step(actions)
+        infos = dict(infos)  # the one copy of the step: every entry below is added to it in place
         done = np.logical_or(terminations, truncations)
         episodes = self._episodes
-        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
-            for i in np.flatnonzero(restarting):
-                self._start_from_info(infos, i, self._pending[i])
-                self._pending[i] = None
-            running = ~restarting
-            episodes.episode_return[running] += rewards[running]
-            episodes.length[running] += 1
-        else:
-            episodes.episode_return += rewards
-            episodes.length += 1
+        episodes.episode_return += rewards
+        episodes.length += 1
+        for i in restarting:  # start() zeroes the return and length just added for these slots
+            self._start_from_info(infos, i, self._pending[i])
+            self._pending[i] = None
         finished = np.flatnonzero(done)
         if finished.size:
-            infos = dict(infos)
             infos["episode_task"] = episodes.task.copy()
-            infos["_episode_task"] = done.copy()
+            infos["_episode_task"] = done
             infos["episode_return"] = np.where(done, episodes.episode_return, 0.0)
             infos["_episode_return"] = done.copy()
             infos["finished_episode_id"] = np.where(done, episodes.episode_id, -1)
@@ -341,25 +339,31 @@ class CurriculumVectorEnv(VectorEnv):
                 for i in finished:
                     self._start_from_info(final, i, self._pending[i])
                 self._send_pending(finished.tolist())
-            elif self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            elif next_step:
                 self._send_pending(finished.tolist())
-                self._autoreset[finished] = True
             else:
                 self._needs_reset[finished] = True
-        self._autoreset &= done if self.autoreset_mode == AutoresetMode.NEXT_STEP else False
-        return obs, rewards, terminations, truncations, self._with_tasks(infos)
+        if next_step:
+            self._autoreset = done.copy()  # exactly the slots that finished now reset next step
+        self._add_tasks(infos)
+        return obs, rewards, terminations, truncations, infos
 
     def _with_tasks(self, infos: Mapping[str, Any]) -> dict[str, Any]:
         infos = dict(infos)
-        infos[TASK_KEY] = self._episodes.task.copy()
-        infos[f"_{TASK_KEY}"] = np.ones(self.num_envs, dtype=bool)
-        infos[LEVEL_SEED_KEY] = self._episodes.level_seed.copy()
-        infos[f"_{LEVEL_SEED_KEY}"] = np.ones(self.num_envs, dtype=bool)
-        infos["episode_id"] = self._episodes.episode_id.copy()
-        infos["_episode_id"] = np.ones(self.num_envs, dtype=bool)
-        infos["replay"] = self._episodes.replay.copy()
-        infos["_replay"] = np.ones(self.num_envs, dtype=bool)
+        self._add_tasks(infos)
         return infos
+
+    def _add_tasks(self, infos: dict[str, Any]) -> None:
+        """Add the running episodes' task, level seed, id and replay flag to ``infos`` in place."""
+        episodes, n = self._episodes, self.num_envs
+        infos[TASK_KEY] = episodes.task.copy()
+        infos[f"_{TASK_KEY}"] = np.ones(n, dtype=bool)
+        infos[LEVEL_SEED_KEY] = episodes.level_seed.copy()
+        infos[f"_{LEVEL_SEED_KEY}"] = np.ones(n, dtype=bool)
+        infos["episode_id"] = episodes.episode_id.copy()
+        infos["_episode_id"] = np.ones(n, dtype=bool)
+        infos["replay"] = episodes.replay.copy()
+        infos["_replay"] = np.ones(n, dtype=bool)
 
     def report_scores(self, episode_ids: Iterable[int], scores: Iterable[float]) -> int:
         """The learner feedback channel: per-episode scores (e.g. PLR's positive value loss).
