@@ -4,16 +4,17 @@ For each dimension d a task space of d axes is built (integer axes on even posit
 DISCRETIZEGAUSSIAN rounds some axes and clips all). Measured, in CPU time, medians of repeats:
 
 * ``REPS fit`` — one round of Algorithm 2's maths: ν_j (Eq. 4-7) of N_s samples, REPSUPDATE
-  (the dual minimized by L-BFGS-B, the weighted Gaussian fit) and clipping μ into Θ;
+  (the dual's minimizer by a bracketed root search on g′, the weighted Gaussian fit) and clipping μ into Θ;
 * ``discretize`` — drawing the next round's N_s samples θ_j ~ N(μ, Σ) and discretizing them;
 * ``update`` — a whole UPDATECURRICULUM call through the teacher's API (``Curate`` with an
   evaluator that returns pre-drawn returns instantly): N_r rounds of the above plus bookkeeping;
   the initial update (N_r = 4) and a later one (N_r = 2) are both timed;
 * ``sample`` — one training task from π_c (``teacher.sample_level()``), per episode.
 
-The REPS fit is also timed with the BLAS limited to one thread (``threadpoolctl``): SciPy's
-L-BFGS-B calls the BLAS for its tiny vectors, and OpenBLAS's thread hand-offs can cost far
-more than the arithmetic on a small or shared machine.
+The REPS fit is also timed with the BLAS limited to one thread (``threadpoolctl``): an earlier
+``reps_weights`` minimized the dual with SciPy's L-BFGS-B, which calls the BLAS for its tiny
+vectors, and OpenBLAS's thread hand-offs cost far more than the arithmetic on a small or shared
+machine. The two columns now agree; the second guards against that coming back.
 
 Against: the CPU time of one MultiRoom episode (80 random-action steps plus its reset, measured in
 the same run, on a single env). An update of N_r rounds is fed by N_r × N_s episodes; the ratio
@@ -173,8 +174,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{dim:>3} {fit * 1e3:8.2f}ms {single * 1e3:8.2f}ms {discretize * 1e6:9.0f}µs {initial * 1e3:10.2f}ms {later * 1e3:8.2f}ms "
               f"{sample * 1e6:6.0f}µs {initial / (4 * n_s * episode):11.2%} {later / (2 * n_s * episode):9.2%} "
               f"{sample / episode:9.3%}")
-    print("\n(1 thread): the same fit with BLAS limited to one thread (threadpoolctl) — the L-BFGS-B "
-          "routine calls the BLAS, whose thread hand-offs dominate on a small, shared machine")
+    print("\n(1 thread): the same fit with BLAS limited to one thread (threadpoolctl); it should match "
+          "the default column now that the dual is solved without the BLAS")
     print("ratios: teacher time / CPU time of the MultiRoom episodes that feed it (one per sample θ_j; "
           "one per training task for 'sample')")
     return 0

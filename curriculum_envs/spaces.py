@@ -196,6 +196,15 @@ class TaskSpace:
         object.__setattr__(
             self, "teacher_defaults", {str(k): dict(v) for k, v in self.teacher_defaults.items()}
         )
+        # Read-only arrays of the bounds, built once: clip/discretize run on every task draw.
+        for attribute, values, dtype in (
+            ("_low", [axis.low for axis in axes], np.float64),
+            ("_high", [axis.high for axis in axes], np.float64),
+            ("_integer", [axis.is_integer for axis in axes], bool),
+        ):
+            array = np.array(values, dtype=dtype)
+            array.flags.writeable = False
+            object.__setattr__(self, attribute, array)
 
     # ------------------------------------------------------------------ views
     @property
@@ -208,11 +217,11 @@ class TaskSpace:
 
     @property
     def low(self) -> np.ndarray:
-        return np.array([axis.low for axis in self.axes], dtype=np.float64)
+        return self._low.copy()
 
     @property
     def high(self) -> np.ndarray:
-        return np.array([axis.high for axis in self.axes], dtype=np.float64)
+        return self._high.copy()
 
     @property
     def steps(self) -> np.ndarray:
@@ -220,7 +229,7 @@ class TaskSpace:
 
     @property
     def integer_mask(self) -> np.ndarray:
-        return np.array([axis.is_integer for axis in self.axes], dtype=bool)
+        return self._integer.copy()
 
     @property
     def easiest(self) -> np.ndarray:
@@ -317,12 +326,12 @@ class TaskSpace:
             raise InvalidTaskError(f"task of shape {array.shape} does not have {self.dim} values")
         if np.isnan(array).any():
             raise InvalidTaskError(f"cannot clip a task containing NaN: {array!r}")
-        return np.clip(array, self.low, self.high)
+        return np.minimum(np.maximum(array, self._low), self._high)
 
     def discretize(self, task: TaskLike | np.ndarray) -> np.ndarray:
         """Clip into the bounds and round integer axes: maps any real point to a playable task."""
         clipped = self.clip(task)
-        return np.where(self.integer_mask, np.round(clipped), clipped)
+        return np.where(self._integer, np.round(clipped), clipped)
 
     def sample(self, rng: np.random.Generator, n: int | None = None) -> np.ndarray:
         """Uniform tasks: continuous-uniform on float axes, discrete-uniform on integer axes.

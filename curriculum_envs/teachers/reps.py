@@ -31,7 +31,7 @@ import sys
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.optimize import brentq, minimize
+from scipy.optimize import brentq
 
 __all__ = ["reps_dual", "reps_weights", "weights_kl", "weighted_gaussian_fit", "reps_update"]
 
@@ -78,11 +78,11 @@ def reps_dual(eta: float, rewards: ArrayLike, epsilon: float) -> tuple[float, fl
 def reps_weights(rewards: ArrayLike, epsilon: float, eta_min: float) -> tuple[np.ndarray, float]:
     """Normalized REPS sample weights and the temperature η* that produced them.
 
-    η* minimizes the dual :func:`reps_dual` over [η_min, ∞) with L-BFGS-B. The search runs in
-    units where the rewards span exactly 1 (ν shifted by ν_max and divided by its range) and over
-    log η (bound log η_min, the same constraint), so its start and tolerances fit every reward
-    scale; η* is reported back in reward units. If L-BFGS-B stops where g'(η) ≠ 0, a bracketing
-    root search on g' (increasing, as g is convex) finishes the job.
+    η* minimizes the dual :func:`reps_dual` over [η_min, ∞). As g is convex, η* is η_min when
+    g'(η_min) ≥ 0 and otherwise the root of g' (increasing), found by bracketing and Brent's
+    method. The search runs in units where the rewards span exactly 1 (ν shifted by ν_max and
+    divided by its range) and over log η, so its start and tolerances fit every reward scale;
+    η* is reported back in reward units.
 
     Degenerate inputs give uniform weights and η* = η_min, never a division by zero or a warning:
     when all ν_i are equal (all zero included) or there is a single sample, the dual reduces to
@@ -114,36 +114,20 @@ def reps_weights(rewards: ArrayLike, epsilon: float, eta_min: float) -> tuple[np
     def slope(log_eta: float) -> float:
         return reps_dual(math.exp(log_eta), unit, epsilon)[1]
 
-    def dual(x: np.ndarray) -> tuple[float, np.ndarray]:
-        # g as a function of log η: dg/dlog η = η g'(η). Searching over log η keeps the problem
-        # conditioned when a single outlier makes the useful temperatures tiny in these units.
-        eta_u = math.exp(float(x[0]))
-        value, gradient = reps_dual(eta_u, unit, epsilon)
-        return value, np.array([gradient * eta_u])
-
     log_lower = math.log(lower)
     # g is convex: if it already rises at η_min, the bound is the minimizer (the KL bound cannot
     # be reached, e.g. with N ≤ e^ε samples, or rewards spread much less than η_min).
     if slope(log_lower) >= 0.0:
         log_eta = log_lower
     else:
-        result = minimize(
-            dual,
-            x0=np.array([max(log_lower, 0.0)]),
-            jac=True,
-            method="L-BFGS-B",
-            bounds=[(log_lower, None)],
-            options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 500},
-        )
-        log_eta = float(result.x[0])
-        if not (np.isfinite(log_eta) and log_eta >= log_lower and abs(slope(log_eta)) <= 1e-9):
-            # L-BFGS-B stopped short: g' is increasing and negative at η_min, so bracket its root.
-            high = max(log_lower, log_eta if np.isfinite(log_eta) else 0.0) + 1.0
-            step = 1.0
-            while slope(high) <= 0.0:
-                step *= 2.0
-                high += step
-            log_eta = brentq(slope, log_lower, high, xtol=1e-13, rtol=4 * np.finfo(float).eps)
+        # g' is increasing and negative at η_min: bracket its root by doubling steps in log η, then
+        # Brent's method. A scalar root search needs no BLAS, whose thread hand-offs made the
+        # earlier L-BFGS-B fit cost tens of milliseconds on a small shared machine.
+        high, step = max(log_lower, 0.0) + 1.0, 1.0
+        while slope(high) <= 0.0:
+            step *= 2.0
+            high += step
+        log_eta = brentq(slope, log_lower, high, xtol=1e-13, rtol=4 * np.finfo(float).eps)
     eta_unit = math.exp(log_eta)
     with np.errstate(over="ignore", under="ignore"):
         weights = np.exp(unit / eta_unit)
