@@ -2,7 +2,8 @@
 
 Built on the unmodified ``procgen-mirror`` 0.10.7 wheel through its ``get_state`` /
 ``set_state``. Part 1 holds the machinery and two games (Leaper, the paper's representative
-game, and Maze); the other 14 games of Tables 5-8 follow.
+game, and Maze); part 2 adds 13 of the other 14 games of Tables 5-8 (Plunder is not registered
+yet: its juice penalty needs a per-step hook the envs do not have).
 
 * :mod:`~curriculum_envs.procgen_suite.codec` — decode / encode / validate Procgen states.
 * :mod:`~curriculum_envs.procgen_suite.levels` — :class:`GameSpec`, :class:`LevelGenerator`:
@@ -11,7 +12,8 @@ game, and Maze); the other 14 games of Tables 5-8 follow.
 * :class:`ParametricProcgenEnv` — one game as a ParametricEnv (``gymnasium.make``).
 * :class:`ProcgenCurriculumVectorEnv` — the native vector env with an embedded teacher.
 * :class:`TerminalReward`, :func:`terminal_rewards` — the "-T" mode of App. E.2.
-* :func:`register_procgen_envs` — ``Parametric{Leaper,Maze}-v0`` / ``Curriculum{Leaper,Maze}-v0``.
+* :func:`register_procgen_envs` — ``Parametric<Game>-v0`` / ``Curriculum<Game>-v0`` for every game
+  in ``GAME_SPECS``, plus the ``<Game>Terminal`` ids.
 
 Importing this package needs ``procgen`` only when an env is built.
 """

@@ -1,7 +1,9 @@
 """Gymnasium ids of the Procgen Curriculum Suite: ``Parametric<Game>-v0`` and ``Curriculum<Game>-v0``.
 
 * :func:`register_procgen_envs` — register both ids of every game in
-  :data:`~curriculum_envs.procgen_suite.games.GAME_SPECS` (idempotent); returns the ids.
+  :data:`~curriculum_envs.procgen_suite.games.GAME_SPECS`, and the terminal-reward ids
+  ``Parametric<Game>Terminal-v0`` / ``Curriculum<Game>Terminal-v0`` of the games with
+  intermediate rewards (idempotent); returns the ids.
 
 ``gymnasium.make("ParametricLeaper-v0", distribution_mode="hard")`` builds a
 :class:`~curriculum_envs.procgen_suite.single.ParametricProcgenEnv`;
@@ -55,6 +57,10 @@ def register_procgen_envs() -> list[str]:
                 disable_env_checker=True,
             )
         ids += [parametric_id, curriculum_id]
+    # The "-T" ids (App. E.2) of the games with intermediate rewards.
+    from curriculum_envs.procgen_suite.games.terminal_ids import register_terminal_envs
+
+    ids += register_terminal_envs()
     from curriculum_envs import registry as _package_registry  # curriculum_ids() lists them too
 
     _package_registry._REGISTERED.extend(i for i in ids if i not in _package_registry._REGISTERED)
@@ -63,4 +69,6 @@ def register_procgen_envs() -> list[str]:
 
 def procgen_ids() -> list[str]:
     """The ids :func:`register_procgen_envs` registers (whether or not it ran)."""
-    return [f"{kind}{name}-v0" for name in GAME_SPECS for kind in ("Parametric", "Curriculum")]
+    from curriculum_envs.procgen_suite.games.terminal_ids import terminal_ids
+
+    return [f"{kind}{name}-v0" for name in GAME_SPECS for kind in ("Parametric", "Curriculum")] + terminal_ids()

@@ -4,7 +4,14 @@
 * :data:`MAZE` — maze size, [0, 6] / [0, 11], by seed conditioning.
 * :data:`GAME_SPECS` — name → spec, the table the registry and the benchmark read.
 
-The other 14 games of Tables 5-8 follow in part 2 of the suite.
+Part 2 (issue 5) adds, one module each (:data:`PART2_SPECS`): :data:`BIGFISH`,
+:data:`BOSSFIGHT`, :data:`CHASER`, :data:`DODGEBALL`, :data:`MINER`, :data:`STARPILOT`,
+:data:`JUMPER`, :data:`CLIMBER`, :data:`CAVEFLYER`, :data:`FRUITBOT`, :data:`COINRUN`,
+:data:`NINJA`, :data:`HEIST`; each module's docstring states its realization per axis.
+:mod:`~curriculum_envs.procgen_suite.games.terminal_ids` registers the "-T" ids of the games
+with intermediate rewards (FruitBot-T's health system: :mod:`.fruitbot_terminal`). Plunder is
+not registered yet: :mod:`.plunder` has its level edits and an exact juice-penalty wrapper, but
+the envs have no per-step hook to apply it (see ../STATUS.md, "Part 2").
 """
 
 from __future__ import annotations
@@ -12,7 +19,30 @@ from __future__ import annotations
 from curriculum_envs.procgen_suite.games.leaper import LEAPER
 from curriculum_envs.procgen_suite.games.maze import MAZE
 
-__all__ = ["LEAPER", "MAZE", "GAME_SPECS"]
+# part 2 (issue 5)
+from curriculum_envs.procgen_suite.games.bigfish import BIGFISH
+from curriculum_envs.procgen_suite.games.bossfight import BOSSFIGHT
+from curriculum_envs.procgen_suite.games.caveflyer import CAVEFLYER
+from curriculum_envs.procgen_suite.games.chaser import CHASER
+from curriculum_envs.procgen_suite.games.climber import CLIMBER
+from curriculum_envs.procgen_suite.games.coinrun import COINRUN
+from curriculum_envs.procgen_suite.games.dodgeball import DODGEBALL
+from curriculum_envs.procgen_suite.games.fruitbot import FRUITBOT
+from curriculum_envs.procgen_suite.games.heist import HEIST
+from curriculum_envs.procgen_suite.games.jumper import JUMPER
+from curriculum_envs.procgen_suite.games.miner import MINER
+from curriculum_envs.procgen_suite.games.ninja import NINJA
+from curriculum_envs.procgen_suite.games.starpilot import STARPILOT
 
-GAME_SPECS = {spec.name: spec for spec in (LEAPER, MAZE)}
+PART2_SPECS = (
+    BIGFISH, BOSSFIGHT, CHASER, DODGEBALL, MINER, STARPILOT, JUMPER, CLIMBER, CAVEFLYER, FRUITBOT, COINRUN, NINJA, HEIST,
+)  # fmt: skip
+"""The finished part-2 games (issue 5), in the order they were done."""
+
+__all__ = [
+    "LEAPER", "MAZE", "GAME_SPECS", "PART2_SPECS", "BIGFISH", "BOSSFIGHT", "CHASER", "DODGEBALL", "MINER",
+    "STARPILOT", "JUMPER", "CLIMBER", "CAVEFLYER", "FRUITBOT", "COINRUN", "NINJA", "HEIST",
+]  # fmt: skip
+
+GAME_SPECS = {spec.name: spec for spec in (LEAPER, MAZE, *PART2_SPECS)}
 """Domain name (as in the env ids) → GameSpec."""

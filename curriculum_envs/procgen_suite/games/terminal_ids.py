@@ -1,0 +1,120 @@
+"""Terminal-reward ("-T", App. E.2) env ids of the suite games with intermediate rewards.
+
+* :data:`TERMINAL_GAMES` — the ten games the paper gives a terminal mode (BigFish, BossFight,
+  CaveFlyer, Chaser, Climber, Dodgeball, FruitBot, Miner, Plunder, StarPilot).
+* :func:`register_terminal_envs` — registers ``Parametric<Game>Terminal-v0`` and
+  ``Curriculum<Game>Terminal-v0`` for those of them in ``GAME_SPECS`` (idempotent).
+* :func:`make_parametric_terminal` / :func:`make_terminal_curriculum_vector_env` — their entry
+  points: the plain env wrapped in :class:`~curriculum_envs.procgen_suite.terminal.TerminalReward`,
+  and the native vector env built with ``terminal_reward=True`` (its teacher then learns from
+  terminal returns too).
+
+Part 1's :func:`~curriculum_envs.procgen_suite.registry.register_procgen_envs` does not know these
+ids (yet); call :func:`register_terminal_envs` after it, or have it call this function.
+FruitBot-T is more than the completion-bonus rule (a health system, App. E.2): its Parametric id
+builds :class:`~curriculum_envs.procgen_suite.games.fruitbot_terminal.FruitBotTerminal`, and
+``make_vec`` of its curriculum id raises until the native vector env can end an episode from
+outside (:data:`NEEDS_MORE_THAN_THE_BONUS`).
+
+Example:
+    >>> import gymnasium as gym
+    >>> ids = register_terminal_envs()
+    >>> "ParametricBigFishTerminal-v0" in ids and "CurriculumBigFishTerminal-v0" in ids
+    True
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium as gym
+
+from curriculum_envs.procgen_suite.terminal import COMPLETION_BONUS, TerminalReward
+
+__all__ = [
+    "TERMINAL_GAMES", "NEEDS_MORE_THAN_THE_BONUS", "TERMINAL_SUFFIX", "register_terminal_envs", "terminal_ids",
+    "make_parametric_terminal", "make_terminal_curriculum_vector_env",
+]  # fmt: skip
+
+TERMINAL_GAMES: tuple[str, ...] = (
+    "BigFish", "BossFight", "CaveFlyer", "Chaser", "Climber", "Dodgeball", "FruitBot", "Miner", "Plunder", "StarPilot",
+)  # fmt: skip
+"""The games with intermediate rewards, which the paper sparsifies (App. E.2)."""
+
+NEEDS_MORE_THAN_THE_BONUS = frozenset({"FruitBot"})
+"""Terminal games whose "-T" variant is more than the completion-bonus rule: FruitBot-T keeps
+the fruit / bad-food incentive with a health system (App. E.2,
+:mod:`~curriculum_envs.procgen_suite.games.fruitbot_terminal`). Its curriculum id has no native
+vector env yet (the vector env cannot end a slot's episode when health runs out)."""
+
+TERMINAL_SUFFIX = "Terminal"
+
+
+def _names() -> list[str]:
+    from curriculum_envs.procgen_suite.games import GAME_SPECS
+
+    return [name for name in TERMINAL_GAMES if name in GAME_SPECS]
+
+
+def _no_native_vector_env(base_id: str, *args: Any, **kwargs: Any):
+    raise NotImplementedError(
+        f"{base_id}: FruitBot-T ends episodes when health runs out, which the native Procgen vector env "
+        "cannot do from outside yet; use gymnasium.make('CurriculumFruitBotTerminal-v0') (single env) "
+        "or gymnasium.make_vec(..., vectorization_mode='sync') with one teacher per sub-env"
+    )
+
+
+def make_parametric_terminal(game: str, completion_bonus: float = COMPLETION_BONUS, **kwargs: Any) -> gym.Env:
+    """Entry point of ``Parametric<Game>Terminal-v0``: the plain env paying only the bonus."""
+    from curriculum_envs.procgen_suite.single import ParametricProcgenEnv
+
+    return TerminalReward(ParametricProcgenEnv(game, **kwargs), completion_bonus)
+
+
+def make_terminal_curriculum_vector_env(
+    base_id: str,
+    num_envs: int = 64,
+    teacher: Any = "curate",
+    teacher_kwargs: Mapping[str, Any] | None = None,
+    **kwargs: Any,
+):
+    """Vector entry point of ``Curriculum<Game>Terminal-v0``: the native vector env of the plain
+    game with ``terminal_reward=True``."""
+    from curriculum_envs.procgen_suite.vector import ProcgenCurriculumVectorEnv
+
+    plain = base_id.removesuffix("-v0").removesuffix(TERMINAL_SUFFIX)
+    kwargs.setdefault("terminal_reward", True)
+    return ProcgenCurriculumVectorEnv(plain, num_envs, teacher, teacher_kwargs=teacher_kwargs, **kwargs)
+
+
+def register_terminal_envs() -> list[str]:
+    """Register the terminal ids of every suite game with intermediate rewards; returns them."""
+    ids: list[str] = []
+    for name in _names():
+        parametric_id = f"Parametric{name}{TERMINAL_SUFFIX}-v0"
+        curriculum_id = f"Curriculum{name}{TERMINAL_SUFFIX}-v0"
+        special = name in NEEDS_MORE_THAN_THE_BONUS
+        if parametric_id not in gym.registry:
+            if special:
+                gym.register(parametric_id, entry_point="curriculum_envs.procgen_suite.games.fruitbot_terminal:make_fruitbot_terminal")
+            else:
+                gym.register(parametric_id, entry_point=make_parametric_terminal, kwargs={"game": name})
+        if curriculum_id not in gym.registry:
+            gym.register(
+                curriculum_id,
+                entry_point="curriculum_envs.registry:make_curriculum_env",
+                vector_entry_point=_no_native_vector_env if special else make_terminal_curriculum_vector_env,
+                kwargs={"base_id": parametric_id},
+                disable_env_checker=True,
+            )
+        ids += [parametric_id, curriculum_id]
+    from curriculum_envs import registry as _package_registry  # curriculum_ids() lists them too
+
+    _package_registry._REGISTERED.extend(i for i in ids if i not in _package_registry._REGISTERED)
+    return ids
+
+
+def terminal_ids() -> list[str]:
+    """The ids :func:`register_terminal_envs` registers (whether or not it ran)."""
+    return [f"{kind}{name}{TERMINAL_SUFFIX}-v0" for name in _names() for kind in ("Parametric", "Curriculum")]

@@ -1,0 +1,137 @@
+"""One picture per part-2 game: the first frame of θ_e, the middle task and θ_t on one level seed.
+
+* :func:`task_triplet` — (θ_e, middle, θ_t) of a task space; the middle rounds (low + high) / 2.
+* :func:`render_triplet` — the three 512×512 first frames (Procgen's own renders), checked:
+  each level's measured θ must equal its request.
+* :func:`draw_map` — the whole level as a schematic under each frame: the tile grid (one colour
+  per tile id) with every entity as its collision box (colour = entity type); for StarPilot, whose level
+  is a schedule, the spawner timeline (spawn time × height, colour = type) and the finish line.
+* :func:`main` — writes ``docs/procgen/<game>.png`` for every game of ``games.PART2_SPECS``.
+
+Usage::
+
+    python -m curriculum_envs.procgen_suite.render_suite                  # all part-2 games, seed 0
+    python -m curriculum_envs.procgen_suite.render_suite --games Miner,Climber --seed 3 --mode hard
+
+Games whose camera follows the agent (CaveFlyer, Climber, Jumper …) show the part of the level
+around the start in the frame; the map row below shows all of it. The level seed of a game can
+be overridden (:data:`SEEDS`): CaveFlyer's seed 0 is an empty cave at every θ, Jumper's a one-room cave.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from collections.abc import Sequence
+
+import numpy as np
+
+from curriculum_envs.procgen_suite.single import ParametricProcgenEnv
+
+__all__ = ["task_triplet", "render_triplet", "draw_map", "main", "SEEDS"]
+
+SEEDS = {"CaveFlyer": 1, "Jumper": 1}
+"""Per-game level seed of the pictures where seed 0 shows little (CaveFlyer: an empty cave; Jumper: a goal next to the start)."""
+
+
+def task_triplet(space) -> list[list[int]]:
+    """θ_e, the middle of Θ (rounded half up per axis) and θ_t, as integer lists."""
+    low, high = space.low.astype(int), space.high.astype(int)
+    middle = np.floor((low + high) / 2 + 0.5).astype(int)
+    return [low.tolist(), middle.tolist(), high.tolist()]
+
+
+def render_triplet(game: str, distribution_mode: str = "easy", level_seed: int = 0):
+    """First frames and decoded states of θ_e, the middle task and θ_t on ``level_seed``.
+
+    Returns (frames, states, tasks); raises if a level's θ reads back wrong.
+    """
+    from curriculum_envs.procgen_suite import codec
+
+    env = ParametricProcgenEnv(game, distribution_mode, render_mode="rgb_array")
+    try:
+        tasks = task_triplet(env.metadata["task_space"])
+        frames, states = [], []
+        for theta in tasks:
+            _, info = env.reset(options={"task": theta, "level_seed": level_seed})
+            if info["measured_task"].tolist() != [float(v) for v in theta]:
+                raise RuntimeError(f"{game}: measured θ {info['measured_task'].tolist()} differs from {theta}")
+            frames.append(env.render())
+            states.append(codec.decode(env.generator.make(theta, level_seed).state))
+    finally:
+        env.close()
+    return frames, states, tasks
+
+
+def draw_map(ax, state) -> None:
+    """The whole level of a decoded state, schematically (see the module docstring)."""
+    import matplotlib.pyplot as plt
+
+    colours = plt.get_cmap("tab10")
+    if state.game == "starpilot":
+        offset = state.header.cur_time
+        for e in state.tail.spawners:
+            ax.scatter(e.spawn_time - offset, e.y, s=10, color=colours(e.type % 10))
+        ax.axvline(500 - offset, color="black", linewidth=1)
+        ax.set_xlim(0, 520)
+        ax.set_ylim(0, state.base.main_height)
+        ax.set_xlabel("spawn time (line: finish)", fontsize=7)
+        ax.tick_params(labelsize=6)
+        return
+    grid = state.grid.as_array()
+    ids = {v: k for k, v in enumerate(np.unique(grid))}
+    tiles = np.vectorize(ids.get)(grid)
+    ax.imshow(tiles, origin="lower", cmap="Pastel1", interpolation="nearest", extent=(0, grid.shape[1], 0, grid.shape[0]))
+    from matplotlib.patches import Rectangle
+
+    for e in state.entities:  # every entity as its collision box; the agent as a star
+        if e.type == 0:
+            ax.scatter(e.x, e.y, s=40, color="black", marker="*", zorder=3)
+        else:
+            ax.add_patch(Rectangle((e.x - e.rx, e.y - e.ry), 2 * e.rx, 2 * e.ry, color=colours(e.type % 10), alpha=0.85, linewidth=0))
+    ax.set_xlim(0, grid.shape[1])
+    ax.set_ylim(0, grid.shape[0])
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from curriculum_envs.procgen_suite.games import PART2_SPECS
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--games", default="", help="comma-separated names (default: every part-2 game)")
+    parser.add_argument("--mode", default="easy", choices=["easy", "hard"])
+    parser.add_argument("--seed", type=int, default=0, help="level seed (default 0)")
+    parser.add_argument("--out-dir", default=os.path.join("docs", "procgen"))
+    args = parser.parse_args(argv)
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    wanted = {g.strip() for g in args.games.split(",") if g.strip()}
+    os.makedirs(args.out_dir, exist_ok=True)
+    for spec in PART2_SPECS:
+        if wanted and spec.name not in wanted:
+            continue
+        seed = SEEDS.get(spec.name, args.seed) if args.seed == 0 else args.seed
+        frames, states, tasks = render_triplet(spec.name, args.mode, seed)
+        names = spec.task_space(args.mode).names
+        fig, axes = plt.subplots(2, 3, figsize=(9.6, 7.4), gridspec_kw={"height_ratios": [1, 1]})
+        for k, (frame, state, theta, label) in enumerate(zip(frames, states, tasks, ("θ_e", "middle", "θ_t"))):
+            axes[0][k].imshow(frame)
+            axes[0][k].set_title(f"{label}:\n" + ", ".join(f"{n}={v}" for n, v in zip(names, theta)), fontsize=7)
+            axes[0][k].axis("off")
+            draw_map(axes[1][k], state)
+        fig.suptitle(f"{spec.name} ({args.mode}), level seed {seed}: first frame and level map", fontsize=11)
+        fig.tight_layout()
+        path = os.path.join(args.out_dir, f"{spec.name.lower()}.png")
+        fig.savefig(path, dpi=80)
+        plt.close(fig)
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
