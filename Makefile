@@ -19,8 +19,10 @@ $(STAMP): $(BIN)/python pyproject.toml
 
 install: $(STAMP)
 
+# A few minutes of real PPO training (TorchRL) with CURATE on MultiRoom, on CPU, then its plots.
+# The simulated-student teacher comparison is still there: $(BIN)/curate-demo
 demo: $(STAMP)
-	$(BIN)/python -m curriculum_envs.demo
+	$(BIN)/python -m agents_torchrl.demo
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -70,6 +70,12 @@ class Agent:
 
     ``primers`` are :class:`~torchrl.envs.TensorDictPrimer` transforms the env needs so that
     recurrent states exist in its tensordicts (empty for feed-forward agents).
+
+    ``loss_value`` (optional) is the critic the PPO loss uses when actor and critic share a
+    trunk: only the value head, reading the ``features`` the policy has just computed in the same
+    loss call, so the shared encoder / LSTM runs once per minibatch instead of twice. It has the
+    same parameters and gradients as ``value`` (tested); ``value`` itself stays complete (GAE,
+    evaluation).
     """
 
     preset: str
@@ -79,6 +85,7 @@ class Agent:
     recurrent: bool
     observation_keys: tuple[str, ...]
     primers: list[Transform] = field(default_factory=list)
+    loss_value: TensorDictModule | None = None
 
     def num_parameters(self) -> int:
         return sum(p.numel() for p in self.modules.parameters())
@@ -261,6 +268,7 @@ def _build_multiroom(observation_spec: Composite, action_spec: TensorSpec, recur
         recurrent=True,
         observation_keys=("image", "direction"),
         primers=[lstm.make_tensordict_primer()],
+        loss_value=TensorDictModule(critic_head, in_keys=["features"], out_keys=["state_value"]),
     )
 
 

@@ -7,10 +7,22 @@
   standard deviation of the discounted return (as gym's ``NormalizeReward``), applied to the
   batch before GAE so the logged returns stay raw.
 * :func:`discounted_return_scale` — the pure function behind it.
+* :func:`standardize`, :func:`masked_mean` — advantage normalization and loss reduction over the
+  steps that may carry gradient (pure functions).
 
-A recurrent agent is trained on whole ``[env, time]`` rows: the buffer stores rows, GAE and the
-loss run inside ``set_recurrent_mode(True)`` so the LSTM replays each row from the hidden state
-recorded at its first step and restarts at every ``is_init`` (episode start). A feed-forward
+Gradient masking (Robust PLR's "learn only on replayed levels"): a batch may carry a boolean
+``gradient_mask`` entry (``[env, time]``). Where it is False a step gives no policy-gradient and
+no entropy term: the policy loss and the entropy bonus are means over the masked-in steps only,
+and advantages are normalized over those steps. The value loss still averages over every step,
+so the critic (whose errors are PLR's scores) keeps learning on new levels. Without the entry
+every step counts (the ordinary PPO update). The loss is TorchRL's :class:`ClipPPOLoss` with
+``reduction="none"``; only the reduction is done here.
+
+A recurrent agent: GAE runs on the whole ``[env, time]`` rows, then each row is cut into
+sequences of ``sequence_length`` steps (see :class:`~agents_torchrl.presets.PPOConfig`); the
+buffer stores sequences and the loss runs inside ``set_recurrent_mode(True)`` so the LSTM
+replays each from the hidden state recorded at its first step and restarts at every
+``is_init`` (episode start). A feed-forward
 agent's batch is flattened and shuffled transition by transition.
 """
 
@@ -31,7 +43,18 @@ from torchrl.objectives.value import GAE
 from agents_torchrl.models import Agent
 from agents_torchrl.presets import PPOConfig
 
-__all__ = ["PPOUpdater", "ReturnNormalizer", "discounted_return_scale", "UpdateStats"]
+__all__ = [
+    "GRADIENT_MASK_KEY",
+    "PPOUpdater",
+    "ReturnNormalizer",
+    "UpdateStats",
+    "discounted_return_scale",
+    "masked_mean",
+    "standardize",
+]
+
+GRADIENT_MASK_KEY = "gradient_mask"
+"""Batch entry (bool, ``[env, time]``): False where a step must give no policy gradient."""
 
 
 @dataclass
@@ -45,6 +68,8 @@ class UpdateStats:
     kl_approx: float
     clip_fraction: float
     grad_norm: float
+    gradient_fraction: float = 1.0
+    """Fraction of the batch's steps that carried policy gradient (1 without a gradient mask)."""
 
     def to_dict(self) -> dict[str, float]:
         return dict(self.__dict__)
@@ -65,6 +90,35 @@ def discounted_return_scale(
         returns[..., t] = g
         g = torch.where(dones[..., t], torch.zeros_like(g), g)
     return returns, g
+
+
+def standardize(values: torch.Tensor, mask: torch.Tensor | None = None, eps: float = 1e-6) -> torch.Tensor:
+    """(x − mean) / std with mean and (unbiased) std over the entries where ``mask`` is True.
+
+    Without a mask this is TorchRL's advantage normalization. Entries outside the mask are
+    rescaled with the same statistics (they carry no gradient anyway). Fewer than two selected
+    entries: only centred (std 1).
+    """
+    if mask is None:
+        return (values - values.mean()) / values.std().clamp_min(eps)
+    mask = mask.reshape(values.shape).to(torch.bool)
+    selected = values[mask]
+    if selected.numel() == 0:
+        return values
+    mean = selected.mean()
+    std = selected.std().clamp_min(eps) if selected.numel() > 1 else values.new_ones(())
+    return (values - mean) / std
+
+
+def masked_mean(values: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+    """Mean of ``values`` over the entries where ``mask`` is True (0 when none is); plain mean without a mask.
+
+    Masked-out entries are selected away, not multiplied by 0, so a non-finite value there cannot leak.
+    """
+    if mask is None:
+        return values.mean()
+    mask = mask.reshape(values.shape).to(torch.bool)
+    return torch.where(mask, values, torch.zeros_like(values)).sum() / mask.sum().clamp_min(1)
 
 
 class ReturnNormalizer:
@@ -123,15 +177,18 @@ class PPOUpdater:
         self.recurrent = agent.recurrent
         self.loss = ClipPPOLoss(
             actor_network=agent.policy,
-            critic_network=agent.value,
+            # the shared trunk runs once: the critic head reads the actor's fresh features
+            critic_network=agent.loss_value if agent.loss_value is not None else agent.value,
             clip_epsilon=config.clip_epsilon,
-            entropy_bonus=config.entropy_coef > 0,
-            entropy_coeff=config.entropy_coef if config.entropy_coef > 0 else None,
+            entropy_bonus=True,  # with coefficient 0 it is only logged
+            entropy_coeff=config.entropy_coef,
             critic_coeff=config.value_coef,
             loss_critic_type=config.value_loss,
-            normalize_advantage=config.normalize_advantage,
+            normalize_advantage=False,  # done in update(), over the steps that carry gradient
             clip_value=config.clip_value_loss,
+            reduction="none",  # per-step losses: update() reduces them (gradient masking)
         )
+        self.loss.loss_mask_key = None
         if self.recurrent:
             self.gae = GAE.for_recurrent(
                 gamma=config.gamma, lmbda=config.gae_lambda, value_network=agent.value, average_gae=False
@@ -139,8 +196,8 @@ class PPOUpdater:
         else:
             self.gae = GAE(gamma=config.gamma, lmbda=config.gae_lambda, value_network=agent.value, average_gae=False)
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=config.lr, eps=config.adam_eps)
-        # Items are env rows [T] for a recurrent agent, single transitions otherwise.
-        items = config.num_envs if self.recurrent else config.frames_per_batch
+        # Items are sequences [sequence_length] for a recurrent agent, single transitions otherwise.
+        items = config.num_sequences if self.recurrent else config.frames_per_batch
         self.buffer = ReplayBuffer(
             storage=LazyTensorStorage(items, device=self.device),
             sampler=SamplerWithoutReplacement(drop_last=False),
@@ -151,6 +208,18 @@ class PPOUpdater:
     def parameters(self):
         return self.loss.parameters()
 
+    def prepare(self, batch: TensorDictBase) -> TensorDictBase:
+        """Move an ``[env, time]`` batch to the device and compute its advantages (GAE).
+
+        :meth:`update` calls it when the batch has no ``advantage`` yet; a trainer that needs
+        the advantages first (for per-episode scores) calls it itself, then :meth:`update`.
+        """
+        if batch.ndim != 2:
+            raise ValueError(f"expected an [env, time] batch, got batch size {tuple(batch.batch_size)}")
+        batch = batch.to(self.device)
+        self.compute_advantages(batch)
+        return batch
+
     @torch.no_grad()
     def compute_advantages(self, batch: TensorDictBase) -> TensorDictBase:
         """GAE over an ``[env, time]`` batch (writes ``advantage``, ``value_target``, ``state_value``)."""
@@ -160,25 +229,56 @@ class PPOUpdater:
             self.gae(batch)
         return batch
 
+    def split_items(self, batch: TensorDictBase) -> TensorDictBase:
+        """The buffer's items: ``[sequences, sequence_length]`` (recurrent) or ``[transitions]``."""
+        if not self.recurrent:
+            return batch.reshape(-1)
+        envs, steps = batch.batch_size
+        length = self.config.sequence_length
+        if steps % length:
+            raise ValueError(f"rollout of {steps} steps is not a multiple of sequence_length={length}")
+        return batch.reshape(envs, steps // length, length).reshape(-1, length)
+
+    def minibatch_losses(self, minibatch: TensorDictBase) -> dict[str, torch.Tensor]:
+        """TorchRL's per-step ClipPPOLoss on one minibatch, reduced over the steps that carry gradient.
+
+        Returns ``loss_objective`` (policy), ``loss_critic``, ``loss_entropy`` and their sum
+        ``loss_total`` (scalars with gradients), plus TorchRL's logged diagnostics. Steps where
+        the minibatch's ``gradient_mask`` is False count in the critic's mean only.
+        """
+        mask = minibatch.get(GRADIENT_MASK_KEY, None)
+        if self.config.normalize_advantage:
+            minibatch = minibatch.clone(False)
+            minibatch.set("advantage", standardize(minibatch.get("advantage"), mask))
+        with set_recurrent_mode(self.recurrent):
+            per_step = self.loss(minibatch)
+        losses = {key: per_step.get(key) for key in per_step.keys() if isinstance(key, str)}
+        losses["loss_objective"] = masked_mean(per_step.get("loss_objective"), mask)
+        losses["loss_critic"] = per_step.get("loss_critic").mean()
+        losses["loss_total"] = losses["loss_objective"] + losses["loss_critic"]
+        if "loss_entropy" in losses:
+            losses["loss_entropy"] = masked_mean(per_step.get("loss_entropy"), mask)
+            losses["loss_total"] = losses["loss_total"] + losses["loss_entropy"]
+        return losses
+
     def update(self, batch: TensorDictBase) -> UpdateStats:
-        """One PPO update on a freshly collected ``[env, time]`` batch."""
+        """One PPO update on a freshly collected ``[env, time]`` batch (see :meth:`prepare`)."""
         if batch.ndim != 2:
             raise ValueError(f"expected an [env, time] batch, got batch size {tuple(batch.batch_size)}")
-        batch = batch.to(self.device)
-        self.compute_advantages(batch)
-        items = batch if self.recurrent else batch.reshape(-1)
+        if "advantage" not in batch.keys():
+            batch = self.prepare(batch)
+        gradient_fraction = 1.0
+        if GRADIENT_MASK_KEY in batch.keys():
+            gradient_fraction = float(batch.get(GRADIENT_MASK_KEY).float().mean())
+        items = self.split_items(batch)
         self.buffer.empty()
         self.buffer.extend(items)
         sums: dict[str, float] = {}
         steps = 0
         for _ in range(self.config.epochs):
             for _ in range(self.config.minibatches):
-                minibatch = self.buffer.sample()
-                with set_recurrent_mode(self.recurrent):
-                    losses = self.loss(minibatch)
-                total = losses["loss_objective"] + losses["loss_critic"]
-                if "loss_entropy" in losses.keys():
-                    total = total + losses["loss_entropy"]
+                losses = self.minibatch_losses(self.buffer.sample())
+                total = losses["loss_total"]
                 self.optimizer.zero_grad(set_to_none=True)
                 total.backward()
                 grad_norm = torch.nn.utils.clip_grad_norm_(self.loss.parameters(), self.config.max_grad_norm)
@@ -192,10 +292,11 @@ class PPOUpdater:
                     ("kl_approx", "kl_approx"),
                     ("clip_fraction", "clip_fraction"),
                 ):
-                    if key in losses.keys():
+                    if key in losses:
                         sums[name] = sums.get(name, 0.0) + float(losses[key].detach().mean())
                 sums["grad_norm"] = sums.get("grad_norm", 0.0) + float(grad_norm)
         means = {name: sums.get(name, 0.0) / steps for name in UpdateStats.__dataclass_fields__}
+        means["gradient_fraction"] = gradient_fraction
         return UpdateStats(**means)
 
     # ------------------------------------------------------------------ checkpoint

@@ -60,9 +60,10 @@ class PPOConfig:
     normalize_returns: bool = False
     value_loss: ValueLoss = "l2"
     recurrent: bool = False
+    sequence_length: int = 32
 
     def __post_init__(self) -> None:
-        for name in ("rollout_length", "epochs", "minibatches", "num_envs"):
+        for name in ("rollout_length", "epochs", "minibatches", "num_envs", "sequence_length"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
                 raise ValueError(f"PPOConfig.{name} must be a positive integer, got {value!r}")
@@ -73,10 +74,14 @@ class PPOConfig:
             raise ValueError(f"PPOConfig.lr must be positive, got {self.lr!r}")
         if self.value_loss not in ("l2", "smooth_l1", "l1"):
             raise ValueError(f"PPOConfig.value_loss must be 'l2', 'smooth_l1' or 'l1', got {self.value_loss!r}")
-        if self.recurrent and self.num_envs % self.minibatches:
+        if self.recurrent and self.rollout_length % self.sequence_length:
             raise ValueError(
-                f"a recurrent agent trains on whole env rows: num_envs={self.num_envs} must be divisible by "
-                f"minibatches={self.minibatches}"
+                f"rollout_length={self.rollout_length} must be a multiple of sequence_length={self.sequence_length}"
+            )
+        if self.recurrent and self.num_sequences % self.minibatches:
+            raise ValueError(
+                f"a recurrent agent trains on whole sequences: num_envs × rollout_length / sequence_length = "
+                f"{self.num_sequences} must be divisible by minibatches={self.minibatches}"
             )
         if not self.recurrent and self.frames_per_batch % self.minibatches:
             raise ValueError(
@@ -87,6 +92,11 @@ class PPOConfig:
     def frames_per_batch(self) -> int:
         """Frames collected per PPO update (``num_envs × rollout_length``)."""
         return self.num_envs * self.rollout_length
+
+    @property
+    def num_sequences(self) -> int:
+        """Sequences of ``sequence_length`` steps per batch (recurrent agents)."""
+        return self.num_envs * (self.rollout_length // self.sequence_length)
 
     @property
     def minibatch_size(self) -> int:
@@ -131,6 +141,9 @@ class Preset:
     """A network (``model``, a name known to :func:`agents_torchrl.models.build_policy`) and its PPO settings.
 
     ``env_patterns`` are substrings of gym ids that select this preset (case-insensitive).
+    ``score_function`` is the per-episode score the learner reports to replay-based teachers
+    (Robust PLR, ACCEL) through ``env.report_scores``: ``"positive_value_loss"`` (mean of
+    max(Â_t, 0); MultiRoom, BipedalWalker) or ``"l1_value_loss"`` (mean |Â_t|; Procgen).
     """
 
     name: str
@@ -138,6 +151,7 @@ class Preset:
     ppo: PPOConfig
     env_patterns: tuple[str, ...] = field(default=())
     description: str = ""
+    score_function: str = "positive_value_loss"
 
 
 PRESETS: dict[str, Preset] = {
@@ -190,8 +204,9 @@ PRESETS: dict[str, Preset] = {
             value_loss="l2",
             recurrent=False,
         ),
-        env_patterns=("procgen", "leaper"),
+        env_patterns=("procgen", "leaper", "maze"),
         description="IMPALA-CNN 16/32/32, Table 2 Procgen column",
+        score_function="l1_value_loss",
     ),
     # BipedalWalker agent (not in Table 2): separate Tanh MLPs, state-independent log-std.
     "bipedal": Preset(

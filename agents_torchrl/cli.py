@@ -1,0 +1,138 @@
+"""``curate-train``: train the reference learner from the command line.
+
+Precedence, lowest first: :class:`~agents_torchrl.config.TrainConfig` defaults → the preset
+picked from the env → ``--config FILE`` (TOML / YAML / JSON) → named flags → ``--set k=v``.
+
+Examples::
+
+    curate-train --env CurriculumMultiRoom-v0 --teacher curate --seed 0 --frames 1e8 --out runs/mr-curate-0
+    curate-train --config runs.toml --set ppo.lr=3e-4 --set eval_episodes=256
+    curate-train --resume runs/mr-curate-0            # same curriculum state, same counters
+    curate-train --resume runs/mr-curate-0 --frames 2e8   # continue for longer
+    curate-train --env CurriculumMultiRoom-v0 --set ppo.num_envs=8 --workers 8   # 8 env worker processes
+
+Exit status: 0 when the run ends (solved or not), 2 for a usage or checkpoint error (printed
+as one line, no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from curriculum_envs.errors import CurriculumEnvsError
+
+from agents_torchrl.config import TrainConfig, load_config_file, merge, parse_override
+
+__all__ = ["main", "build_parser", "config_from_args"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="curate-train",
+        description="Train a PPO agent (TorchRL) on a curriculum env, following Algorithm 1 of the CURATE paper.",
+    )
+    parser.add_argument("--env", help="gym id, e.g. CurriculumMultiRoom-v0 (the preset is picked from it)")
+    parser.add_argument("--teacher", help="curriculum: curate, incremental, dr, target, ...")
+    parser.add_argument("--teacher-kwargs", type=json.loads, help="JSON object of teacher arguments")
+    parser.add_argument("--seed", type=int)
+    parser.add_argument("--frames", type=float, help="f_max, the frame budget (e.g. 1e8)")
+    parser.add_argument("--out", help="run directory (default runs/<env>-<teacher>-<seed>)")
+    parser.add_argument("--preset", help="multiroom, procgen or bipedal (default: from --env)")
+    parser.add_argument("--config", type=Path, help="TOML / YAML / JSON file of TrainConfig entries")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override any entry, e.g. ppo.lr=3e-4 or eval_episodes=256 (repeatable)")
+    parser.add_argument("--eval-episodes", type=int, help="target-task episodes per evaluation (≥128 in the paper)")
+    parser.add_argument("--checkpoint-every", type=int, help="PPO updates between checkpoints")
+    parser.add_argument("--device", help="torch device, e.g. cuda or cpu")
+    parser.add_argument("--workers", type=int,
+                        help="step the sub-envs in this many worker processes (one per env, so it must equal "
+                             "ppo.num_envs; the teacher stays in the main process); 0 = none (default)")
+    parser.add_argument("--threads", type=int, help="torch intra-op threads (default: torch's; 1 is best on a busy CPU)")
+    parser.add_argument("--time-limit", type=float, metavar="SECONDS",
+                        help="stop after this much training time (resume later with --resume)")
+    parser.add_argument("--logger", choices=["csv", "tensorboard", "none"])
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--max-updates", type=int, help="stop after this many PPO updates")
+    parser.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue the run in RUN_DIR")
+    return parser
+
+
+def config_from_args(args: argparse.Namespace) -> TrainConfig:
+    """Merge the run's config.json (when resuming), --config, flags and --set into a TrainConfig."""
+    data: dict[str, Any] = {}
+    if args.resume is not None:
+        config_path = args.resume / "config.json"
+        if not config_path.is_file():
+            raise ValueError(f"--resume {args.resume}: no config.json there (is it a run directory?)")
+        data = json.loads(config_path.read_text())
+        data["out"] = str(args.resume)
+    if args.config is not None:
+        data = merge(data, load_config_file(args.config))
+    flags = {
+        "env": args.env,
+        "teacher": args.teacher,
+        "teacher_kwargs": args.teacher_kwargs,
+        "seed": args.seed,
+        "frames": int(args.frames) if args.frames is not None else None,
+        "out": args.out,
+        "preset": args.preset,
+        "eval_episodes": args.eval_episodes,
+        "checkpoint_every": args.checkpoint_every,
+        "device": args.device,
+        "workers": args.workers,
+        "threads": args.threads,
+        "time_limit": args.time_limit,
+        "logger": args.logger,
+        "max_updates": args.max_updates,
+    }
+    data = merge(data, {k: v for k, v in flags.items() if v is not None})
+    if args.no_progress:
+        data["progress"] = False
+    for item in args.set:
+        data = merge(data, parse_override(item))
+    if "out" not in data:
+        env = str(data.get("env", TrainConfig.env)).replace("/", "_")
+        data["out"] = f"runs/{env}-{data.get('teacher', TrainConfig.teacher)}-{data.get('seed', TrainConfig.seed)}"
+    return TrainConfig.from_dict(data)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``curate-train`` (``agents_torchrl.cli:main``)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    from agents_torchrl.trainer import Trainer  # heavy imports after argument errors
+
+    try:
+        config = config_from_args(args)
+        if args.device and args.device.startswith("cuda"):
+            import torch
+
+            if not torch.cuda.is_available():
+                raise ValueError(f"--device {args.device}: no CUDA device is available here")
+        trainer = Trainer(config, resume=args.resume is not None)
+    except (CurriculumEnvsError, ValueError, LookupError, OSError) as exc:
+        print(f"curate-train: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        result = trainer.run()
+    except KeyboardInterrupt:
+        trainer.save()
+        print(f"\ncurate-train: interrupted; checkpoint written, continue with --resume {config.out}", file=sys.stderr)
+        return 130
+    finally:
+        trainer.close()
+    solved = "solved" if result["solved"] else "not solved"
+    print(
+        f"{config.out}: {solved} after {result['updates']} updates / {result['frames']} frames; "
+        f"target return {result['target_return']:.3f}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,565 @@
+"""``curate-experiment``: the paper's experiments (methods × seeds for one domain) in one command.
+
+Every run is one ``curate-train`` process with the paper's protocol, which the trainer applies
+per run: the agent is evaluated on the target task θ_t after every PPO update and training stops
+once the target return reaches R_S, or at f_max frames. This module only plans the runs, runs
+them in parallel worker processes (``--jobs``), skips finished run directories and resumes
+unfinished ones (``curate-train --resume``), then prints the statistics of the paper's Table 1 and
+writes the combined plots (:mod:`agents_torchrl.plots`).
+
+* :data:`METHODS` — method name → (teacher, teacher kwargs): ``curate``, ``curate-0.3`` (CURATE
+  with R_S = 0.3 for training tasks), ``ic``, ``dr``, ``nc``, ``robust_plr``, ``accel``.
+* :data:`DOMAINS` — domain name → env id, the paper's f_max and number of trials.
+* :data:`BUDGETS` — ``paper``, ``cpu``, ``tiny``: how f_max, the seeds and the batch are scaled
+  for a machine without a GPU; the chosen budget is stated in the output.
+* :func:`run_outcome`, :func:`table1_stats`, :func:`format_table` — Table 1's statistics as pure
+  functions (golden-tested in ``tests/test_experiment.py``).
+
+Layout of ``--out`` (default ``runs/experiment-<domain>-<budget>``)::
+
+    <method>/seed<k>/      one curate-train run directory each (config.json, metrics.csv, ...)
+    <method>/seed<k>.log   that run's console output
+    table.md               the printed tables
+    summary.json           per-method statistics and per-run outcomes
+    plots/                 learning curves of all methods, curriculum histories per run
+
+Example::
+
+    curate-experiment --domain multiroom --budget tiny --jobs 2
+    curate-experiment --domain multiroom --methods curate,ic --seeds 3 --budget cpu --jobs 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import json
+import os
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "METHODS",
+    "DOMAINS",
+    "BUDGETS",
+    "Method",
+    "Domain",
+    "Budget",
+    "RunSpec",
+    "Outcome",
+    "Table1Stats",
+    "run_outcome",
+    "table1_stats",
+    "format_table",
+    "run_status",
+    "plan_runs",
+    "train_command",
+    "main",
+]
+
+
+# ------------------------------------------------------------------------- what to run
+@dataclass(frozen=True)
+class Method:
+    """A row of Table 1: the teacher and its keyword arguments."""
+
+    name: str
+    teacher: str
+    teacher_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    description: str = ""
+
+
+METHODS: dict[str, Method] = {
+    m.name: m
+    for m in (
+        Method("curate", "curate", {}, "CURATE (ours)"),
+        # Sec. 5.2: CURATE with R_S = 0.3 on training tasks (the target is still judged at 0.7).
+        Method("curate-0.3", "curate", {"solved_threshold": 0.3}, "CURATE, R_S = 0.3"),
+        Method("ic", "incremental", {}, "Incremental"),
+        Method("dr", "domain_randomization", {}, "Domain Rand."),
+        Method("robust_plr", "robust_plr", {}, "Robust PLR"),
+        Method("accel", "accel", {}, "ACCEL"),
+        Method("nc", "target", {}, "Target"),
+    )
+}
+"""Every method of the paper's Table 1, in its row order; names are the ``--methods`` values."""
+
+
+@dataclass(frozen=True)
+class Domain:
+    """A domain of the paper: env id, f_max (Table 2) and the number of trials reported."""
+
+    name: str
+    env: str
+    frames: int
+    seeds: int
+    default_methods: tuple[str, ...]
+
+
+DOMAINS: dict[str, Domain] = {
+    d.name: d
+    for d in (
+        Domain("multiroom", "CurriculumMultiRoom-v0", 100_000_000, 10,
+               ("curate", "curate-0.3", "ic", "dr", "robust_plr", "accel", "nc")),
+        Domain("leaper", "CurriculumLeaper-v0", 150_000_000, 10, ("curate", "ic", "dr", "robust_plr", "accel", "nc")),
+        # Fig. 6 reports 4 trials; Table 2 states no f_max for BipedalWalker, the trainer's 1e8 is used.
+        Domain("bipedal", "CurriculumBipedalWalker-v0", 100_000_000, 4, ("curate", "dr", "robust_plr", "accel")),
+    )
+}
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How a budget scales the paper's protocol.
+
+    Attributes:
+        frames_fraction: f_max = max(one PPO batch, round(paper f_max × fraction)).
+        seeds: trials per method (None: the paper's number).
+        settings: trainer config entries (``--set`` keys), e.g. a smaller PPO batch.
+        description: one line for the output.
+    """
+
+    name: str
+    frames_fraction: float
+    seeds: int | None
+    settings: Mapping[str, Any] = field(default_factory=dict)
+    description: str = ""
+
+
+BUDGETS: dict[str, Budget] = {
+    b.name: b
+    for b in (
+        Budget("paper", 1.0, None, {}, "the paper's protocol: full f_max, the paper's number of trials, Table 2's PPO batch"),
+        Budget(
+            "cpu",
+            0.02,
+            3,
+            {"eval_episodes": 64},
+            "a few CPU hours per run: f_max / 50, 3 seeds by default, Table 2's PPO batch, 64 target episodes per "
+            "evaluation",
+        ),
+        Budget(
+            "tiny",
+            5.12e-6,
+            1,
+            {"ppo.num_envs": 4, "ppo.rollout_length": 32, "ppo.epochs": 2, "eval_episodes": 8, "eval_envs": 8,
+             "checkpoint_every": 1},
+            "a smoke test of minutes: 4 envs × 32 steps per PPO update, f_max = 4 updates, 1 seed by default, "
+            "8 target episodes per evaluation",
+        ),
+    )
+}
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One curate-train run of the experiment."""
+
+    method: str
+    seed: int
+    out: Path
+    env: str
+    teacher: str
+    teacher_kwargs: Mapping[str, Any]
+    frames: int
+    settings: Mapping[str, Any]
+
+
+def _budget_frames(domain: Domain, budget: Budget, frames_per_batch: int) -> int:
+    return max(frames_per_batch, int(round(domain.frames * budget.frames_fraction)))
+
+
+def _frames_per_batch(domain: Domain, settings: Mapping[str, Any]) -> int:
+    from agents_torchrl.presets import preset_for_env
+
+    ppo = preset_for_env(domain.env).ppo
+    envs = int(settings.get("ppo.num_envs", ppo.num_envs))
+    rollout = int(settings.get("ppo.rollout_length", ppo.rollout_length))
+    return envs * rollout
+
+
+def plan_runs(
+    domain: Domain,
+    methods: Sequence[str],
+    seeds: Sequence[int],
+    out: Path,
+    frames: int,
+    settings: Mapping[str, Any],
+) -> list[RunSpec]:
+    """Every (method, seed) run, in Table 1 order then seed order."""
+    runs = []
+    for name in methods:
+        method = METHODS[name]
+        for seed in seeds:
+            runs.append(RunSpec(name, seed, out / name / f"seed{seed}", domain.env, method.teacher,
+                                dict(method.teacher_kwargs), frames, dict(settings)))
+    return runs
+
+
+def train_command(run: RunSpec, *, resume: bool, python: str = sys.executable) -> list[str]:
+    """The curate-train command line of a run (fresh, or resuming its checkpoint)."""
+    base = [python, "-m", "agents_torchrl.cli"]
+    if resume:
+        # config.json holds the rest; f_max may have been raised since (a larger budget)
+        return base + ["--resume", str(run.out), "--frames", str(run.frames), "--no-progress"]
+    command = base + [
+        "--env", run.env, "--teacher", run.teacher, "--teacher-kwargs", json.dumps(dict(run.teacher_kwargs)),
+        "--seed", str(run.seed), "--frames", str(run.frames), "--out", str(run.out), "--no-progress",
+    ]
+    for key, value in run.settings.items():
+        command += ["--set", f"{key}={json.dumps(value)}"]
+    return command
+
+
+# --------------------------------------------------------------------------- run state
+def _read_json(path: Path) -> dict[str, Any] | None:
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def run_status(run: RunSpec) -> str:
+    """``"done"`` (skip), ``"resume"`` (a checkpoint to continue) or ``"new"`` (start afresh).
+
+    A run is done when its ``result.json`` says it solved θ_t or spent this budget's f_max.
+    A run directory made for another method, seed or env raises ``ValueError``: results of
+    different runs are never mixed.
+    """
+    config = _read_json(run.out / "config.json")
+    if config is not None:
+        expected = {"env": run.env, "teacher": run.teacher, "seed": run.seed,
+                    "teacher_kwargs": dict(run.teacher_kwargs)}
+        found = {key: config.get(key) for key in expected}
+        if found != expected:
+            raise ValueError(
+                f"{run.out} holds a different run ({found}); expected {expected}: choose another --out"
+            )
+    result = _read_json(run.out / "result.json")
+    if result is not None and (result.get("solved") or int(result.get("frames", 0)) >= run.frames):
+        return "done"
+    if (run.out / "checkpoint" / "trainer.json").is_file():
+        return "resume"
+    return "new"
+
+
+# ------------------------------------------------------------------------ statistics
+@dataclass(frozen=True)
+class Outcome:
+    """One trial: solved or not, and the PPO updates / frames it took (or ran, unsolved)."""
+
+    solved: bool
+    updates: int
+    frames: int
+
+
+def run_outcome(result: Mapping[str, Any]) -> Outcome:
+    """A trial's outcome from its ``result.json``.
+
+    Table 1: "trials that do not solve the task still count towards summary statistics" — an
+    unsolved trial counts with the updates and frames it ran (up to f_max).
+    """
+    solved = bool(result.get("solved"))
+    if solved:
+        updates, frames = result.get("updates_to_solve"), result.get("frames_to_solve")
+    else:
+        updates, frames = result.get("updates"), result.get("frames")
+    if updates is None or frames is None:
+        raise ValueError(f"result.json lacks updates/frames for a {'solved' if solved else 'finished'} run: {dict(result)}")
+    return Outcome(solved, int(updates), int(frames))
+
+
+@dataclass(frozen=True)
+class Table1Stats:
+    """Table 1's columns for one method: success rate (n), mean ± std, median ± IQR, min, max.
+
+    ``std`` is the population standard deviation (ddof = 0, so one trial gives 0, as the
+    paper's Target row does); ``iqr`` is the 75th minus the 25th percentile (linear
+    interpolation). Values are in the unit given to :func:`table1_stats` (updates or frames).
+    """
+
+    trials: int
+    solved: int
+    success_rate: float
+    mean: float
+    std: float
+    median: float
+    iqr: float
+    min: float
+    max: float
+
+
+def table1_stats(outcomes: Sequence[Outcome], key: str = "updates") -> Table1Stats:
+    """Table 1's statistics over trials of one method; ``key`` is ``"updates"`` or ``"frames"``.
+
+    >>> s = table1_stats([Outcome(True, 1, 0), Outcome(True, 2, 0), Outcome(True, 3, 0),
+    ...                   Outcome(True, 4, 0), Outcome(False, 10, 0)])
+    >>> s.success_rate, s.mean, round(s.std, 4), s.median, s.iqr, s.min, s.max
+    (0.8, 4.0, 3.1623, 3.0, 2.0, 1.0, 10.0)
+    """
+    if key not in ("updates", "frames"):
+        raise ValueError(f"key must be 'updates' or 'frames', got {key!r}")
+    if not outcomes:
+        raise ValueError("Table 1 statistics need at least one finished trial")
+    values = np.array([getattr(o, key) for o in outcomes], dtype=np.float64)
+    solved = sum(o.solved for o in outcomes)
+    q25, q50, q75 = np.percentile(values, [25, 50, 75])
+    return Table1Stats(
+        trials=len(outcomes),
+        solved=solved,
+        success_rate=solved / len(outcomes),
+        mean=float(values.mean()),
+        std=float(values.std()),
+        median=float(q50),
+        iqr=float(q75 - q25),
+        min=float(values.min()),
+        max=float(values.max()),
+    )
+
+
+def format_table(rows: Sequence[tuple[str, Table1Stats]], *, scale: float, unit: str) -> str:
+    """Table 1 as a Markdown table; values divided by ``scale`` (1e3 for "×10³ updates").
+
+    >>> print(format_table([("dr", table1_stats([Outcome(True, 1500, 0), Outcome(False, 2500, 0)]))],
+    ...                    scale=1e3, unit="PPO updates ×10³"))
+    | Method | Success Rate | Mean (PPO updates ×10³) | Median | Min | Max |
+    |---|---|---|---|---|---|
+    | dr | 0.500 (2) | 2.000 ± 0.500 | 2.000 ± 0.500 | 1.500 | 2.500 |
+    """
+    lines = [f"| Method | Success Rate | Mean ({unit}) | Median | Min | Max |", "|---|---|---|---|---|---|"]
+    for name, s in rows:
+        v = [x / scale for x in (s.mean, s.std, s.median, s.iqr, s.min, s.max)]
+        lines.append(
+            f"| {name} | {s.success_rate:.3f} ({s.trials}) | {v[0]:.3f} ± {v[1]:.3f} | {v[2]:.3f} ± {v[3]:.3f} "
+            f"| {v[4]:.3f} | {v[5]:.3f} |"
+        )
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------- running
+def _child_environment(jobs: int) -> dict[str, str]:
+    """The environment of each trainer: math libraries limited to this job's share of the CPUs."""
+    env = dict(os.environ)
+    threads = str(max(1, (os.cpu_count() or 1) // max(1, jobs)))
+    for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        env.setdefault(name, threads)
+    return env
+
+
+def _execute(run: RunSpec, status: str, env: Mapping[str, str], say: Any) -> tuple[RunSpec, int]:
+    run.out.parent.mkdir(parents=True, exist_ok=True)
+    if status == "new" and run.out.exists():
+        shutil.rmtree(run.out)  # a start that never reached its first checkpoint
+    command = train_command(run, resume=status == "resume")
+    log = run.out.parent / f"{run.out.name}.log"
+    started = time.monotonic()
+    say(f"start  {run.method} seed {run.seed} ({'resuming' if status == 'resume' else 'new'}) → {run.out}")
+    with log.open("a") as handle:
+        handle.write(f"$ {' '.join(command)}\n")
+        handle.flush()
+        code = subprocess.run(command, stdout=handle, stderr=subprocess.STDOUT, env=dict(env), check=False).returncode
+    result = _read_json(run.out / "result.json")
+    if code == 0 and result is not None:
+        state = "solved" if result.get("solved") else "not solved"
+        say(f"finish {run.method} seed {run.seed}: {state} after {result.get('updates')} updates / "
+            f"{result.get('frames')} frames ({time.monotonic() - started:.0f} s)")
+    else:
+        tail = log.read_text().strip().splitlines()[-3:]
+        say(f"FAILED {run.method} seed {run.seed} (exit {code}); see {log}: " + " | ".join(tail))
+    return run, code
+
+
+def run_all(runs: Sequence[RunSpec], jobs: int, say: Any) -> list[tuple[RunSpec, int]]:
+    """Run every run that is not done, ``jobs`` trainer processes at a time."""
+    todo = []
+    for run in runs:
+        status = run_status(run)
+        if status == "done":
+            say(f"skip   {run.method} seed {run.seed}: finished in {run.out}")
+        else:
+            todo.append((run, status))
+    env = _child_environment(jobs)
+    outcomes: list[tuple[RunSpec, int]] = []
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        futures = [pool.submit(_execute, run, status, env, say) for run, status in todo]
+        for future in concurrent.futures.as_completed(futures):
+            outcomes.append(future.result())
+    return outcomes
+
+
+def collect(runs: Sequence[RunSpec]) -> dict[str, list[tuple[RunSpec, Outcome]]]:
+    """Finished trials per method (runs without a final result.json are left out)."""
+    table: dict[str, list[tuple[RunSpec, Outcome]]] = {}
+    for run in runs:
+        if run_status(run) != "done":
+            continue
+        result = _read_json(run.out / "result.json")
+        assert result is not None
+        table.setdefault(run.method, []).append((run, run_outcome(result)))
+    return table
+
+
+def write_plots(runs: Sequence[RunSpec], out: Path, say: Any) -> list[Path]:
+    """Combined learning curves (grouped by method, so CURATE and CURATE-0.3 stay apart) and
+    per-run curriculum histories, via :func:`agents_torchrl.plots.make_plots`."""
+    from agents_torchrl.plots import RunDirectoryError, RunFormatError, load_run, make_plots
+
+    loaded = []
+    for run in runs:
+        try:
+            item = load_run(run.out)
+        except (RunDirectoryError, RunFormatError) as exc:
+            say(f"plots: leaving out {run.out}: {exc}")
+            continue
+        if not np.asarray(item.metrics.get("update", [])).size:
+            continue
+        item.config["method"] = run.method  # the group label; result.json has no "method"
+        loaded.append(item)
+    if not loaded:
+        return []
+    return make_plots(loaded, out / "plots", keys=("method",), warn=lambda m: say(f"plots: {m}"))
+
+
+# -------------------------------------------------------------------------------- CLI
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="curate-experiment",
+        description="Run methods × seeds for one domain with the CURATE paper's protocol (target evaluation "
+        "after every PPO update, stop at R_S or f_max), in parallel, resumably, and print Table 1.",
+    )
+    parser.add_argument("--domain", default="multiroom", choices=sorted(DOMAINS))
+    parser.add_argument("--methods", help=f"comma-separated, from {', '.join(METHODS)} (default: the domain's)")
+    parser.add_argument("--budget", default="paper", choices=list(BUDGETS),
+                        help="; ".join(f"{b.name}: {b.description}" for b in BUDGETS.values()))
+    parser.add_argument("--seeds", type=int, help="trials per method (default: the budget's)")
+    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--frames", type=float, help="f_max per run (default: the budget's)")
+    parser.add_argument("--jobs", type=int, default=1, help="trainer processes at a time")
+    parser.add_argument("--out", type=Path, help="experiment folder (default runs/experiment-<domain>-<budget>)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="extra trainer config entry for every run (curate-train --set), repeatable")
+    parser.add_argument("--no-run", action="store_true", help="only summarize what is already there")
+    parser.add_argument("--no-plots", action="store_true")
+    return parser
+
+
+def _parse_settings(items: Sequence[str]) -> dict[str, Any]:
+    settings = {}
+    for item in items:
+        if "=" not in item:
+            raise ValueError(f"--set {item!r} must look like key=value (e.g. ppo.lr=3e-4)")
+        key, value = item.split("=", 1)
+        try:
+            settings[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            settings[key.strip()] = value
+    return settings
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``curate-experiment`` (``agents_torchrl.experiment:main``)."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    domain, budget = DOMAINS[args.domain], BUDGETS[args.budget]
+    methods = [m.strip() for m in args.methods.split(",")] if args.methods else list(domain.default_methods)
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        parser.error(f"--methods: unknown {unknown}; known: {', '.join(METHODS)}")
+    from curriculum_envs.teachers import teacher_names
+
+    missing = [m for m in methods if METHODS[m].teacher not in teacher_names()]
+    if missing:
+        parser.error(f"--methods: {missing} need teachers that are not registered here")
+    if args.jobs < 1:
+        parser.error(f"--jobs must be at least 1, got {args.jobs}")
+    try:
+        settings = {**budget.settings, **_parse_settings(args.set)}
+    except ValueError as exc:
+        parser.error(str(exc))
+    seeds_n = args.seeds if args.seeds is not None else (budget.seeds or domain.seeds)
+    if seeds_n < 1:
+        parser.error(f"--seeds must be at least 1, got {seeds_n}")
+    batch = _frames_per_batch(domain, settings)
+    frames = int(args.frames) if args.frames is not None else _budget_frames(domain, budget, batch)
+    out = args.out or Path("runs") / f"experiment-{domain.name}-{budget.name}"
+    seeds = list(range(args.first_seed, args.first_seed + seeds_n))
+
+    lock = threading.Lock()
+
+    def say(message: str) -> None:
+        with lock:
+            print(f"[{time.strftime('%H:%M:%S')}] {message}", flush=True)
+
+    statement = (
+        f"domain {domain.name} ({domain.env}); budget {budget.name}: f_max = {frames:,} frames "
+        f"(paper {domain.frames:,}, ×{frames / domain.frames:.3g}), {seeds_n} seed(s) per method (paper {domain.seeds}), "
+        f"{batch:,} frames per PPO update; {budget.description}"
+    )
+    if args.set:
+        statement += f"; extra settings {args.set}"
+    print(f"curate-experiment: {statement}")
+    print(f"methods: {', '.join(methods)}; {args.jobs} job(s); output {out}")
+    runs = plan_runs(domain, methods, seeds, out, frames, settings)
+    try:
+        failures = [] if args.no_run else [r for r, code in run_all(runs, args.jobs, say) if code != 0]
+        table = collect(runs)
+    except ValueError as exc:
+        print(f"curate-experiment: error: {exc}", file=sys.stderr)
+        return 2
+
+    rows = [(m, table1_stats([o for _, o in table[m]])) for m in methods if m in table]
+    frame_rows = [(m, table1_stats([o for _, o in table[m]], "frames")) for m in methods if m in table]
+    finished = {(r.method, r.seed) for trials in table.values() for r, _ in trials}
+    pending = [f"{r.method}/seed{r.seed}" for r in runs if (r.method, r.seed) not in finished]
+    text = "\n".join([
+        f"Budget: {statement}",
+        "",
+        "PPO updates to solve the target task (×10³; unsolved trials count with the updates they ran):",
+        "",
+        format_table(rows, scale=1e3, unit="PPO updates ×10³") if rows else "(no finished trial yet)",
+        "",
+        "Frames to solve the target task (×10⁶):",
+        "",
+        format_table(frame_rows, scale=1e6, unit="frames ×10⁶") if frame_rows else "(no finished trial yet)",
+    ])
+    results = {m: [_read_json(r.out / "result.json") or {} for r, _ in table[m]] for m in table}
+    best = {m: [x["best_target_return"] for x in v if x.get("best_target_return") is not None] for m, v in results.items()}
+    thresholds = {x.get("solved_threshold") for v in results.values() for x in v} - {None}
+    best_line = "; ".join(f"{m} {np.mean(v):.3f}" for m, v in best.items() if v)
+    if best_line:
+        needs = f", solving needs R_S = {', '.join(f'{t:g}' for t in sorted(thresholds))}" if thresholds else ""
+        text += f"\n\nBest target return reached (mean over trials{needs}): {best_line}"
+    if pending:
+        text += f"\n\nNot finished (left out of the tables): {', '.join(pending)}"
+    print("\n" + text)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "table.md").write_text(text + "\n")
+    summary = {
+        "domain": domain.name, "env": domain.env, "budget": budget.name, "frames": frames, "seeds": seeds,
+        "settings": settings, "statement": statement,
+        "methods": {m: {"updates": asdict(s), "frames": asdict(f)} for (m, s), (_, f) in zip(rows, frame_rows)},
+        "runs": {m: [{"seed": r.seed, "dir": str(r.out), **asdict(o)} for r, o in table[m]] for m in table},
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if not args.no_plots:
+        for path in write_plots(runs, out, say):
+            print(f"plot: {path}")
+    if failures:
+        print(f"curate-experiment: {len(failures)} run(s) failed: "
+              + ", ".join(f"{r.method}/seed{r.seed}" for r in failures), file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,172 @@
+"""curate-experiment: Table 1's statistics (golden values), run planning and resumption, and one
+tiny real experiment end to end (two methods × one seed, two parallel trainer processes)."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from agents_torchrl.experiment import (
+    BUDGETS,
+    DOMAINS,
+    METHODS,
+    Outcome,
+    _budget_frames,
+    _frames_per_batch,
+    format_table,
+    plan_runs,
+    run_outcome,
+    run_status,
+    table1_stats,
+    train_command,
+)
+
+MULTIROOM = DOMAINS["multiroom"]
+
+
+# ---------------------------------------------------------------------- Table 1 statistics
+def test_table1_stats_golden_values_count_unsolved_trials():
+    # updates 1, 2, 3, 4 solved and one unsolved trial that ran 10 updates (it still counts)
+    outcomes = [Outcome(True, u, 100 * u) for u in (1, 2, 3, 4)] + [Outcome(False, 10, 1000)]
+    s = table1_stats(outcomes)
+    assert (s.trials, s.solved, s.success_rate) == (5, 4, 0.8)
+    assert s.mean == 4.0
+    assert s.std == pytest.approx(math.sqrt(10.0))  # population std: (9 + 4 + 1 + 0 + 36) / 5
+    assert (s.median, s.iqr, s.min, s.max) == (3.0, 2.0, 1.0, 10.0)  # percentiles 25 → 2, 75 → 4
+    frames = table1_stats(outcomes, "frames")
+    assert (frames.mean, frames.median, frames.max) == (400.0, 300.0, 1000.0)
+
+
+def test_table1_stats_of_one_trial_and_of_all_failures():
+    target = table1_stats([Outcome(False, 12207, 100_000_000)] * 3)  # the paper's Target row
+    assert (target.success_rate, target.mean, target.std, target.iqr) == (0.0, 12207.0, 0.0, 0.0)
+    single = table1_stats([Outcome(True, 1530, 0)])
+    assert (single.std, single.iqr, single.median) == (0.0, 0.0, 1530.0)
+
+
+def test_table1_stats_rejects_bad_input():
+    with pytest.raises(ValueError, match="at least one"):
+        table1_stats([])
+    with pytest.raises(ValueError, match="'updates' or 'frames'"):
+        table1_stats([Outcome(True, 1, 1)], key="episodes")
+
+
+def test_run_outcome_uses_updates_to_solve_or_the_updates_run():
+    solved = {"solved": True, "updates_to_solve": 1530, "frames_to_solve": 12_533_760, "updates": 1530, "frames": 1}
+    assert run_outcome(solved) == Outcome(True, 1530, 12_533_760)
+    unsolved = {"solved": False, "updates_to_solve": None, "frames_to_solve": None, "updates": 12208,
+                "frames": 100_007_936}
+    assert run_outcome(unsolved) == Outcome(False, 12208, 100_007_936)
+    with pytest.raises(ValueError, match="lacks updates"):
+        run_outcome({"solved": True, "updates_to_solve": None, "frames_to_solve": None})
+
+
+def test_format_table_matches_the_papers_layout():
+    rows = [
+        ("curate", table1_stats([Outcome(True, 1162, 0), Outcome(True, 1530, 0), Outcome(True, 2274, 0)])),
+        ("nc", table1_stats([Outcome(False, 12207, 0)])),
+    ]
+    text = format_table(rows, scale=1e3, unit="PPO updates ×10³").splitlines()
+    assert text[0] == "| Method | Success Rate | Mean (PPO updates ×10³) | Median | Min | Max |"
+    # mean 1.655, population std 0.463, median 1.530, IQR (1.902 − 1.346) = 0.556
+    assert text[2] == "| curate | 1.000 (3) | 1.655 ± 0.463 | 1.530 ± 0.556 | 1.162 | 2.274 |"
+    assert text[3] == "| nc | 0.000 (1) | 12.207 ± 0.000 | 12.207 ± 0.000 | 12.207 | 12.207 |"
+
+
+# ------------------------------------------------------------------------- planning runs
+def test_methods_and_budgets_follow_the_paper():
+    assert list(METHODS)[:4] == ["curate", "curate-0.3", "ic", "dr"]
+    assert METHODS["curate-0.3"].teacher == "curate"
+    assert METHODS["curate-0.3"].teacher_kwargs == {"solved_threshold": 0.3}
+    assert (MULTIROOM.frames, MULTIROOM.seeds) == (100_000_000, 10)
+    paper = BUDGETS["paper"]
+    assert _budget_frames(MULTIROOM, paper, _frames_per_batch(MULTIROOM, paper.settings)) == 100_000_000
+    assert _frames_per_batch(MULTIROOM, {}) == 32 * 256  # Table 2's batch
+    tiny = BUDGETS["tiny"]
+    batch = _frames_per_batch(MULTIROOM, tiny.settings)
+    assert batch == 128 and _budget_frames(MULTIROOM, tiny, batch) == 512  # 4 PPO updates
+
+
+def test_plan_runs_and_train_commands(tmp_path):
+    runs = plan_runs(MULTIROOM, ["curate-0.3", "nc"], [0, 1], tmp_path, 512, {"eval_episodes": 8})
+    assert [(r.method, r.seed) for r in runs] == [("curate-0.3", 0), ("curate-0.3", 1), ("nc", 0), ("nc", 1)]
+    assert runs[1].out == tmp_path / "curate-0.3" / "seed1"
+    command = train_command(runs[0], resume=False, python="python")
+    assert command[:3] == ["python", "-m", "agents_torchrl.cli"]
+    def flag(name: str) -> str:
+        return command[command.index(name) + 1]
+
+    assert flag("--teacher") == "curate" and json.loads(flag("--teacher-kwargs")) == {"solved_threshold": 0.3}
+    assert flag("--seed") == "0" and flag("--frames") == "512" and flag("--set") == "eval_episodes=8"
+    assert "--no-progress" in command
+    assert train_command(runs[0], resume=True, python="python") == [
+        "python", "-m", "agents_torchrl.cli", "--resume", str(runs[0].out), "--frames", "512", "--no-progress"]
+
+
+def _write_run(run_dir: Path, *, teacher="target", seed=0, result=None, checkpoint=False) -> None:
+    run_dir.mkdir(parents=True)
+    config = {"env": "CurriculumMultiRoom-v0", "teacher": teacher, "seed": seed, "teacher_kwargs": {}}
+    (run_dir / "config.json").write_text(json.dumps(config))
+    if result is not None:
+        (run_dir / "result.json").write_text(json.dumps(result))
+    if checkpoint:
+        (run_dir / "checkpoint").mkdir()
+        (run_dir / "checkpoint" / "trainer.json").write_text("{}")
+
+
+def test_run_status_skips_finished_resumes_unfinished_and_refuses_other_runs(tmp_path):
+    (run,) = plan_runs(MULTIROOM, ["nc"], [0], tmp_path, 1024, {})
+    assert run_status(run) == "new"
+    _write_run(run.out, result={"solved": False, "frames": 512}, checkpoint=True)
+    assert run_status(run) == "resume"  # f_max was raised from 512 to 1024 frames
+    (run.out / "result.json").write_text(json.dumps({"solved": False, "frames": 1024}))
+    assert run_status(run) == "done"
+    (run.out / "result.json").write_text(json.dumps({"solved": True, "frames": 256}))
+    assert run_status(run) == "done"  # solved before f_max
+    (other,) = plan_runs(MULTIROOM, ["dr"], [0], tmp_path, 1024, {})
+    _write_run(other.out, teacher="target")
+    with pytest.raises(ValueError, match="different run"):
+        run_status(other)
+
+
+# -------------------------------------------------------------------------- end to end
+def _experiment(out: Path, *args: str) -> subprocess.CompletedProcess:
+    command = [
+        sys.executable, "-m", "agents_torchrl.experiment", "--domain", "multiroom", "--budget", "tiny",
+        "--out", str(out), "--set", "eval_episodes=2", "--set", "eval_envs=2",
+        "--set", 'env_kwargs={"max_steps": 16}', *args,
+    ]
+    return subprocess.run(command, capture_output=True, text=True, timeout=600, check=False)
+
+
+def test_tiny_experiment_runs_in_parallel_resumes_and_skips(tmp_path):
+    out = tmp_path / "exp"
+    first = _experiment(out, "--methods", "dr,nc", "--frames", "128", "--jobs", "2")
+    assert first.returncode == 0, first.stdout + first.stderr
+    assert "budget tiny: f_max = 128 frames" in first.stdout and "1 seed(s) per method (paper 10)" in first.stdout
+    for method in ("dr", "nc"):
+        result = json.loads((out / method / "seed0" / "result.json").read_text())
+        assert (result["updates"], result["frames"]) == (1, 128)
+    assert "| dr | " in first.stdout and "| nc | " in first.stdout
+    table = (out / "table.md").read_text()
+    assert "| dr | 0.000 (1) | 0.001 ± 0.000 |" in table  # 1 update, unsolved
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["methods"]["nc"]["frames"]["max"] == 128
+    assert (out / "plots" / "returns_vs_updates.png").is_file()
+
+    # a larger f_max resumes the unfinished run from its checkpoint
+    second = _experiment(out, "--methods", "dr", "--frames", "256", "--no-plots")
+    assert second.returncode == 0, second.stdout + second.stderr
+    assert "(resuming)" in second.stdout
+    result = json.loads((out / "dr" / "seed0" / "result.json").read_text())
+    assert (result["updates"], result["frames"]) == (2, 256)
+
+    # finished runs are skipped: nothing is trained again
+    third = _experiment(out, "--methods", "dr,nc", "--frames", "128", "--no-plots")
+    assert third.returncode == 0, third.stdout + third.stderr
+    assert third.stdout.count("skip ") == 2 and "start " not in third.stdout
