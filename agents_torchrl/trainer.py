@@ -117,17 +117,9 @@ def episode_statistics(batch: TensorDictBase) -> tuple[np.ndarray, np.ndarray]:
 def teacher_wants_replay_mask(teacher: Teacher | None) -> bool:
     """Whether ``teacher`` wants policy gradients only on replayed levels (PLR⊥'s robustness).
 
-    A teacher says so with a ``gradient_on_replays_only`` attribute; without one, Robust PLR
-    and its subclasses (ACCEL) do, every other teacher does not.
+    Teachers declare it with :attr:`Teacher.replay_updates_only` (True for Robust PLR and ACCEL).
     """
-    if teacher is None:
-        return False
-    flag = getattr(teacher, "gradient_on_replays_only", None)
-    if flag is not None:
-        return bool(flag)
-    from curriculum_envs.teachers import RobustPLR
-
-    return isinstance(teacher, RobustPLR)
+    return bool(getattr(teacher, "replay_updates_only", False))
 
 
 def _rng_to_json(state: torch.Tensor) -> str:

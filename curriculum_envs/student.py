@@ -264,7 +264,7 @@ def run_curriculum(
     if use_evaluator:
         teacher.set_evaluator(student.returns)
     if replay_updates_only is None:
-        replay_updates_only = bool(getattr(teacher, "replay_updates_only", False))
+        replay_updates_only = teacher.replay_updates_only
     target = space.theta_t[None, :]
     tasks_log: list[np.ndarray] = []
     target_returns: list[float] = []

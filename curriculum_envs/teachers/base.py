@@ -80,6 +80,10 @@ class Teacher(ABC):
 
     name: ClassVar[str] = "teacher"
 
+    replay_updates_only: ClassVar[bool] = False
+    """Whether learners should make gradient updates only on episodes flagged ``info["replay"]``
+    (PLR⊥'s robustness: Robust PLR and ACCEL set it). Learners read it; teachers never enforce it."""
+
     def __init__(self, space: TaskSpace, *, seed: int | None = None) -> None:
         if not isinstance(space, TaskSpace):
             raise TypeError(f"a teacher needs a TaskSpace, got {type(space).__name__}")
