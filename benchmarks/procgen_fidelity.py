@@ -16,6 +16,9 @@ plus random interior tasks) and two numbers are printed per axis:
   door-less gap (θ̂_2 = 80 − 100·(mean − 0.1)), mean bad-item count (θ̂_3 = mean − 4.5) and
   door rate among walls taller than 5 rows (θ̂_4 = rate / 2.5 %). For CaveFlyer the column gives
   the share of levels with an empty cave (no object at any θ), where θ comes from the record.
+  For ``hook`` axes (Plunder's juice penalty, a change of the game's dynamics applied by its
+  step hook) ``exact`` is the θ record and ``stat`` compares the request with the penalty
+  measured in play (:func:`plunder_penalty_in_play`).
 
 Usage::
 
@@ -51,6 +54,9 @@ DIST_AXES = {
 
 RECORD_AXES = {("CoinRun", 0), ("CoinRun", 1), ("Ninja", 0), ("Ninja", 1)}
 """(game, axis) pairs kept in the θ record and checked against the course, with no estimator here."""
+
+HOOK_AXES = {("Plunder", 1)}
+"""(game, axis) pairs that change the game's dynamics (a step hook): θ in the record, estimated in play."""
 
 
 def task_grid(space, rng: np.random.Generator, interior: int = 12, full_limit: int = 30) -> list[tuple[int, ...]]:
@@ -116,7 +122,48 @@ def _stat_estimates(name: str, gen: LevelGenerator, theta: tuple[int, ...], stat
         out[2] = np.mean(bads) - 4.5
         if len(theta) > 3 and eligible:
             out[3] = doors / eligible / 0.025
+    elif name == "Plunder":
+        out[1] = plunder_penalty_in_play(gen.distribution_mode, theta, seeds[0])
     return out
+
+
+def plunder_penalty_in_play(mode: str, theta: tuple[int, ...], level_seed: int, steps: int = 600) -> float:
+    """θ̂_2 = 100 × the juice a friendly ship costs in play, in the env with Plunder's hook.
+
+    Random moving and firing; before every step the env's state is also stepped with vanilla
+    dynamics in a scratch env (juice set to 0.5), which gives the step's friendly kills k and
+    vanilla's juice change; the env's own juice change differs from it by (0.1 − p)·k, so
+    p̂ = Σ (0.1·k − (Δ_env − Δ_vanilla)) / Σ k over the steps with kills (steps that end the
+    episode or clamp the juice at 1 are skipped). NaN if no friendly ship was hit.
+    """
+    from curriculum_envs.procgen_suite.games.plunder import _juice, friendly_kills, with_juice
+    from curriculum_envs.procgen_suite.hooks import ScratchStepper
+    from curriculum_envs.procgen_suite.single import ParametricProcgenEnv
+
+    env, vanilla = ParametricProcgenEnv("Plunder", mode), ScratchStepper("plunder", mode)
+    rng = np.random.default_rng(level_seed)
+    lost, kills = 0.0, 0
+    try:
+        env.reset(options={"task": list(theta), "level_seed": level_seed})
+        for _ in range(steps):
+            action = int(rng.choice([1, 4, 7, 9, 10]))
+            before = vanilla.read(env.procgen, 0)
+            probe = with_juice(before, 0.5)
+            probe_after, _, probe_done, _ = vanilla.step(probe, action)
+            _, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                env.reset(options={"task": list(theta), "level_seed": int(rng.integers(2**31 - 1))})
+                continue
+            after = vanilla.read(env.procgen, 0)
+            k = 0 if probe_done else friendly_kills(probe, probe_after)
+            if not k or _juice(after) >= 1.0 - 1e-6:
+                continue
+            lost += 0.1 * k - ((_juice(after) - _juice(before)) - (_juice(probe_after) - 0.5))
+            kills += k
+    finally:
+        env.close()
+        vanilla.close()
+    return 100.0 * lost / kills if kills else float("nan")
 
 
 def fidelity(spec, mode: str, seeds: int, rng: np.random.Generator) -> list[dict]:
@@ -146,8 +193,9 @@ def fidelity(spec, mode: str, seeds: int, rng: np.random.Generator) -> list[dict
     gen.close()
     rows = []
     for axis, ax in enumerate(space.axes):
-        dist = (spec.name, axis) in DIST_AXES
-        kind = "dist" if dist else "record" if (spec.name, axis) in RECORD_AXES else "count"
+        hook = (spec.name, axis) in HOOK_AXES
+        dist = (spec.name, axis) in DIST_AXES or hook
+        kind = "hook" if hook else "dist" if dist else "record" if (spec.name, axis) in RECORD_AXES else "count"
         stat = f"{np.mean(errors[axis]):.2f} ({len(errors[axis])} tasks)" if errors.get(axis) else "–"
         if empties:
             stat = f"θ from the record on {100 * np.mean(empties):.0f} % of levels (empty caves)"

@@ -519,7 +519,7 @@ def test_fig10_leaper_grid_renders_to_a_png(tmp_path):
 
 
 # --------------------------------------------------------------------------- doctests
-@pytest.mark.parametrize("module", ["levels", "vector", "single", "terminal", "registry"])
+@pytest.mark.parametrize("module", ["levels", "vector", "single", "terminal", "registry", "hooks", "games.fruitbot_terminal"])
 def test_docstring_examples_run(module):
     mod = importlib.import_module(f"curriculum_envs.procgen_suite.{module}")
     result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)

@@ -4,10 +4,13 @@ For every finished game (``games.PART2_SPECS``) and both distribution modes: the
 a generated level equals the request on every corner of Θ and on random interior tasks; the same
 (θ, level seed) gives identical bytes; random play runs on every corner; θ_e is easier than θ_t
 for a random policy (the game's own metric); and the "-T" ids pay only the completion bonus.
+The per-step hooks (Plunder's juice penalty, FruitBot-T's health) are checked in the single env
+and the native vector env, slot against single env.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 
 import numpy as np
@@ -27,6 +30,8 @@ from curriculum_envs.procgen_suite.games.terminal_ids import (  # noqa: E402
 from curriculum_envs.procgen_suite.levels import LevelGenerator  # noqa: E402
 from curriculum_envs.procgen_suite.registry import register_procgen_envs  # noqa: E402
 from curriculum_envs.procgen_suite.single import ParametricProcgenEnv  # noqa: E402
+from curriculum_envs.procgen_suite.vector import ProcgenCurriculumVectorEnv  # noqa: E402
+from curriculum_envs.teachers import Teacher  # noqa: E402
 
 NAMES = [spec.name for spec in PART2_SPECS]
 MODES = ("easy", "hard")
@@ -47,10 +52,29 @@ EASIER_AT_LOW = {
     "CoinRun": ("return", 10, 600),
     "Ninja": ("return", 10, 600),
     "Heist": ("return", 10, 600),
+    "Plunder": ("return", 10, 600),
 }
 
 # Games whose θ_t level is the vanilla level of the same seed (up to the θ record), per mode.
 VANILLA_AT_TARGET = {"BigFish", "CaveFlyer", "Chaser", "FruitBot", "StarPilot", "Jumper"}
+
+
+class FixedTeacher(Teacher):
+    """Always the same task, fresh level seeds; records what it observes (a real teacher)."""
+
+    name = "fixed"
+
+    def __init__(self, space, task, seed=None):
+        super().__init__(space, seed=seed)
+        self.task = space.validate(task)
+        self.observed = []
+
+    def sample(self):
+        return self.task.copy()
+
+    def observe(self, episode):
+        super().observe(episode)
+        self.observed.append(episode)
 
 
 def _corners(space) -> list[tuple[int, ...]]:
@@ -379,8 +403,85 @@ def test_fruitbot_terminal_ends_episodes_on_zero_health_and_pays_only_the_bonus(
     finally:
         env.close()
     assert depleted > 0, "no random episode on 10+ bad items ran out of health: the rule shows nothing"
-    with pytest.raises(NotImplementedError):
-        gym.make_vec("CurriculumFruitBotTerminal-v0", num_envs=2, teacher="dr")
+
+
+def test_fruitbot_terminal_renders_show_the_health_pips():
+    register_terminal_envs()
+    env = gym.make("ParametricFruitBotTerminal-v0", render_mode="rgb_array")
+    try:
+        env.reset(options={"task": [1, 0, 10], "level_seed": 0})
+        frame = env.render()
+        assert frame.shape == (512, 512, 3) and (frame[8:40, 472:504] == [230, 40, 40]).all()
+    finally:
+        env.close()
+
+
+def _fruitbot_terminal_vector(mode, **kwargs):
+    from curriculum_envs.procgen_suite.games.fruitbot_terminal import FRUITBOT_TERMINAL
+
+    space = FRUITBOT_TERMINAL.task_space("easy")
+    register_terminal_envs()
+    return gym.make_vec(
+        "CurriculumFruitBotTerminal-v0", num_envs=3, teacher=FixedTeacher(space, [1, 0, 10]), seed=0, num_threads=0,
+        autoreset_mode=mode, **kwargs,
+    )  # fmt: skip
+
+
+def test_fruitbot_terminal_vector_env_ends_slots_at_zero_health():
+    """make_vec of the "-T" id: health 0 ends the slot's episode (terminated, reward 0, reported
+    to the teacher), the slot starts the next level with full pips; only the bonus is paid."""
+    envs = _fruitbot_terminal_vector("SameStep")
+    assert type(envs).__name__ == "ProcgenCurriculumVectorEnv" and envs.terminal_reward
+    teacher = envs.teacher
+    obs, info = envs.reset(seed=0)
+    assert info["health"].tolist() == [3, 3, 3] and (obs[:, 1:5, 49:63] != [60, 60, 60]).any(axis=-1).all()
+    rng = np.random.default_rng(4)
+    depleted, seen_lower = 0, False
+    try:
+        for _ in range(1200):
+            obs, reward, terminated, truncated, info = envs.step(rng.integers(0, 15, size=3))
+            done = terminated | truncated
+            assert set(np.unique(reward)) <= {0.0, 10.0}
+            assert np.array_equal(reward > 0, done & info["prev_level_complete"])
+            seen_lower |= bool((info["health"] < 3).any())
+            for i in range(3):  # the frame's pips show the health of the slot's current episode
+                for k, x1 in enumerate((63, 58, 53)):  # pip 0 is the rightmost
+                    alive = (obs[i, 1:5, x1 - 4 : x1] == [230, 40, 40]).all()
+                    assert alive == (k < info["health"][i]), f"slot {i} pip {k} at health {info['health'][i]}"
+            if done.any():
+                final = info["final_info"]
+                for i in np.flatnonzero(final["health_depleted"] & info["_final_info"]):
+                    assert terminated[i] and reward[i] == 0.0 and final["health"][i] == 0
+                    assert info["health"][i] == 3 and info["episode_length"][i] < 1000
+                    depleted += 1
+        assert depleted >= 2 and seen_lower
+        assert len(teacher.observed) == envs.episodes_finished >= depleted
+        assert sum(e.length < 1000 and e.episode_return == 0.0 for e in teacher.observed) >= depleted
+    finally:
+        envs.close()
+
+
+def test_fruitbot_terminal_vector_env_with_disabled_autoreset_restarts_depleted_slots():
+    """A slot the health rule ended is still inside Procgen's level: the masked reset must start
+    the next level by a jump (adopting the slot's state would fail: it was not reset)."""
+    envs = _fruitbot_terminal_vector("Disabled")
+    envs.reset(seed=0)
+    rng = np.random.default_rng(5)
+    restarted = 0
+    try:
+        for _ in range(1500):
+            _, _, terminated, truncated, info = envs.step(rng.integers(0, 15, size=3))
+            done = terminated | truncated
+            if done.any():
+                restarted += int((info["final_info"]["health_depleted"] & done).sum())
+                obs, info = envs.reset(options={"reset_mask": done})
+                assert (info["health"][done] == 3).all()
+                assert np.array_equal(info["measured_task"], info["task"])
+            if restarted >= 2:
+                break
+        assert restarted >= 2
+    finally:
+        envs.close()
 
 
 def test_rollout_length_is_the_nearest_power_of_two():
@@ -404,49 +505,78 @@ def test_task_spaces_declare_r_s_and_teacher_windows_for_the_game_horizon(name):
         assert all(a.kind == "int" and a.low < a.high for a in space.axes)
 
 
-# ------------------------------------------------------------------ Plunder (not registered)
-def test_plunder_is_not_registered_but_its_level_edits_read_back(generators):
+# ------------------------------------------------------------------ Plunder's juice penalty
+def test_plunder_friendly_kills_from_the_juice_change():
+    from curriculum_envs.procgen_suite.games.plunder import friendly_kills, with_juice
+
+    gen = LevelGenerator(GAME_SPECS["Plunder"], "easy", cache_size=0)
+    try:
+        base = gen.make([20, 5], 3).state
+    finally:
+        gen.close()
+    before = with_juice(base, 0.5)
+    assert codec.decode(before).tail.juice_left == 0.5
+    # −0.0015 per step, −0.02 per shot, −0.1 per friendly ship
+    assert friendly_kills(before, with_juice(base, 0.5 - 0.0015)) == 0
+    assert friendly_kills(before, with_juice(base, 0.5 - 0.0015 - 0.02)) == 0
+    assert friendly_kills(before, with_juice(base, 0.5 - 0.0015 - 0.02 - 0.2)) == 2
+
+
+def _play_plunder(env, penalty: int, steps: int = 3000) -> int:
+    env.reset(options={"task": [20, penalty], "level_seed": 1})
+    rng = np.random.default_rng(0)
+    for t in range(steps):
+        _, _, terminated, truncated, _ = env.step(int(rng.choice([1, 4, 7, 9, 10])))  # move and fire
+        if terminated or truncated:
+            return t
+    return steps
+
+
+def test_plunder_juice_penalty_hook_keeps_the_agent_alive_longer():
+    """Same actions, same level: with penalty 1 (0.01 juice) the hook replays the steps that
+    destroyed friendly ships and the episode lasts longer than with vanilla's 0.1 penalty (the
+    spec without its hook); with penalty 10 the hook never replays and plays vanilla exactly."""
     from curriculum_envs.procgen_suite.games.plunder import PLUNDER
 
-    assert "Plunder" not in GAME_SPECS and "ParametricPlunder-v0" not in register_procgen_envs()
-    for mode in MODES:
-        gen = LevelGenerator(PLUNDER, mode, cache_size=0)
-        try:
-            for theta in _corners(gen.task_space) + _interior(gen.task_space, np.random.default_rng(5), 3):
-                assert gen.make(theta, 21).measured_task.tolist() == [float(v) for v in theta]
-        finally:
-            gen.close()
+    vanilla = dataclasses.replace(PLUNDER, step_hook=None)
+    hooked, plain = ParametricProcgenEnv(PLUNDER), ParametricProcgenEnv(vanilla)
+    try:
+        assert _play_plunder(hooked, 10) == _play_plunder(plain, 10) and hooked._hook.replays == 0
+        assert _play_plunder(hooked, 1) > _play_plunder(plain, 1) and hooked._hook.replays > 0
+    finally:
+        hooked.close()
+        plain.close()
 
 
-def test_plunder_juice_penalty_replay_keeps_the_agent_alive_longer():
-    """Same actions, same level: with penalty 1 (0.01 juice) the wrapped env replays the steps
-    that destroyed friendly ships and ends no earlier than vanilla's 0.1 penalty; with
-    penalty 10 it never replays and plays vanilla exactly."""
-    from curriculum_envs.procgen_suite.games.plunder import PLUNDER, PlunderJuicePenalty
+@pytest.mark.parametrize("name", ["Plunder", "FruitBotTerminal"])
+def test_vector_slot_with_a_step_hook_plays_like_the_single_env(name):
+    """The hook is applied alike in both envs: a slot of the native vector env and a single env
+    on the same (θ, level seed) give the same rewards, ends and frames (Plunder with penalty 1:
+    replays in the slot; FruitBot-T: health pips and the end at zero health)."""
+    from curriculum_envs.procgen_suite.games.fruitbot_terminal import FRUITBOT_TERMINAL
 
-    for penalty in (10, 1):
-        wrapped, plain = PlunderJuicePenalty(ParametricProcgenEnv(PLUNDER)), ParametricProcgenEnv(PLUNDER)
-        rng = np.random.default_rng(0)
-        try:
-            for env in (wrapped, plain):
-                env.reset(options={"task": [20, penalty], "level_seed": 1})
-            ends = {}
-            for t in range(1500):
-                action = int(rng.choice([1, 4, 7, 9, 10]))  # move and fire
-                for key, env in (("wrapped", wrapped), ("plain", plain)):
-                    if key not in ends:
-                        obs, reward, terminated, truncated, _ = env.step(action)
-                        if terminated or truncated:
-                            ends[key] = t
-                if len(ends) == 2:
-                    break
-            if penalty == 10:
-                assert wrapped.replays == 0 and ends["wrapped"] == ends["plain"]
-            else:
-                assert wrapped.replays > 0 and ends.get("wrapped", 1500) > ends["plain"]
-        finally:
-            wrapped.close()
-            plain.close()
+    spec, task = (GAME_SPECS["Plunder"], [20, 1]) if name == "Plunder" else (FRUITBOT_TERMINAL, [1, 0, 10])
+    envs = ProcgenCurriculumVectorEnv(spec, 2, FixedTeacher(spec.task_space("easy"), task), seed=3, num_threads=0)
+    single = ParametricProcgenEnv(spec)
+    try:
+        obs, infos = envs.reset(seed=3)
+        first, _ = single.reset(options={"task": task, "level_seed": int(infos["level_seed"][0])})
+        assert np.array_equal(first, obs[0])
+        rng = np.random.default_rng(1)
+        for step in range(3000):
+            action = int(rng.choice([1, 4, 7, 9, 10])) if name == "Plunder" else int(rng.integers(15))
+            vobs, vrew, vterm, vtrunc, _ = envs.step(np.array([action, 4]))
+            sobs, srew, sterm, strunc, _ = single.step(action)
+            assert (vrew[0], vterm[0], vtrunc[0]) == (srew, sterm, strunc), f"step {step}"
+            if sterm or strunc:
+                break
+            assert np.array_equal(vobs[0], sobs), f"frame {step} differs"
+        assert sterm or strunc
+        if name == "Plunder":
+            assert envs._hook.replays > 0
+    finally:
+        single.close()
+        envs.close()
 
 
 @pytest.mark.parametrize("mode", MODES)

@@ -2,13 +2,15 @@
 
 Built on the unmodified ``procgen-mirror`` 0.10.7 wheel through its ``get_state`` /
 ``set_state``. Part 1 holds the machinery and two games (Leaper, the paper's representative
-game, and Maze); part 2 adds 13 of the other 14 games of Tables 5-8 (Plunder is not registered
-yet: its juice penalty needs a per-step hook the envs do not have).
+game, and Maze); part 2 adds the other 14 games of Tables 5-8, and the "-T" (terminal-reward)
+ids of the ten games with intermediate rewards.
 
 * :mod:`~curriculum_envs.procgen_suite.codec` — decode / encode / validate Procgen states.
 * :mod:`~curriculum_envs.procgen_suite.levels` — :class:`GameSpec`, :class:`LevelGenerator`:
   any (θ, level seed) on demand.
 * :mod:`~curriculum_envs.procgen_suite.games` — the per-game declarations.
+* :mod:`~curriculum_envs.procgen_suite.hooks` — per-step game rules (``GameSpec.step_hook``):
+  Plunder's juice penalty, FruitBot-T's health; applied by the single and the vector env alike.
 * :class:`ParametricProcgenEnv` — one game as a ParametricEnv (``gymnasium.make``).
 * :class:`ProcgenCurriculumVectorEnv` — the native vector env with an embedded teacher.
 * :class:`TerminalReward`, :func:`terminal_rewards` — the "-T" mode of App. E.2.

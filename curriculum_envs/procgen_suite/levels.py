@@ -92,6 +92,13 @@ class GameSpec:
         seed_candidates: for seed conditioning: the Procgen seeds to try, in order, for
             (θ, level seed, mode); the first whose measured θ equals the request is the level.
         predict: optional cheap filter for ``seed_candidates`` (True = worth jumping to).
+        step_hook: optional, for games whose θ (or "-T" variant) changes the game's *dynamics*:
+            a factory ``step_hook(num_slots, distribution_mode, **procgen_options)`` returning a
+            :class:`~curriculum_envs.procgen_suite.hooks.StepHook`. The single env and the
+            native vector env build one per env and, after every Procgen step, let it correct
+            the step's reward / done / frame, end an episode Procgen keeps running, or replace
+            a slot's step by a replay from a corrected state (Plunder's juice penalty,
+            FruitBot-T's health). Default None: the envs' plain path, nothing per step.
     """
 
     name: str
@@ -103,6 +110,7 @@ class GameSpec:
     seed_candidates: SeedCandidates | None = None
     predict: Predict | None = None
     description: str = ""
+    step_hook: Callable[..., Any] | None = None
 
     def __post_init__(self) -> None:
         if self.game not in codec.GAMES:

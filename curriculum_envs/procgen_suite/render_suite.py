@@ -16,6 +16,9 @@ Usage::
 Games whose camera follows the agent (CaveFlyer, Climber, Jumper …) show the part of the level
 around the start in the frame; the map row below shows all of it. The level seed of a game can
 be overridden (:data:`SEEDS`): CaveFlyer's seed 0 is an empty cave at every θ, Jumper's a one-room cave.
+Without ``--mode`` a game is drawn in easy mode unless :data:`MODES` says otherwise (Plunder: hard,
+the only mode with panels; its other axes, the quota and the juice penalty, are not visible in a
+first frame).
 """
 
 from __future__ import annotations
@@ -28,10 +31,13 @@ import numpy as np
 
 from curriculum_envs.procgen_suite.single import ParametricProcgenEnv
 
-__all__ = ["task_triplet", "render_triplet", "draw_map", "main", "SEEDS"]
+__all__ = ["task_triplet", "render_triplet", "draw_map", "main", "SEEDS", "MODES"]
 
 SEEDS = {"CaveFlyer": 1, "Jumper": 1}
 """Per-game level seed of the pictures where seed 0 shows little (CaveFlyer: an empty cave; Jumper: a goal next to the start)."""
+
+MODES = {"Plunder": "hard"}
+"""Per-game distribution mode of the pictures where easy mode shows little (default: easy)."""
 
 
 def task_triplet(space) -> list[list[int]]:
@@ -100,7 +106,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--games", default="", help="comma-separated names (default: every part-2 game)")
-    parser.add_argument("--mode", default="easy", choices=["easy", "hard"])
+    parser.add_argument("--mode", default=None, choices=["easy", "hard"], help="default: easy, or the game's MODES entry")
     parser.add_argument("--seed", type=int, default=0, help="level seed (default 0)")
     parser.add_argument("--out-dir", default=os.path.join("docs", "procgen"))
     args = parser.parse_args(argv)
@@ -116,15 +122,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         if wanted and spec.name not in wanted:
             continue
         seed = SEEDS.get(spec.name, args.seed) if args.seed == 0 else args.seed
-        frames, states, tasks = render_triplet(spec.name, args.mode, seed)
-        names = spec.task_space(args.mode).names
+        mode = args.mode or MODES.get(spec.name, "easy")
+        frames, states, tasks = render_triplet(spec.name, mode, seed)
+        names = spec.task_space(mode).names
         fig, axes = plt.subplots(2, 3, figsize=(9.6, 7.4), gridspec_kw={"height_ratios": [1, 1]})
         for k, (frame, state, theta, label) in enumerate(zip(frames, states, tasks, ("θ_e", "middle", "θ_t"))):
             axes[0][k].imshow(frame)
             axes[0][k].set_title(f"{label}:\n" + ", ".join(f"{n}={v}" for n, v in zip(names, theta)), fontsize=7)
             axes[0][k].axis("off")
             draw_map(axes[1][k], state)
-        fig.suptitle(f"{spec.name} ({args.mode}), level seed {seed}: first frame and level map", fontsize=11)
+        fig.suptitle(f"{spec.name} ({mode}), level seed {seed}: first frame and level map", fontsize=11)
         fig.tight_layout()
         path = os.path.join(args.out_dir, f"{spec.name.lower()}.png")
         fig.savefig(path, dpi=80)

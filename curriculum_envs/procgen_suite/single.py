@@ -14,6 +14,11 @@ completes the level). Procgen ends an episode at the game's timeout itself: that
 on to an unrelated level: call ``reset`` (the observation of the done step is that level's
 first frame; Procgen never shows an episode's last frame).
 
+A game with a per-step rule (``GameSpec.step_hook``: Plunder's juice penalty, FruitBot-T's
+health) gets its hook applied after every step, exactly as in the native vector env: the hook
+may correct the reward, end the episode (``terminated``; Procgen's level is then abandoned and
+``reset`` builds the next one), replace the step by a replay, paint the frame, and add info keys.
+
 Example:
     >>> env = ParametricProcgenEnv("Leaper")
     >>> obs, info = env.reset(options={"task": {"road_lanes": 1, "water_lanes": 2}, "level_seed": 0})
@@ -30,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from curriculum_envs.parametric import ParametricEnv
+from curriculum_envs.procgen_suite.hooks import StepOutcome
 from curriculum_envs.procgen_suite.levels import GameSpec, LevelGenerator
 from curriculum_envs.procgen_suite.vector import ACTION_SPACE, OBSERVATION_SPACE, check_procgen_options, resolve_spec
 
@@ -70,6 +76,7 @@ class ParametricProcgenEnv(ParametricEnv):
         self._action = np.zeros(1, dtype=np.int32)
         self._length = 0
         self._needs_reset = True
+        self._hook = None if self.game_spec.step_hook is None else self.game_spec.step_hook(1, distribution_mode, **options)
 
     def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """Start task θ (``options["task"]``, default θ_t) on level ``options["level_seed"]``.
@@ -88,7 +95,11 @@ class ParametricProcgenEnv(ParametricEnv):
         self._needs_reset = False
         _, ob, _ = self.procgen.observe()
         info = {**self.task_info(), "measured_task": level.measured_task.copy(), "procgen_seed": level.procgen_seed}
-        return ob["rgb"][0], {**info, "prev_level_complete": False}
+        info["prev_level_complete"] = False
+        if self._hook is None:
+            return ob["rgb"][0], info
+        self._hook.start(0, level.measured_task, level.state)
+        return self._paint(ob["rgb"][0]), self._hook_info(info)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._needs_reset:
@@ -97,19 +108,41 @@ class ParametricProcgenEnv(ParametricEnv):
         self.procgen.act(self._action)
         rew, ob, first = self.procgen.observe()
         self._length += 1
-        complete = bool(self.procgen._info["prev_level_complete"][0])
-        done = bool(first[0])
+        if self._hook is None:
+            complete = bool(self.procgen._info["prev_level_complete"][0])
+            done = bool(first[0])
+            frame = ob["rgb"][0]
+        else:  # the game's rule may change the reward, the end and the frame
+            outcome = StepOutcome.of(self._action, rew, first.astype(bool), self.procgen._info["prev_level_complete"].astype(bool), ob["rgb"])
+            self._hook.after_step(self.procgen, outcome)
+            complete, done = bool(outcome.complete[0]), bool(outcome.done[0])
+            frame = self._paint(outcome.obs[0])
         truncated = done and not complete and self._length >= self.max_episode_steps
         terminated = done and not truncated
         self._needs_reset = done
         info = {**self.task_info(), "measured_task": self.measured_task.copy(), "prev_level_complete": complete}
-        return ob["rgb"][0], float(rew[0]), terminated, truncated, info
+        if self._hook is not None:
+            info = self._hook_info(info)
+        return frame, float(rew[0]), terminated, truncated, info
+
+    def _paint(self, frame: np.ndarray) -> np.ndarray:
+        frame = np.array(frame)  # a writable copy
+        self._hook.paint(frame[None], np.zeros(1, dtype=np.int64))
+        return frame
+
+    def _hook_info(self, info: dict[str, Any]) -> dict[str, Any]:
+        for key, value in self._hook.info().items():
+            info[key] = value[0].item()
+        return info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
-        return self.procgen.get_info()[0]["rgb"]
+        frame = self.procgen.get_info()[0]["rgb"]
+        return frame if self._hook is None else self._paint(frame)
 
     def close(self) -> None:
+        if self._hook is not None:
+            self._hook.close()
         self.generator.close()
         super().close()

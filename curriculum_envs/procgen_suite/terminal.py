@@ -9,7 +9,9 @@
 
 All 16 Procgen games set ``level_complete`` on success, and every game's completion pays 10, so
 the bonus defaults to 10. Every other game mechanic is unchanged. FruitBot-T's health system
-(App. E.2) is a game-specific extension that part 2 adds on top.
+(App. E.2) is a game-specific extension on top: the step hook of
+:data:`~curriculum_envs.procgen_suite.games.fruitbot_terminal.FRUITBOT_TERMINAL`, which the
+"-T" ids pair with this rule.
 
 Example:
     >>> import numpy as np

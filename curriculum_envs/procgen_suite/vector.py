@@ -44,6 +44,15 @@ Autoreset modes (``autoreset_mode=``):
   observation returned for a finished slot on its last step is Procgen's auto-reset frame.
 * ``NEXT_STEP`` is not supported (Procgen has already reset by then).
 
+Games with a per-step rule (``GameSpec.step_hook``, :mod:`~curriculum_envs.procgen_suite.hooks`:
+Plunder's juice penalty, FruitBot-T's health) get one hook for all slots, called after every
+``act`` before anything else reads the step: it may correct rewards, replace a slot's step by a
+replay from a corrected state (a private ``num=1`` env), end a slot's episode Procgen keeps
+running (the slot then gets the teacher's next level by a seed jump, since there is no fresh
+reset to adopt; with ``DISABLED`` the masked reset does the same), paint the frames and add info
+keys (in ``final_info`` as they were when the episode ended). A game without a hook pays one
+``is None`` test per step.
+
 Infos on every step and reset (the keys of CurriculumVectorEnv, plus Procgen's): ``task``
 (N, dim) — the task of the episode each returned observation belongs to; ``measured_task`` — θ
 read back from that level's state; ``level_seed``; ``episode_id``; ``replay``;
@@ -80,6 +89,7 @@ from gymnasium.vector.utils import batch_space
 from curriculum_envs.curriculum import LEVEL_SEED_BOUND, _Attribution
 from curriculum_envs.procgen_suite.games import GAME_SPECS
 from curriculum_envs.procgen_suite.codec import header_offsets
+from curriculum_envs.procgen_suite.hooks import StepOutcome
 from curriculum_envs.procgen_suite.levels import MAX_STATE_SIZE, GameSpec, Level, LevelGenerator, make_procgen_env
 from curriculum_envs.procgen_suite.terminal import terminal_rewards
 from curriculum_envs.teachers import Teacher, make_teacher
@@ -236,6 +246,9 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         self._actions = np.zeros(n, dtype=np.int32)
         self._info_buffers = getattr(self.env, "_info", None)
         self._every = np.ones(n, dtype=bool)
+        # the game's per-step rule (GameSpec.step_hook), None for most games: the plain path
+        self._hook = None if self.spec_game.step_hook is None else self.spec_game.step_hook(n, distribution_mode, **options)
+        self._ended_by_hook = np.zeros(n, dtype=bool)  # DISABLED: a held slot Procgen did not reset
         self.episodes_finished = 0
         self.levels_loaded = 0
 
@@ -284,6 +297,9 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
             )
         data = self._with_next_seed(level.state)
         self.env.call_c_func("set_state", int(index), data, len(data))
+        if self._hook is not None:
+            self._hook.start(index, level.measured_task, data)
+            self._ended_by_hook[index] = False
         self._episodes.start(index, level.task, level.level_seed, drawn.replay)
         self._measured[index] = level.measured_task
         self._running[index] = True
@@ -353,9 +369,13 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
                 self.teacher.abandon(self._episodes.task[i].copy())
                 self._running[i] = False
         for i in indices:
-            self._load(i, self._next_level(), just_reset=bool(self._needs_reset[i] and self._episodes.episode_id[i] >= 0))
+            natural = self._needs_reset[i] and self._episodes.episode_id[i] >= 0 and not self._ended_by_hook[i]
+            self._load(i, self._next_level(), just_reset=bool(natural))
         _, ob, _ = self.env.observe()
-        return ob["rgb"], self._infos(np.zeros(self.num_envs, dtype=bool))
+        infos = self._infos(np.zeros(self.num_envs, dtype=bool))
+        if self._hook is None:
+            return ob["rgb"], infos
+        return self._paint(ob["rgb"]), self._hook_infos(infos)
 
     # ------------------------------------------------------------------- step
     def step(self, actions: Any):
@@ -372,13 +392,21 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         rew, ob, first = self.env.observe()
         done = first.astype(bool)
         complete = self._level_complete()
+        obs = ob["rgb"]
+        ended_by_hook = None
+        if self._hook is not None:  # the game's rule may change rewards, ends and frames
+            outcome = StepOutcome.of(self._actions, rew, done, complete, obs)
+            self._hook.after_step(self.env, outcome)
+            if outcome.ended_by_hook.any():
+                ended_by_hook = outcome.ended_by_hook
         rewards = terminal_rewards(done, complete, self.completion_bonus) if self.terminal_reward else rew
         episodes = self._episodes
         episodes.episode_return += rewards
         episodes.length += 1
-        obs = ob["rgb"]
         if not done.any():
             infos = self._infos(complete)
+            if self._hook is not None:
+                obs, infos = self._paint(obs), self._hook_infos(infos)
             return obs, rewards.astype(np.float32, copy=False), done, done.copy(), infos
         finished = np.flatnonzero(done)
         truncated = done & ~complete & (episodes.length >= self.max_episode_steps)
@@ -391,25 +419,43 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
             "episode_level_seed": np.where(done, episodes.level_seed, -1),
             "finished_episode_id": np.where(done, episodes.episode_id, -1),
         }
-        final_info = {key: value for key, value in self._infos(complete).items() if not key.startswith("_")}
-        final_info = {**final_info, **{f"_{key}": done.copy() for key in final_info}}
+        final_info = self._infos(complete)
+        if self._hook is not None:
+            final_info = self._hook_infos(final_info)
+        final_info = {key: value for key, value in final_info.items() if not key.startswith("_")}
+        finished_mask = done.copy()  # one mask array per info dict, shared by its keys
+        final_info = {**final_info, **{f"_{key}": finished_mask for key in final_info}}
         for i in finished:
             self.teacher.observe(episodes.finish(int(i)))
             self._running[i] = False
             self.episodes_finished += 1
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
-            for i in finished:
-                self._load(int(i), self._next_level(), just_reset=True)
+            for i in finished:  # a slot the hook ended is still in its level: no reset to adopt
+                self._load(int(i), self._next_level(), just_reset=ended_by_hook is None or not ended_by_hook[i])
             obs[finished] = self.env._ob["rgb"][finished]  # the swapped-in first frames
         else:
             self._needs_reset[finished] = True
+            if ended_by_hook is not None:
+                self._ended_by_hook |= ended_by_hook
         infos = self._infos(complete)
+        if self._hook is not None:
+            obs, infos = self._paint(obs), self._hook_infos(infos)
         for key, value in finished_info.items():
             infos[key] = value
-            infos[f"_{key}"] = done.copy()
+            infos[f"_{key}"] = finished_mask
         infos["final_info"] = final_info  # the finished episodes' own infos (gymnasium's SAME_STEP key)
-        infos["_final_info"] = done.copy()
+        infos["_final_info"] = finished_mask
         return obs, rewards.astype(np.float32, copy=False), terminated, truncated, infos
+
+    def _paint(self, frames: np.ndarray) -> np.ndarray:
+        self._hook.paint(frames, np.arange(frames.shape[0]))
+        return frames
+
+    def _hook_infos(self, infos: dict[str, Any]) -> dict[str, Any]:
+        for key, value in self._hook.info().items():
+            infos[key] = value
+            infos[f"_{key}"] = infos["_task"]
+        return infos
 
     def _level_complete(self) -> np.ndarray:
         if self._info_buffers is not None:
@@ -418,20 +464,20 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
 
     def _infos(self, complete: np.ndarray) -> dict[str, Any]:
         """The keys of :class:`~curriculum_envs.curriculum.CurriculumVectorEnv` plus Procgen's."""
-        episodes, every = self._episodes, self._every
+        episodes, every = self._episodes, self._every.copy()  # one mask array shared by the keys
         return {
             "task": episodes.task.copy(),
-            "_task": every.copy(),
+            "_task": every,
             "measured_task": self._measured.copy(),
-            "_measured_task": every.copy(),
+            "_measured_task": every,
             "level_seed": episodes.level_seed.copy(),
-            "_level_seed": every.copy(),
+            "_level_seed": every,
             "episode_id": episodes.episode_id.copy(),
-            "_episode_id": every.copy(),
+            "_episode_id": every,
             "replay": episodes.replay.copy(),
-            "_replay": every.copy(),
+            "_replay": every,
             "prev_level_complete": complete,
-            "_prev_level_complete": every.copy(),
+            "_prev_level_complete": every,
         }
 
     # ----------------------------------------------------------- pass-through
@@ -439,10 +485,17 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         """Procgen's 512×512 frames of every slot (``render_mode="rgb_array"``)."""
         if self.render_mode != "rgb_array":
             return None
-        return tuple(info["rgb"] for info in self.env.get_info())
+        frames = tuple(info["rgb"] for info in self.env.get_info())
+        if self._hook is None:
+            return frames
+        stacked = np.stack(frames)
+        self._hook.paint(stacked, np.arange(len(frames)))
+        return tuple(stacked)
 
     def close_extras(self, **kwargs: Any) -> None:
         self._queue.clear()
+        if self._hook is not None:
+            self._hook.close()
         self.generator.close()
         self.env.close()
 

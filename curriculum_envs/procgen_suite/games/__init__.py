@@ -7,11 +7,11 @@
 Part 2 (issue 5) adds, one module each (:data:`PART2_SPECS`): :data:`BIGFISH`,
 :data:`BOSSFIGHT`, :data:`CHASER`, :data:`DODGEBALL`, :data:`MINER`, :data:`STARPILOT`,
 :data:`JUMPER`, :data:`CLIMBER`, :data:`CAVEFLYER`, :data:`FRUITBOT`, :data:`COINRUN`,
-:data:`NINJA`, :data:`HEIST`; each module's docstring states its realization per axis.
-:mod:`~curriculum_envs.procgen_suite.games.terminal_ids` registers the "-T" ids of the games
-with intermediate rewards (FruitBot-T's health system: :mod:`.fruitbot_terminal`). Plunder is
-not registered yet: :mod:`.plunder` has its level edits and an exact juice-penalty wrapper, but
-the envs have no per-step hook to apply it (see ../STATUS.md, "Part 2").
+:data:`NINJA`, :data:`HEIST`, :data:`PLUNDER`; each module's docstring states its realization
+per axis. :mod:`~curriculum_envs.procgen_suite.games.terminal_ids` registers the "-T" ids of the
+games with intermediate rewards. Two rules change the game's dynamics and are per-step hooks
+(``GameSpec.step_hook``, :mod:`~curriculum_envs.procgen_suite.hooks`): Plunder's juice penalty
+(:class:`.plunder.PlunderJuicePenalty`) and FruitBot-T's health (:mod:`.fruitbot_terminal`).
 """
 
 from __future__ import annotations
@@ -32,16 +32,18 @@ from curriculum_envs.procgen_suite.games.heist import HEIST
 from curriculum_envs.procgen_suite.games.jumper import JUMPER
 from curriculum_envs.procgen_suite.games.miner import MINER
 from curriculum_envs.procgen_suite.games.ninja import NINJA
+from curriculum_envs.procgen_suite.games.plunder import PLUNDER
 from curriculum_envs.procgen_suite.games.starpilot import STARPILOT
 
 PART2_SPECS = (
     BIGFISH, BOSSFIGHT, CHASER, DODGEBALL, MINER, STARPILOT, JUMPER, CLIMBER, CAVEFLYER, FRUITBOT, COINRUN, NINJA, HEIST,
+    PLUNDER,
 )  # fmt: skip
 """The finished part-2 games (issue 5), in the order they were done."""
 
 __all__ = [
     "LEAPER", "MAZE", "GAME_SPECS", "PART2_SPECS", "BIGFISH", "BOSSFIGHT", "CHASER", "DODGEBALL", "MINER",
-    "STARPILOT", "JUMPER", "CLIMBER", "CAVEFLYER", "FRUITBOT", "COINRUN", "NINJA", "HEIST",
+    "STARPILOT", "JUMPER", "CLIMBER", "CAVEFLYER", "FRUITBOT", "COINRUN", "NINJA", "HEIST", "PLUNDER",
 ]  # fmt: skip
 
 GAME_SPECS = {spec.name: spec for spec in (LEAPER, MAZE, *PART2_SPECS)}

@@ -8,15 +8,19 @@ to eat fruit and avoid bad food.
 * :func:`next_health` — health after a step: +1 per fruit up to 3, −1 per bad item.
 * :func:`paint_health` — the health pips drawn into the top-right corner of a frame (64×64
   observation or 512×512 render): 3 squares, red while alive, dark grey when lost.
-* :class:`FruitBotTerminal` — the rule as a wrapper of a single FruitBot env: start with 3
-  health points, end the episode (``terminated``, ``info["health_depleted"]``) when health
-  reaches 0, pay only the completion bonus (10) on a completed level, paint the pips into every
-  observation and render.
+* :class:`FruitBotHealth` — the rule as the game's per-step hook
+  (:class:`~curriculum_envs.procgen_suite.hooks.StepHook`), so the single env and the native
+  vector env apply it alike: every episode starts with 3 health points; the episode ends
+  (``terminated``, ``info["health_depleted"]``) when health reaches 0, which the vector env
+  handles like any other end (the slot gets the teacher's next level); ``info["health"]`` is the
+  current health of each slot's episode; the pips are painted into every observation and
+  render.
+* :data:`FRUITBOT_TERMINAL` — FruitBot's GameSpec with that hook; the "-T" ids build their envs
+  on it with terminal-reward mode (only the completion bonus 10 is paid, on a completed level).
 
-The ids ``ParametricFruitBotTerminal-v0`` / ``CurriculumFruitBotTerminal-v0`` (single env) are
-registered by :func:`~curriculum_envs.procgen_suite.games.terminal_ids.register_terminal_envs`;
-the native vector env cannot end a slot's episode from outside yet, so ``make_vec`` of the
-curriculum id raises (a part-1 change: end the slot and swap a new level in when health is 0).
+The ids ``ParametricFruitBotTerminal-v0`` / ``CurriculumFruitBotTerminal-v0`` (single env and
+``make_vec``) are registered by
+:func:`~curriculum_envs.procgen_suite.games.terminal_ids.register_terminal_envs`.
 
 Order within a step where the paper is silent: fruit is added (capped at 3) before bad items
 are subtracted, so a step eating one of each at full health ends at 2.
@@ -30,14 +34,17 @@ Example:
 
 from __future__ import annotations
 
-from typing import Any, SupportsFloat
+import dataclasses
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from curriculum_envs.procgen_suite.terminal import COMPLETION_BONUS
+from curriculum_envs.procgen_suite.games.fruitbot import FRUITBOT
+from curriculum_envs.procgen_suite.hooks import StepHook, StepOutcome
+from curriculum_envs.procgen_suite.terminal import COMPLETION_BONUS, TerminalReward
 
-__all__ = ["MAX_HEALTH", "split_fruitbot_reward", "next_health", "paint_health", "FruitBotTerminal", "make_fruitbot_terminal"]
+__all__ = ["MAX_HEALTH", "split_fruitbot_reward", "next_health", "paint_health", "FruitBotHealth", "FRUITBOT_TERMINAL", "make_fruitbot_terminal"]
 
 MAX_HEALTH = 3
 _FRUIT, _BAD, _PRESENT = 1, -4, 10
@@ -68,55 +75,62 @@ def next_health(health: int, *, fruit: int, bad: int) -> int:
 
 def paint_health(frame: np.ndarray, health: int) -> np.ndarray:
     """A copy of ``frame`` (H×W×3 uint8) with the health pips in its top-right corner."""
-    out = np.array(frame, copy=True)
-    scale = max(out.shape[0] // 64, 1)
+    return _paint_into(np.array(frame, copy=True), health)
+
+
+def _paint_into(frame: np.ndarray, health: int) -> np.ndarray:
+    scale = max(frame.shape[0] // 64, 1)
     size, gap = 4 * scale, scale
     for k in range(MAX_HEALTH):  # pip 0 is the rightmost
-        x1 = out.shape[1] - gap - k * (size + gap)
-        colour = _ALIVE if k < health else _LOST
-        out[gap : gap + size, x1 - size : x1] = colour
-    return out
+        x1 = frame.shape[1] - gap - k * (size + gap)
+        frame[gap : gap + size, x1 - size : x1] = _ALIVE if k < health else _LOST
+    return frame
 
 
-class FruitBotTerminal(gym.Wrapper, gym.utils.RecordConstructorArgs):
-    """FruitBot-T over a single FruitBot env that reports ``info["prev_level_complete"]``."""
+class FruitBotHealth(StepHook):
+    """FruitBot-T's health system for ``num_slots`` slots (one env's hook, see the module doc)."""
 
-    def __init__(self, env: gym.Env, completion_bonus: float = COMPLETION_BONUS) -> None:
-        gym.utils.RecordConstructorArgs.__init__(self, completion_bonus=completion_bonus)
-        gym.Wrapper.__init__(self, env)
-        self.completion_bonus = float(completion_bonus)
-        self.health = MAX_HEALTH
-        self._ended = True
+    def __init__(self, num_slots: int, distribution_mode: str, **procgen_options: Any) -> None:
+        super().__init__(num_slots, distribution_mode, **procgen_options)
+        self.health = np.full(self.num_slots, MAX_HEALTH, dtype=np.int64)
+        self.depleted = np.zeros(self.num_slots, dtype=bool)
 
-    def reset(self, **kwargs: Any):
-        obs, info = self.env.reset(**kwargs)
-        self.health = MAX_HEALTH
-        self._ended = False
-        return paint_health(obs, self.health), {**info, "health": self.health}
+    def start(self, slot: int, measured_task: np.ndarray, state: bytes) -> None:
+        self.health[slot] = MAX_HEALTH
+        self.depleted[slot] = False
 
-    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
-        if self._ended:
-            raise RuntimeError("call reset() before step(): the FruitBot-T episode has ended (or never started)")
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        complete = bool(info["prev_level_complete"])
-        fruit, bad = split_fruitbot_reward(reward, complete)
-        self.health = next_health(self.health, fruit=fruit, bad=bad)
-        done = terminated or truncated
-        depleted = self.health == 0 and not done
-        if depleted:
-            terminated = True  # the level keeps running inside Procgen: reset() builds a new one
-        self._ended = terminated or truncated
-        paid = self.completion_bonus if done and complete else 0.0
-        info = {**info, "dense_reward": float(reward), "health": self.health, "health_depleted": depleted}
-        return paint_health(obs, self.health), paid, terminated, truncated, info
+    def after_step(self, env: Any, outcome: StepOutcome) -> None:
+        self.depleted[:] = False
+        for i in np.flatnonzero(outcome.reward):  # only steps that ate something change health
+            fruit, bad = split_fruitbot_reward(outcome.reward[i], bool(outcome.complete[i]))
+            self.health[i] = next_health(int(self.health[i]), fruit=fruit, bad=bad)
+            if self.health[i] == 0 and not outcome.done[i]:
+                outcome.end(int(i))  # Procgen's level keeps running: the env starts the next one
+                self.depleted[i] = True
 
-    def render(self):
-        frame = self.env.render()
-        return None if frame is None else paint_health(frame, self.health)
+    def info(self) -> dict[str, np.ndarray]:
+        return {"health": self.health.copy(), "health_depleted": self.depleted.copy()}
+
+    def paint(self, frames: np.ndarray, slots: np.ndarray) -> None:
+        alive_of = self.health[slots]
+        scale = max(frames.shape[1] // 64, 1)
+        size, gap = 4 * scale, scale
+        for k in range(MAX_HEALTH):  # pip 0 is the rightmost; as paint_health, for all slots at once
+            x1 = frames.shape[2] - gap - k * (size + gap)
+            frames[:, gap : gap + size, x1 - size : x1] = np.where((k < alive_of)[:, None, None, None], _ALIVE, _LOST)
+
+
+FRUITBOT_TERMINAL = dataclasses.replace(
+    FRUITBOT,
+    name="FruitBotTerminal",
+    step_hook=FruitBotHealth,
+    description="FruitBot-T (App. E.2): FruitBot with 3 health points (fruit +1 up to 3, bad food −1, the episode ends at 0)",
+)
+"""FruitBot's GameSpec with the health hook; the "-T" ids pair it with terminal-reward mode."""
 
 
 def make_fruitbot_terminal(completion_bonus: float = COMPLETION_BONUS, **kwargs: Any) -> gym.Env:
-    """Entry point of ``ParametricFruitBotTerminal-v0``."""
+    """Entry point of ``ParametricFruitBotTerminal-v0``: the health game paying only the bonus."""
     from curriculum_envs.procgen_suite.single import ParametricProcgenEnv
 
-    return FruitBotTerminal(ParametricProcgenEnv("FruitBot", **kwargs), completion_bonus)
+    return TerminalReward(ParametricProcgenEnv(FRUITBOT_TERMINAL, **kwargs), completion_bonus)

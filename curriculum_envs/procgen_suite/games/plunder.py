@@ -1,12 +1,10 @@
-"""Plunder (NOT registered, NOT in GAME_SPECS): θ = (ships to defeat ∈ [1, 20], juice penalty
-for a friendly ship ∈ [1, 10][, panels ∈ [0, 3] in hard mode]), Tables 6-7.
+"""Plunder: θ = (ships to defeat ∈ [1, 20], juice penalty for a friendly ship ∈ [1, 10][,
+panels ∈ [0, 3] in hard mode]), Tables 6-7; R_S = 8.
 
-Status: a tested building block for the next session, not a suite game. θ_1 and θ_3 are level
-edits (exact); θ_2 changes the game's *dynamics* (plunder.cpp hard-codes ``juice_left -= 0.1``
-per friendly ship destroyed), which no level edit can express. :class:`PlunderJuicePenalty`
-realizes it exactly for a single env by replaying steps (below), but the suite's envs
-(single.py, vector.py) have no per-step hook to apply it, so ``ParametricPlunder-v0`` would
-silently play vanilla's penalty; hence no registration.
+θ_1 and θ_3 are level edits (exact); θ_2 changes the game's *dynamics* (plunder.cpp hard-codes
+``juice_left -= 0.1`` per friendly ship destroyed), which no level edit can express: it is the
+game's per-step hook :class:`PlunderJuicePenalty` (``GameSpec.step_hook``), which the single env
+and the native vector env both apply.
 
 Realization:
 
@@ -15,36 +13,48 @@ Realization:
   first θ_3 are kept, missing ones are placed with vanilla's rule (uniform in the band, redrawn
   while overlapping the agent or a panel) from a generator seeded by the level seed; measured
   as the PANEL entities.
-* θ_2 (exact, dynamics): the penalty is 0.01·θ_2 juice (θ_2 = 10 is vanilla's 0.1; choice where
-  the paper gives no unit: θ_t = vanilla). Kept in the level's θ record. The wrapper, before
-  every step, keeps the state; replays the step in a scratch env from the same state with juice
-  set to 0.5 (far from the clamp at 1 and the end at 0) to count the friendly kills k of the
-  step from the juice change (−0.0015 per step, −0.02 per shot, +0.1 per target, −0.1 per
-  friendly ship); if k > 0, it reloads the kept state with ``juice_left += (0.1 − 0.01·θ_2)·k``
-  and steps again. Procgen's step is deterministic given the state (its generator is in it) and
-  juice feeds only the clamp and the end check, so the result is the modified game's step,
-  including episodes a smaller penalty does not end.
+* θ_2 (exact up to float32 rounding, dynamics): the penalty is 0.01·θ_2 juice (θ_2 = 10 is
+  vanilla's 0.1; choice where the paper gives no unit: θ_t = vanilla). Kept in the level's θ
+  record and measured from it. The hook keeps each slot's state before the step (the state
+  after the previous step, or the level's bytes) and after the step reads the juice and
+  targets_hit at their fixed offsets from the end of the slot's state (no decode): Procgen
+  changes the juice in a step by −0.0015, −0.02 per shot, +0.1 per target, −0.1 per friendly
+  ship, then ends the episode at ≤ 0 or clamps at 1, so the friendly kills k of the step are
+  the rounded remainder. Where that is ambiguous (the juice was clamped at 1 after a target hit)
+  or the step ended the episode (Procgen has reset the slot), the step is replayed in a scratch
+  env from the kept state with juice 0.5 (far from the clamp and the end) to count k. If k > 0
+  the step is replayed from the kept state with ``juice_left += (0.1 − 0.01·θ_2)·k`` and the
+  result replaces the slot's step (:class:`~curriculum_envs.procgen_suite.hooks.ScratchStepper`):
+  Procgen's step is deterministic given the state and the juice feeds only the clamp and the
+  end check, so this is the modified game's step, including episodes the smaller penalty does
+  not end. Cost: slots with θ_2 = 10 are skipped; the others pay one get_state per step
+  (≈ 0.1 ms) and a replay only on steps that destroy a friendly ship or end the episode.
 """
 
 from __future__ import annotations
 
+import struct
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
-from curriculum_envs.procgen_suite import codec
 from curriculum_envs.procgen_suite.codec import Entity, ProcgenState
 from curriculum_envs.procgen_suite.games._common import int_space, record_task, recorded_task
-from curriculum_envs.procgen_suite.levels import MAX_STATE_SIZE, GameSpec
+from curriculum_envs.procgen_suite.hooks import ScratchStepper, StepHook, StepOutcome
+from curriculum_envs.procgen_suite.levels import GameSpec
 
-__all__ = ["PLUNDER", "PLUNDER_TASK_SPACES", "measure_plunder", "intervene_plunder", "friendly_kills", "PlunderJuicePenalty"]
+__all__ = ["PLUNDER", "PLUNDER_TASK_SPACES", "measure_plunder", "intervene_plunder", "friendly_kills", "with_juice", "PlunderJuicePenalty"]
 
 PANEL, SHIP = 6, 7
 _PANEL_RX, _PANEL_RY = 1.2, 0.5
 _VANILLA_PENALTY = 0.1
 _STEP_DRAIN, _SHOT_COST, _TARGET_GAIN = 0.0015, 0.02, 0.1
 _PROBE_JUICE = 0.5
+_VANILLA_THETA_2 = 10
+_FLOAT, _INT = struct.Struct("<f"), struct.Struct("<i")
+# Plunder's tail ends with targets_hit, target_quota, juice_left and four floats, then the
+# state's end marker: offsets from the end of the state bytes
+_JUICE_FROM_END, _TARGETS_FROM_END = -24, -32
 
 
 def _axes(mode: str) -> list[tuple[str, int, int, str]]:
@@ -105,60 +115,81 @@ def measure_plunder(state: ProcgenState) -> np.ndarray:
     return np.array(values, dtype=np.float64)
 
 
-def friendly_kills(before: ProcgenState, after: ProcgenState) -> int:
-    """Friendly ships destroyed in one step, from two states of the same episode whose step
-    started at juice 0.5: the juice change less the step drain, the shot and the targets."""
-    shot = after.tail.last_fire_time == after.header.cur_time and after.header.cur_time != before.tail.last_fire_time
-    targets = after.tail.targets_hit - before.tail.targets_hit
-    expected = before.tail.juice_left - _STEP_DRAIN - _SHOT_COST * shot + _TARGET_GAIN * targets
-    return max(int(round((expected - after.tail.juice_left) / _VANILLA_PENALTY)), 0)
+def _juice(data: bytes) -> float:
+    return _FLOAT.unpack_from(data, len(data) + _JUICE_FROM_END)[0]
 
 
-class PlunderJuicePenalty(gym.Wrapper):
-    """Exact θ_2 for a single ParametricProcgenEnv of :data:`PLUNDER` (see the module docstring)."""
+def _targets_hit(data: bytes) -> int:
+    return _INT.unpack_from(data, len(data) + _TARGETS_FROM_END)[0]
 
-    def __init__(self, env: gym.Env) -> None:
-        super().__init__(env)
-        from curriculum_envs.procgen_suite.levels import make_procgen_env
 
-        base = env.unwrapped
-        self._procgen = base.procgen
-        self._scratch = make_procgen_env("plunder", 1, base.distribution_mode, num_levels=1, start_level=0, num_threads=0)
-        self._buffer = self._scratch._ffi.new(f"char[{MAX_STATE_SIZE}]")
-        self.penalty = _VANILLA_PENALTY
-        self.replays = 0
+def with_juice(data: bytes, juice: float) -> bytes:
+    """Plunder state bytes with ``juice_left`` replaced (a float at a fixed offset from the end)."""
+    out = bytearray(data)
+    _FLOAT.pack_into(out, len(out) + _JUICE_FROM_END, juice)
+    return bytes(out)
 
-    def _read(self, env) -> bytes:
-        n = env.call_c_func("get_state", 0, self._buffer, MAX_STATE_SIZE)
-        return bytes(env._ffi.buffer(self._buffer, n))
 
-    def reset(self, **kwargs: Any):
-        obs, info = self.env.reset(**kwargs)
-        self.penalty = 0.01 * float(info["measured_task"][1])
-        return obs, info
+def friendly_kills(before: bytes, after: bytes) -> int | None:
+    """Friendly ships destroyed in the step from state ``before`` to ``after`` (same episode), or
+    None where the juice change cannot tell (it was clamped at 1 after a target was hit)."""
+    juice = _juice(after)
+    targets = _targets_hit(after) - _targets_hit(before)
+    if targets > 0 and juice >= 1.0 - 1e-6:
+        return None
+    # before + 0.1·targets − 0.0015 − 0.02·shot − 0.1·kills = after; the shot is 0.2 of a kill
+    return max(int(round((_juice(before) + _TARGET_GAIN * targets - _STEP_DRAIN - juice) / _VANILLA_PENALTY)), 0)
 
-    def step(self, action: Any):
-        if self.penalty == _VANILLA_PENALTY:
-            return self.env.step(action)
-        before_raw = self._read(self._procgen)
-        before = codec.decode(before_raw)
-        probe = codec.decode(before_raw)
-        probe.tail.juice_left = _PROBE_JUICE
-        probe_raw = codec.checked_state_bytes(probe, game="plunder")
-        self._scratch.call_c_func("set_state", 0, probe_raw, len(probe_raw))
-        self._scratch.act(np.array([int(action)], dtype=np.int32))
-        _, _, first = self._scratch.observe()
-        kills = 0 if first[0] else friendly_kills(probe, codec.decode(self._read(self._scratch)))
-        if kills:
-            before.tail.juice_left += (_VANILLA_PENALTY - self.penalty) * kills
-            raw = codec.checked_state_bytes(before, game="plunder")
-            self._procgen.call_c_func("set_state", 0, raw, len(raw))
-            self.replays += 1
-        return self.env.step(action)
+
+class PlunderJuicePenalty(StepHook):
+    """θ_2 as Plunder's step hook: friendly ships cost 0.01·θ_2 juice (see the module docstring)."""
+
+    def __init__(self, num_slots: int, distribution_mode: str, **procgen_options: Any) -> None:
+        super().__init__(num_slots, distribution_mode, **procgen_options)
+        self.penalty = np.full(self.num_slots, _VANILLA_PENALTY)
+        self._before: list[bytes | None] = [None] * self.num_slots  # None: vanilla penalty, nothing to do
+        self._stepper: ScratchStepper | None = None
+        self.replays = 0  # steps replaced by the modified game's step
+
+    def start(self, slot: int, measured_task: np.ndarray, state: bytes) -> None:
+        theta_2 = int(measured_task[1])
+        self.penalty[slot] = 0.01 * theta_2
+        self._before[slot] = None if theta_2 == _VANILLA_THETA_2 else state
+
+    def _kills_by_probe(self, before: bytes, action: int) -> int:
+        if self._stepper is None:
+            self._stepper = ScratchStepper("plunder", self.distribution_mode, **self.procgen_options)
+        probe = with_juice(before, _PROBE_JUICE)
+        after, _, done, _ = self._stepper.step(probe, action)
+        return 0 if done else (friendly_kills(probe, after) or 0)  # a probe that ends would end anyway
+
+    def after_step(self, env: Any, outcome: StepOutcome) -> None:
+        for i, before in enumerate(self._before):
+            if before is None:
+                continue
+            action = int(outcome.actions[i])
+            after = None
+            if outcome.done[i]:  # Procgen has reset the slot: count on a replay
+                kills = self._kills_by_probe(before, action)
+            else:
+                after = self._stepper_read(env, i)
+                kills = friendly_kills(before, after)
+                if kills is None:
+                    kills = self._kills_by_probe(before, action)
+            if kills > 0:
+                corrected = with_juice(before, _juice(before) + (_VANILLA_PENALTY - self.penalty[i]) * kills)
+                after = self._stepper.replace_step(env, i, corrected, action, outcome)
+                self.replays += 1
+            self._before[i] = None if outcome.done[i] else after  # a finished slot gets start() next
+
+    def _stepper_read(self, env: Any, slot: int) -> bytes:
+        if self._stepper is None:
+            self._stepper = ScratchStepper("plunder", self.distribution_mode, **self.procgen_options)
+        return self._stepper.read(env, slot)
 
     def close(self) -> None:
-        self._scratch.close()
-        super().close()
+        if self._stepper is not None:
+            self._stepper.close()
 
 
 PLUNDER = GameSpec(
@@ -169,4 +200,5 @@ PLUNDER = GameSpec(
     measure=measure_plunder,
     intervene=intervene_plunder,
     description="sink the target ships, spare the friendly ones, before the juice runs out; θ = (ships, penalty[, panels])",
+    step_hook=PlunderJuicePenalty,
 )

@@ -9,12 +9,12 @@
   and the native vector env built with ``terminal_reward=True`` (its teacher then learns from
   terminal returns too).
 
-Part 1's :func:`~curriculum_envs.procgen_suite.registry.register_procgen_envs` does not know these
-ids (yet); call :func:`register_terminal_envs` after it, or have it call this function.
-FruitBot-T is more than the completion-bonus rule (a health system, App. E.2): its Parametric id
-builds :class:`~curriculum_envs.procgen_suite.games.fruitbot_terminal.FruitBotTerminal`, and
-``make_vec`` of its curriculum id raises until the native vector env can end an episode from
-outside (:data:`NEEDS_MORE_THAN_THE_BONUS`).
+:func:`~curriculum_envs.procgen_suite.registry.register_procgen_envs` calls
+:func:`register_terminal_envs`. FruitBot-T is more than the completion-bonus rule (a health
+system, App. E.2): its ids are built on
+:data:`~curriculum_envs.procgen_suite.games.fruitbot_terminal.FRUITBOT_TERMINAL`, FruitBot's
+GameSpec with the health step hook (:data:`TERMINAL_VARIANT_SPECS`), in the single env and the
+native vector env alike. Plunder-T keeps Plunder's own hook (the juice penalty θ_2).
 
 Example:
     >>> import gymnasium as gym
@@ -33,7 +33,7 @@ import gymnasium as gym
 from curriculum_envs.procgen_suite.terminal import COMPLETION_BONUS, TerminalReward
 
 __all__ = [
-    "TERMINAL_GAMES", "NEEDS_MORE_THAN_THE_BONUS", "TERMINAL_SUFFIX", "register_terminal_envs", "terminal_ids",
+    "TERMINAL_GAMES", "NEEDS_MORE_THAN_THE_BONUS", "TERMINAL_SUFFIX", "register_terminal_envs", "terminal_ids", "terminal_spec",
     "make_parametric_terminal", "make_terminal_curriculum_vector_env",
 ]  # fmt: skip
 
@@ -45,8 +45,19 @@ TERMINAL_GAMES: tuple[str, ...] = (
 NEEDS_MORE_THAN_THE_BONUS = frozenset({"FruitBot"})
 """Terminal games whose "-T" variant is more than the completion-bonus rule: FruitBot-T keeps
 the fruit / bad-food incentive with a health system (App. E.2,
-:mod:`~curriculum_envs.procgen_suite.games.fruitbot_terminal`). Its curriculum id has no native
-vector env yet (the vector env cannot end a slot's episode when health runs out)."""
+:mod:`~curriculum_envs.procgen_suite.games.fruitbot_terminal`)."""
+
+
+def terminal_spec(game: str):
+    """The GameSpec a "-T" id of ``game`` plays: the game's own, or its variant
+    (FruitBot → :data:`~curriculum_envs.procgen_suite.games.fruitbot_terminal.FRUITBOT_TERMINAL`)."""
+    from curriculum_envs.procgen_suite.games import GAME_SPECS
+
+    if game in NEEDS_MORE_THAN_THE_BONUS:
+        from curriculum_envs.procgen_suite.games.fruitbot_terminal import FRUITBOT_TERMINAL
+
+        return {"FruitBot": FRUITBOT_TERMINAL}[game]
+    return GAME_SPECS[game]
 
 TERMINAL_SUFFIX = "Terminal"
 
@@ -57,19 +68,11 @@ def _names() -> list[str]:
     return [name for name in TERMINAL_GAMES if name in GAME_SPECS]
 
 
-def _no_native_vector_env(base_id: str, *args: Any, **kwargs: Any):
-    raise NotImplementedError(
-        f"{base_id}: FruitBot-T ends episodes when health runs out, which the native Procgen vector env "
-        "cannot do from outside yet; use gymnasium.make('CurriculumFruitBotTerminal-v0') (single env) "
-        "or gymnasium.make_vec(..., vectorization_mode='sync') with one teacher per sub-env"
-    )
-
-
 def make_parametric_terminal(game: str, completion_bonus: float = COMPLETION_BONUS, **kwargs: Any) -> gym.Env:
     """Entry point of ``Parametric<Game>Terminal-v0``: the plain env paying only the bonus."""
     from curriculum_envs.procgen_suite.single import ParametricProcgenEnv
 
-    return TerminalReward(ParametricProcgenEnv(game, **kwargs), completion_bonus)
+    return TerminalReward(ParametricProcgenEnv(terminal_spec(game), **kwargs), completion_bonus)
 
 
 def make_terminal_curriculum_vector_env(
@@ -79,13 +82,13 @@ def make_terminal_curriculum_vector_env(
     teacher_kwargs: Mapping[str, Any] | None = None,
     **kwargs: Any,
 ):
-    """Vector entry point of ``Curriculum<Game>Terminal-v0``: the native vector env of the plain
-    game with ``terminal_reward=True``."""
+    """Vector entry point of ``Curriculum<Game>Terminal-v0``: the native vector env of the game's
+    "-T" spec (:func:`terminal_spec`) with ``terminal_reward=True``."""
     from curriculum_envs.procgen_suite.vector import ProcgenCurriculumVectorEnv
 
-    plain = base_id.removesuffix("-v0").removesuffix(TERMINAL_SUFFIX)
+    plain = base_id.removesuffix("-v0").removesuffix(TERMINAL_SUFFIX).removeprefix("Parametric").removeprefix("Curriculum")
     kwargs.setdefault("terminal_reward", True)
-    return ProcgenCurriculumVectorEnv(plain, num_envs, teacher, teacher_kwargs=teacher_kwargs, **kwargs)
+    return ProcgenCurriculumVectorEnv(terminal_spec(plain), num_envs, teacher, teacher_kwargs=teacher_kwargs, **kwargs)
 
 
 def register_terminal_envs() -> list[str]:
@@ -94,17 +97,13 @@ def register_terminal_envs() -> list[str]:
     for name in _names():
         parametric_id = f"Parametric{name}{TERMINAL_SUFFIX}-v0"
         curriculum_id = f"Curriculum{name}{TERMINAL_SUFFIX}-v0"
-        special = name in NEEDS_MORE_THAN_THE_BONUS
         if parametric_id not in gym.registry:
-            if special:
-                gym.register(parametric_id, entry_point="curriculum_envs.procgen_suite.games.fruitbot_terminal:make_fruitbot_terminal")
-            else:
-                gym.register(parametric_id, entry_point=make_parametric_terminal, kwargs={"game": name})
+            gym.register(parametric_id, entry_point=make_parametric_terminal, kwargs={"game": name})
         if curriculum_id not in gym.registry:
             gym.register(
                 curriculum_id,
                 entry_point="curriculum_envs.registry:make_curriculum_env",
-                vector_entry_point=_no_native_vector_env if special else make_terminal_curriculum_vector_env,
+                vector_entry_point=make_terminal_curriculum_vector_env,
                 kwargs={"base_id": parametric_id},
                 disable_env_checker=True,
             )
