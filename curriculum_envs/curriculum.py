@@ -83,6 +83,11 @@ class _Attribution:
         self.replay[index] = replay
         self.next_id += 1
 
+    def seed_of(self, index: int) -> int | None:
+        """The level seed slot ``index`` is playing (None when it plays an unpinned level)."""
+        seed = int(self.level_seed[index])
+        return None if seed < 0 else seed
+
     def finish(self, index: int) -> Episode:
         seed = int(self.level_seed[index])
         episode = Episode(
@@ -282,9 +287,10 @@ class CurriculumVectorEnv(VectorEnv):
             self._seed_curriculum(base)
         for i in indices:  # unfinished episodes (and unplayed pending tasks) go back to the teacher
             if not self._needs_reset[i] and not self._autoreset[i]:
-                self.teacher.abandon(self._episodes.task[i].copy())
+                self.teacher.abandon(self._episodes.task[i].copy(), self._episodes.seed_of(i))
             if self._pending[i] is not None:
-                self.teacher.abandon(np.asarray(self._pending[i][0]))
+                pending_task, pending_seed = self._pending[i]
+                self.teacher.abandon(np.asarray(pending_task), pending_seed)
                 self._pending[i] = None
         batch: list[Assignment | None] = [None] * self.num_envs
         for i in indices:
@@ -440,7 +446,7 @@ class CurriculumEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self._level_rng = np.random.default_rng(seed)
             self._episode.restart_numbering()
         if self._reporting:  # the running episode is cut short: hand its task back
-            self.teacher.abandon(self._episode.task[0].copy())
+            self.teacher.abandon(self._episode.task[0].copy(), self._episode.seed_of(0))
         options = dict(options or {})
         self._reporting = TASK_KEY not in options
         replay = False

@@ -29,6 +29,7 @@ class RecordingTeacher(Teacher):
         super().__init__(space, seed=seed)
         self.observed: list[Episode] = []
         self.abandoned: list[np.ndarray] = []
+        self.abandoned_seeds: list[int | None] = []
 
     def sample(self):
         return self.space.sample(self.rng)
@@ -37,8 +38,9 @@ class RecordingTeacher(Teacher):
         super().observe(episode)
         self.observed.append(episode)
 
-    def abandon(self, task):
+    def abandon(self, task, level_seed=None):
         self.abandoned.append(task)
+        self.abandoned_seeds.append(level_seed)
 
 
 def drive(envs, steps: int, seed: int = 0):
@@ -155,6 +157,7 @@ def test_full_reset_hands_unfinished_tasks_back():
     envs.reset()
     assert len(teacher.abandoned) == 2
     np.testing.assert_array_equal(np.stack(teacher.abandoned), running)
+    assert teacher.abandoned_seeds == [int(s) for s in infos["level_seed"]]  # the levels they played
     assert teacher.observed == []  # cut-short episodes never reach observe()
 
 

@@ -338,3 +338,14 @@ def test_array_mirrors_stay_equal_to_the_levels():
     np.testing.assert_array_equal(teacher.staleness(), [teacher.state.samples - level.last_sampled for level in levels])
     expected = replay_distribution([level.score for level in levels], teacher.staleness(), 0.3, 0.3)
     np.testing.assert_allclose(teacher.replay_weights(), expected)
+
+
+def test_abandon_forgets_the_handout_of_that_level_not_another_of_the_same_task():
+    space = TaskSpace([Axis("x", 0, 0, kind="int")])  # one task: every handout has the same θ
+    teacher = RobustPLR(space, seed=0, buffer_size=8)
+    (task_a, seed_a), (task_b, seed_b) = teacher.sample_level(), teacher.sample_level()
+    assert task_a.tolist() == task_b.tolist() and seed_a != seed_b
+    teacher.abandon(task_b, seed_b)
+    assert [h.level_seed for h in teacher.state.outstanding] == [seed_a]
+    teacher.abandon(task_a)  # without a seed: the oldest handout of the task
+    assert teacher.state.outstanding == []

@@ -71,7 +71,7 @@ class RecordingTeacher(Teacher):
         super().observe(episode)
         self.observed.append(episode)
 
-    def abandon(self, task):
+    def abandon(self, task, level_seed=None):
         self.abandoned.append(np.asarray(task).copy())
 
     def observe_score(self, episode, score):

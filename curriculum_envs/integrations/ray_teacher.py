@@ -125,9 +125,9 @@ class TeacherActor:
         for episode, score in scored:
             self.teacher.observe_score(episode, score)
 
-    def abandon(self, tasks: list[list[float]]) -> None:
-        for task in tasks:
-            self.teacher.abandon(np.asarray(task, dtype=np.float64))
+    def abandon(self, tasks: list[tuple[list[float], int | None]]) -> None:
+        for task, level_seed in tasks:
+            self.teacher.abandon(np.asarray(task, dtype=np.float64), level_seed)
 
     def reseed(self, seed: int | None) -> None:
         self.teacher.reseed(seed)
@@ -254,8 +254,9 @@ class RemoteTeacher(Teacher):
     def observe_score(self, episode: Episode, score: float) -> None:
         self._send(self.handle.observe_score.remote([(episode, float(score))]))
 
-    def abandon(self, task: np.ndarray) -> None:
-        self._send(self.handle.abandon.remote([np.asarray(task, dtype=np.float64).tolist()]))
+    def abandon(self, task: np.ndarray, level_seed: int | None = None) -> None:
+        seed = None if level_seed is None else int(level_seed)
+        self._send(self.handle.abandon.remote([(np.asarray(task, dtype=np.float64).tolist(), seed)]))
 
     def reseed(self, seed: int | None) -> None:
         """Forwarded only with ``forward_reseed=True`` (see the module docs on seeding)."""

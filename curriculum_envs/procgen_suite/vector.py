@@ -276,7 +276,8 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
 
     def _drop_queue(self) -> None:
         while self._queue:
-            self.teacher.abandon(self._queue.popleft().task.copy())
+            draw = self._queue.popleft()
+            self.teacher.abandon(draw.task.copy(), draw.level_seed)
 
     def _slot_state(self, index: int) -> bytes:
         n = self.env.call_c_func("get_state", int(index), self._buffer, MAX_STATE_SIZE)
@@ -366,7 +367,7 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
             self._episodes.restart_numbering()
         for i in indices:
             if self._running[i]:
-                self.teacher.abandon(self._episodes.task[i].copy())
+                self.teacher.abandon(self._episodes.task[i].copy(), self._episodes.seed_of(i))
                 self._running[i] = False
         for i in indices:
             natural = self._needs_reset[i] and self._episodes.episode_id[i] >= 0 and not self._ended_by_hook[i]

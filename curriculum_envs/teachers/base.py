@@ -121,9 +121,13 @@ class Teacher(ABC):
         this with the finished :class:`Episode`. Teachers that do not use scores ignore it.
         """
 
-    def abandon(self, task: np.ndarray) -> None:
+    def abandon(self, task: np.ndarray, level_seed: int | None = None) -> None:
         """A task handed out by :meth:`sample` will never be observed (its episode was cut short
-        by a reset). Teachers waiting for that return (CURATE's evaluation samples) re-offer it."""
+        by a reset). Teachers waiting for that return (CURATE's evaluation samples) re-offer it.
+
+        ``level_seed`` is the level the episode played, when the wrapper knows it: level-based
+        teachers (Robust PLR) use it to forget exactly that handout, not another running level
+        of the same θ."""
 
     def reseed(self, seed: int | None) -> None:
         """Re-seed the teacher's generator (``env.reset(seed=...)`` seeds the whole curriculum)."""

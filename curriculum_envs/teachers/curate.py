@@ -702,7 +702,7 @@ class Curate(Teacher):
             # Alg. 1: elif Δf_sync ≤ f − f_prev: UPDATECURRICULUM(π_c, μ, Σ_u, π, use_dist, θ_i)
             self._begin_update("sync")
 
-    def abandon(self, task: np.ndarray) -> None:
+    def abandon(self, task: np.ndarray, level_seed: int | None = None) -> None:
         """A handed-out task will never be observed (a reset cut its episode short).
 
         If it is one of the round's θ_j still waiting for its R_j, it goes back to the front of

@@ -545,11 +545,14 @@ class RobustPLR(Teacher):
             self._offer(self._new_level(task, key[1], episode_return, fallback, score, self.state.samples))
         self._scored_level(episode, key, score)
 
-    def abandon(self, task: np.ndarray) -> None:
-        """Forget the oldest running handout of this task (its episode was cut short)."""
+    def abandon(self, task: np.ndarray, level_seed: int | None = None) -> None:
+        """Forget the oldest running handout of this level (its episode was cut short).
+
+        With no ``level_seed`` the oldest running handout of this task is forgotten.
+        """
         target = [float(v) for v in np.asarray(task, dtype=np.float64).reshape(-1)]
         for i, handout in enumerate(self.state.outstanding):
-            if handout.task == target:
+            if handout.task == target and (level_seed is None or handout.level_seed == level_seed):
                 del self.state.outstanding[i]
                 self._abandoned(handout)
                 return
