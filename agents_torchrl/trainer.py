@@ -445,9 +445,11 @@ class Trainer:
                    disable=not cfg.progress, dynamic_ncols=True, desc=Path(cfg.out).name)
         try:
             if not self._done():
+                # No ("collector", "traj_ids"): nothing reads them (episodes are keyed by the env's
+                # episode_id), and tracking them is per-step work on the collection hot path.
                 self.collector = Collector(
                     self.env, self.agent.policy, frames_per_batch=self.ppo.frames_per_batch, total_frames=-1,
-                    device=self.device,
+                    device=self.device, track_traj_ids=False,
                 )
                 started = time.perf_counter()
                 for batch in self.collector:

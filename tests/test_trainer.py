@@ -26,7 +26,7 @@ from curriculum_envs.errors import CheckpointError, UnknownNameError  # noqa: E4
 from agents_torchrl import checkpoint as ckpt  # noqa: E402
 from agents_torchrl.cli import build_parser, config_from_args, main  # noqa: E402
 from agents_torchrl.config import TrainConfig, parse_override  # noqa: E402
-from agents_torchrl.envs import PolicyEvaluator  # noqa: E402
+from agents_torchrl.envs import CurriculumInfoReader, PolicyEvaluator  # noqa: E402
 from agents_torchrl.models import build_policy  # noqa: E402
 from agents_torchrl.ppo import PPOUpdater, discounted_return_scale  # noqa: E402
 from agents_torchrl.presets import get_preset, preset_for_env  # noqa: E402
@@ -150,6 +150,29 @@ def test_discounted_return_scale_restarts_at_episode_end():
 
 
 # ----------------------------------------------------------------- recurrent replay
+def test_curriculum_info_reader_writes_what_torchrls_default_reader_writes():
+    from torchrl.envs.gym_like import default_info_dict_reader
+
+    rows = np.empty(3, dtype=object)  # what a vector env makes of per-env arrays it cannot stack
+    rows[:] = [np.array([1.0, 2.0]), np.array([3.0, 4.0]), np.array([5.0, 6.0])]
+    keys = ["task", "episode_id", "replay"]
+    specs = [Unbounded((3, 2), dtype=torch.float64), Unbounded((3,), dtype=torch.int64), Unbounded((3,), dtype=torch.bool)]
+    infos = [
+        {"task": np.array([[0.5, 1.0], [2.0, 3.0], [4.0, 5.5]]), "_task": np.ones(3, dtype=bool),
+         "episode_id": np.array([7, 8, 9]), "replay": np.array([True, False, True])},
+        {"task": np.array([[1.0, 2.0]] * 3), "episode_id": np.array([1, 2, 3])},  # "replay" missing: spec zeros
+        {"task": rows, "episode_id": np.arange(3),
+         "replay": np.zeros(3, dtype=bool)},  # object array: stacked
+    ]
+    for info in infos:
+        lean = CurriculumInfoReader(keys, spec=specs)(info, TensorDict({}, batch_size=[3]))
+        default = default_info_dict_reader(keys, spec=specs)(info, TensorDict({}, batch_size=[3]))
+        assert sorted(lean.keys()) == sorted(default.keys()) == sorted(keys)
+        for key in keys:
+            assert lean.get(key).dtype == default.get(key).dtype, key
+            assert torch.equal(lean.get(key), default.get(key)), key
+
+
 def test_recurrent_replay_reproduces_collection_log_probs(tmp_path):
     """Training re-runs the LSTM over stored sequences: it must give the collector's log-probs,
     which needs the stored hidden states and the resets at episode starts (is_init)."""
