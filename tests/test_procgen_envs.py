@@ -524,3 +524,19 @@ def test_docstring_examples_run(module):
     mod = importlib.import_module(f"curriculum_envs.procgen_suite.{module}")
     result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_every_game_declares_table_2_teacher_defaults():
+    """CURATE's Procgen column of Table 2 and Robust PLR's Procgen settings on every suite space."""
+    from curriculum_envs.procgen_suite.games import GAME_SPECS
+    from curriculum_envs.teachers import make_teacher
+
+    for spec in GAME_SPECS.values():
+        for mode, space in spec.task_spaces.items():
+            curate = space.teacher_defaults["curate"]
+            assert (curate["samples_per_round"], curate["sync_frames"]) == (16, 4194304), (spec.name, mode)
+            plr = make_teacher("robust_plr", space, seed=0)
+            assert (plr.config.score_function, plr.config.temperature, plr.config.staleness_coef) == (
+                "l1_value_loss", 0.1, 0.1), (spec.name, mode)  # fmt: skip
+    leaper = GAME_SPECS["Leaper"].task_spaces["easy"].teacher_defaults
+    assert leaper["curate"]["window_frames"] == leaper["incremental"]["window_frames"] == 64 * 512

@@ -39,6 +39,7 @@ from curriculum_envs.procgen_suite.codec import ProcgenState
 
 from curriculum_envs.procgen_suite.levels import splitmix_seeds
 from curriculum_envs.spaces import Axis, TaskSpace
+from curriculum_envs.teachers.plr import PROCGEN_PLR_DEFAULTS
 
 __all__ = [
     "SOLVED_THRESHOLD", "int_space", "axis_step", "rollout_length", "teacher_defaults",
@@ -69,7 +70,8 @@ def rollout_length(max_episode_steps: int) -> int:
 def teacher_defaults(max_episode_steps: int, num_envs: int = 64) -> dict[str, dict[str, int | float]]:
     """Table 2's Procgen (Leaper) teacher settings with the game's own rollout length: CURATE's
     N_s = 16, Δf_sync = 4.194M frames, N_r = 4 / 2, ε = 0.75, η_min = 0.05, and one R_D window
-    of num_envs × rollout frames (Leaper: 64 × 512) for CURATE and the incremental baseline."""
+    of num_envs × rollout frames (Leaper: 64 × 512) for CURATE and the incremental baseline;
+    Robust PLR and ACCEL get Procgen's PLR settings (L1 value loss, β 0.1, ρ 0.1)."""
     window = num_envs * rollout_length(max_episode_steps)
     return {
         "curate": {
@@ -77,6 +79,8 @@ def teacher_defaults(max_episode_steps: int, num_envs: int = 64) -> dict[str, di
             "initial_rounds": 4, "rounds": 2, "epsilon": 0.75, "eta_min": 0.05,
         },
         "incremental": {"window_frames": window},
+        "robust_plr": dict(PROCGEN_PLR_DEFAULTS),
+        "accel": dict(PROCGEN_PLR_DEFAULTS),
     }  # fmt: skip
 
 

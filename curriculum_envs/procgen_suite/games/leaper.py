@@ -29,6 +29,7 @@ import math
 import numpy as np
 
 from curriculum_envs.procgen_suite.codec import SPACE, Entity, ProcgenState
+from curriculum_envs.procgen_suite.games._common import teacher_defaults
 from curriculum_envs.procgen_suite.levels import GameSpec
 from curriculum_envs.spaces import Axis, TaskSpace
 
@@ -40,18 +41,9 @@ _LOG_R = 0.45
 _CAR_THEMES = 5
 _PI = float(np.float32(math.pi))
 # (min car, max car, min log, max log) speeds per mode, as vanilla draws them.
+_MAX_EPISODE_STEPS = 500  # Procgen's Leaper timeout (Table 4)
 _SPEEDS = {"easy": (0.03, 0.12, 0.025, 0.075), "hard": (0.05, 0.2, 0.05, 0.1)}
 
-_CURATE_DEFAULTS = {
-    # Table 2 (Leaper): N_s = 16, Δf_sync = 4.194M frames, window = 64 envs × 512 rollout.
-    "samples_per_round": 16,
-    "sync_frames": 4194304,
-    "window_frames": 32768,
-    "initial_rounds": 4,
-    "rounds": 2,
-    "epsilon": 0.75,
-    "eta_min": 0.05,
-}
 
 
 def _space(mode: str, high: int) -> TaskSpace:
@@ -62,7 +54,7 @@ def _space(mode: str, high: int) -> TaskSpace:
         ],
         solved_threshold=8.0,
         name=f"Leaper-{mode}",
-        teacher_defaults={"curate": dict(_CURATE_DEFAULTS), "incremental": {"window_frames": 32768}},
+        teacher_defaults=teacher_defaults(_MAX_EPISODE_STEPS),  # Table 2's Leaper column
     )
 
 
@@ -206,7 +198,7 @@ LEAPER = GameSpec(
     name="Leaper",
     game="leaper",
     task_spaces=LEAPER_TASK_SPACES,
-    max_episode_steps=500,
+    max_episode_steps=_MAX_EPISODE_STEPS,
     measure=measure_leaper,
     intervene=intervene_leaper,
     description="cross the road and the river; θ = (road lanes, water lanes)",

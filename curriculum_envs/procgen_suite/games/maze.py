@@ -18,6 +18,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from curriculum_envs.procgen_suite.codec import ProcgenState
+from curriculum_envs.procgen_suite.games._common import teacher_defaults
 from curriculum_envs.procgen_suite.levels import GameSpec, splitmix_seeds
 from curriculum_envs.spaces import Axis, TaskSpace
 
@@ -25,6 +26,7 @@ __all__ = ["MAZE", "MAZE_TASK_SPACES", "measure_maze"]
 
 _WORLD_DIM = {"easy": 15, "hard": 25}
 _MAZE_SIZE_DRAW = 2  # index of the mt19937 output that picks the maze size
+_MAX_EPISODE_STEPS = 500  # Procgen's Maze timeout (Table 4)
 
 
 def _space(mode: str, high: int) -> TaskSpace:
@@ -32,6 +34,7 @@ def _space(mode: str, high: int) -> TaskSpace:
         [Axis("maze_size", 0, high, kind="int", description="size of the maze: maze_dim = 2·θ + 3 cells")],
         solved_threshold=8.0,
         name=f"Maze-{mode}",
+        teacher_defaults=teacher_defaults(_MAX_EPISODE_STEPS),
     )
 
 
@@ -63,7 +66,7 @@ MAZE = GameSpec(
     name="Maze",
     game="maze",
     task_spaces=MAZE_TASK_SPACES,
-    max_episode_steps=500,
+    max_episode_steps=_MAX_EPISODE_STEPS,
     measure=measure_maze,
     seed_candidates=_candidates,
     predict=_predict,
