@@ -13,7 +13,14 @@ Modules, one job each:
 * :mod:`~agents_torchrl.demo` — ``make demo``'s few-minute CPU training.
 * :mod:`~agents_torchrl.plots`, :mod:`~agents_torchrl.evaluate` — ``curate-plot``, ``curate-eval``.
 
-Importing the package is cheap: torch / torchrl load with the submodules that need them.
+Importing the package is cheap: torch / torchrl load with the submodules that need them. It
+does import the old ``gym`` when that is installed (the procgen extra brings it), with its
+"unmaintained" notice removed: TorchRL imports procgen, procgen imports gym, and the notice is
+not meant for users of this package (:mod:`curriculum_envs.quiet_imports`).
 """
+
+from curriculum_envs.quiet_imports import silence_gym_notice as _silence_gym_notice
+
+_silence_gym_notice()
 
 __all__ = ["presets", "models", "envs", "ppo", "scores", "trainer", "checkpoint", "config", "cli", "demo"]

@@ -10,7 +10,7 @@ writes the combined plots (:mod:`agents_torchrl.plots`).
 * :data:`METHODS` — method name → (teacher, teacher kwargs): ``curate``, ``curate-0.3`` (CURATE
   with R_S = 0.3 for training tasks), ``ic``, ``dr``, ``nc``, ``robust_plr``, ``accel``.
 * :data:`DOMAINS` — domain name → env id, the paper's f_max and number of trials.
-* :data:`BUDGETS` — ``paper``, ``cpu``, ``tiny``: how f_max, the seeds and the batch are scaled
+* :data:`BUDGETS` — ``paper``, ``cpu``, ``hours``, ``tiny``: how f_max, the seeds and the batch are scaled
   for a machine without a GPU; the chosen budget is stated in the output.
 * :func:`run_outcome`, :func:`table1_stats`, :func:`format_table` — Table 1's statistics as pure
   functions (golden-tested in ``tests/test_experiment.py``).
@@ -146,6 +146,14 @@ BUDGETS: dict[str, Budget] = {
             {"eval_episodes": 64},
             "a few CPU hours per run: f_max / 50, 3 seeds by default, Table 2's PPO batch, 64 target episodes per "
             "evaluation",
+        ),
+        Budget(
+            "hours",
+            0.01,
+            1,
+            {"ppo.num_envs": 16, "ppo.rollout_length": 128, "eval_episodes": 32, "eval_envs": 32},
+            "a few hours on a 2-core CPU for all methods: f_max / 100, 1 seed by default, 16 envs × 128 steps "
+            "per PPO update (2048 frames; Table 2: 32 × 256), 32 target episodes per evaluation",
         ),
         Budget(
             "tiny",

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger
 
 import curriculum_envs  # noqa: F401  (registers the env ids)
 from curriculum_envs.integrations.sb3 import MiniGridExtractor, make_sb3_vec_env
@@ -76,6 +77,9 @@ def main(argv: list[str] | None = None) -> None:
         device="cpu",
         verbose=0,
     )
+    # The example prints its own log lines; SB3's default logger would also leave an empty
+    # SB3-<date> folder in the temp directory on every run.
+    model.set_logger(Logger(folder=None, output_formats=[]))
     log = CurriculumLog()
     model.learn(total_timesteps=args.total_timesteps, callback=log)
     teacher = env.teacher

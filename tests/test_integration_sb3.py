@@ -53,7 +53,8 @@ def test_module_doctests():
     assert tried > 0 and failures == 0
 
 
-def test_ppo_on_multiroom_with_curate_feeds_the_teacher():
+def test_ppo_on_multiroom_with_curate_feeds_the_teacher(monkeypatch, tmp_path):
+    monkeypatch.setenv("SB3_LOGDIR", str(tmp_path))  # SB3's logger folder, not the shared temp dir
     env = make_sb3_vec_env("CurriculumMultiRoom-v0", num_envs=4, teacher="curate")
     model = PPO(
         "MultiInputPolicy",

@@ -169,6 +169,9 @@ def splitmix_seeds(*words: int) -> Iterator[int]:
 
 def make_procgen_env(game: str, num: int, distribution_mode: str, *, rand_seed: int = 0, **options: Any):
     """A ``procgen.ProcgenGym3Env`` with the options the suite uses (mode checked)."""
+    from curriculum_envs.quiet_imports import silence_gym_notice
+
+    silence_gym_notice()  # procgen imports the old gym, which prints a notice meant for gym users
     from procgen import ProcgenGym3Env
 
     if distribution_mode not in DISTRIBUTION_MODES:
