@@ -25,6 +25,7 @@ from curriculum_envs.teachers.curate import (
     distance_penalty,
     farthest_corner,
     orthogonal_distance,
+    gaussian_factor,
     sample_gaussian,
 )
 
@@ -158,6 +159,20 @@ def test_discretized_gaussian_sample_keeps_continuous_draws_and_plays_valid_task
     assert all(space.contains(task) for task in tasks)
     np.testing.assert_array_equal(tasks[:, 0], np.round(tasks[:, 0]))
     np.testing.assert_array_equal(tasks, space.discretize(thetas))
+
+
+def test_gaussian_factor_golden_values():
+    factor = gaussian_factor(np.array([[4.0, 2.0], [2.0, 3.0]]))
+    np.testing.assert_allclose(factor, [[2.0, 0.0], [1.0, np.sqrt(2.0)]])  # Cholesky, by hand
+    singular = np.array([[1.0, 1.0], [1.0, 1.0]])  # semi-definite: the eigen route
+    np.testing.assert_allclose(gaussian_factor(singular) @ gaussian_factor(singular).T, singular, atol=1e-12)
+
+
+def test_a_given_factor_gives_the_same_draws():
+    mean, cov = np.array([1.0, -2.0]), np.array([[2.0, 0.3], [0.3, 0.5]])
+    plain = sample_gaussian(mean, cov, np.random.default_rng(3), 50)
+    given = sample_gaussian(mean, cov, np.random.default_rng(3), 50, factor=gaussian_factor(cov))
+    np.testing.assert_array_equal(plain, given)
 
 
 def test_sample_gaussian_handles_a_singular_covariance():
@@ -370,6 +385,19 @@ def test_state_dict_round_trip_continues_identically(cut):
     assert restored.describe() == original.describe()
     assert feed(restored, student, 120) == feed(original, student, 120)
     assert restored.state_dict() == original.state_dict()
+
+
+def test_a_loaded_state_draws_from_its_own_covariance():
+    # the teacher factors Σ once per update; a teacher that has drawn (and factored) its own Σ
+    # must draw from the loaded one after load_state_dict
+    space = box_space()
+    original = Curate(space, seed=11, window_frames=20, sync_frames=60)
+    feed(original, graded_student(1), 80)
+    restored = Curate(space, seed=999, window_frames=20, sync_frames=60)
+    feed(restored, graded_student(2), 35)
+    assert original.phase == restored.phase == "training" and not np.allclose(restored.cov, original.cov)
+    restored.load_state_dict(json.loads(json.dumps(original.state_dict())))
+    assert feed(restored, graded_student(1), 120) == feed(original, graded_student(1), 120)
 
 
 def test_state_dict_round_trip_in_evaluator_mode():

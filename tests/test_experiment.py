@@ -90,6 +90,10 @@ def test_methods_and_budgets_follow_the_paper():
     tiny = BUDGETS["tiny"]
     batch = _frames_per_batch(MULTIROOM, tiny.settings)
     assert batch == 128 and _budget_frames(MULTIROOM, tiny, batch) == 512  # 4 PPO updates
+    hours = BUDGETS["hours"]
+    batch = _frames_per_batch(MULTIROOM, hours.settings)
+    assert batch == 16 * 128 and _budget_frames(MULTIROOM, hours, batch) == 1_000_000  # f_max / 100
+    assert hours.seeds == 1 and hours.settings["eval_episodes"] == 32
 
 
 def test_plan_runs_and_train_commands(tmp_path):

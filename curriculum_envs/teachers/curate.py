@@ -5,7 +5,8 @@
 * :func:`orthogonal_distance`, :func:`distance_penalty` — Eq. 7, L_dist = λ_d ‖(θ_j−θ_i) ⊥ (θ_t−θ_i)‖.
 * :func:`curriculum_reward` — Eq. 4, ν_j = R_comp − L_diff (initial update) or R_comp − L_dist.
 * :func:`farthest_corner`, :func:`automatic_hyperparameters` — App. B.1's heuristics.
-* :func:`sample_gaussian`, :func:`discretized_gaussian_sample` — N(μ, Σ) and DISCRETIZEGAUSSIAN.
+* :func:`gaussian_factor`, :func:`sample_gaussian`, :func:`discretized_gaussian_sample` — N(μ, Σ)
+  and DISCRETIZEGAUSSIAN.
 * :class:`CurateConfig` — the teacher's settings (plain JSON values).
 * :class:`CurriculumUpdate` — the loop state of one UPDATECURRICULUM call in progress.
 * :class:`Curate` — the teacher (registered as ``"curate"``).
@@ -37,6 +38,7 @@ __all__ = [
     "farthest_corner",
     "CurateHyperparameters",
     "automatic_hyperparameters",
+    "gaussian_factor",
     "sample_gaussian",
     "discretized_gaussian_sample",
     "CurateConfig",
@@ -245,32 +247,44 @@ def automatic_hyperparameters(space: TaskSpace, min_variance: float = 1e-6) -> C
 
 
 # ------------------------------------------------------------------ DISCRETIZEGAUSSIAN
-def sample_gaussian(mean: np.ndarray, cov: np.ndarray, rng: np.random.Generator, n: int) -> np.ndarray:
-    """n draws from N(μ, Σ), shape (n, dim), as μ + z Lᵀ with L the Cholesky factor of Σ.
-
-    A Σ that is only positive semi-definite (no ridge) falls back to its eigen-decomposition
-    with negative round-off eigenvalues clipped to 0.
-    """
-    mu = np.asarray(mean, dtype=np.float64)
+def gaussian_factor(cov: np.ndarray) -> np.ndarray:
+    """A factor L with L Lᵀ = Σ: the Cholesky factor, or for a Σ that is only positive
+    semi-definite (no ridge) its eigen-decomposition with negative round-off eigenvalues clipped
+    to 0. Kept apart from the draws so a teacher can factor Σ once per update, not once per task."""
     sigma = np.asarray(cov, dtype=np.float64)
     try:
-        factor = np.linalg.cholesky(sigma)
+        return np.linalg.cholesky(sigma)
     except np.linalg.LinAlgError:
         eigenvalues, eigenvectors = np.linalg.eigh((sigma + sigma.T) / 2.0)
-        factor = eigenvectors * np.sqrt(np.clip(eigenvalues, 0.0, None))
+        return eigenvectors * np.sqrt(np.clip(eigenvalues, 0.0, None))
+
+
+def sample_gaussian(
+    mean: np.ndarray, cov: np.ndarray, rng: np.random.Generator, n: int, *, factor: np.ndarray | None = None
+) -> np.ndarray:
+    """n draws from N(μ, Σ), shape (n, dim), as μ + z Lᵀ with L = :func:`gaussian_factor` (Σ)
+    (or the ``factor`` given, which must be that of ``cov``)."""
+    mu = np.asarray(mean, dtype=np.float64)
+    factor = gaussian_factor(cov) if factor is None else factor
     z = rng.standard_normal((int(n), mu.shape[0]))
     return mu + z @ factor.T
 
 
 def discretized_gaussian_sample(
-    space: TaskSpace, mean: np.ndarray, cov: np.ndarray, rng: np.random.Generator, n: int
+    space: TaskSpace,
+    mean: np.ndarray,
+    cov: np.ndarray,
+    rng: np.random.Generator,
+    n: int,
+    *,
+    factor: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Draw θ_j ~ N(μ, Σ) and map them to playable tasks: (continuous θ_j, discretize(θ_j)).
 
     DISCRETIZEGAUSSIAN as a sampler: clip into the bounds and round integer axes
     (``space.discretize``). CURATE scores ν_j on the continuous θ_j and plays the discrete task.
     """
-    thetas = sample_gaussian(mean, cov, rng, n)
+    thetas = sample_gaussian(mean, cov, rng, n, factor=factor)
     return thetas, space.discretize(thetas)
 
 
@@ -590,6 +604,8 @@ class Curate(Teacher):
         # Alg. 1, Initialize: π_c, μ, Σ ← INITIALIZERANDOMCURRICULUMPOLICY(); f_prev ← 0
         self._mean = hyper.mean0.copy()
         self._cov = hyper.cov0.copy()
+        self._factor_of: np.ndarray | None = None  # the Σ that self._factor factors
+        self._factor = np.zeros((0, 0))
         self._theta_i: np.ndarray | None = None
         self._updates = 0
         self._update: CurriculumUpdate | None = None
@@ -818,7 +834,9 @@ class Curate(Teacher):
     def _sample_curriculum(self) -> np.ndarray:
         if self.config.off_curriculum > 0.0 and self.rng.random() < self.config.off_curriculum and self._solved:
             return np.array(self._solved[int(self.rng.integers(len(self._solved)))], dtype=np.float64)
-        _, tasks = discretized_gaussian_sample(self.space, self._mean, self._cov, self.rng, 1)
+        if self._factor_of is not self._cov:  # Σ changes only at updates (and state loads)
+            self._factor, self._factor_of = gaussian_factor(self._cov), self._cov
+        _, tasks = discretized_gaussian_sample(self.space, self._mean, self._cov, self.rng, 1, factor=self._factor)
         return tasks[0]
 
     def _match(self, update: CurriculumUpdate, task: np.ndarray) -> int | None:
