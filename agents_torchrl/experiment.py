@@ -58,6 +58,7 @@ __all__ = [
     "Outcome",
     "Table1Stats",
     "run_outcome",
+    "last_update_tasks",
     "table1_stats",
     "format_table",
     "run_status",
@@ -235,6 +236,32 @@ def _read_json(path: Path) -> dict[str, Any] | None:
     except (OSError, json.JSONDecodeError):
         return None
     return data if isinstance(data, dict) else None
+
+
+def last_update_tasks(run_dir: Path, tail_bytes: int = 1 << 20) -> np.ndarray | None:
+    """The tasks the curriculum handed out during the run's last PPO update, shape (episodes, dim):
+    the last complete line of ``curriculum.jsonl`` (None when there is none).
+
+    Why: when no trial solves θ_t within the budget, Table 1 says only "unsolved"; how far each
+    curriculum had moved towards θ_t by then is the comparison that is left.
+    """
+    path = run_dir / "curriculum.jsonl"
+    try:
+        with path.open("rb") as handle:
+            handle.seek(0, 2)
+            size = handle.tell()
+            handle.seek(max(0, size - tail_bytes))
+            lines = handle.read().decode("utf-8", errors="replace").strip().splitlines()
+    except OSError:
+        return None
+    for line in reversed(lines):  # the last complete line (a kill may have cut the final one short)
+        try:
+            tasks = np.asarray(json.loads(line)["tasks"], dtype=np.float64)
+        except (KeyError, TypeError, ValueError):
+            continue
+        if tasks.ndim == 2 and tasks.shape[0] > 0:
+            return tasks
+    return None
 
 
 def run_status(run: RunSpec) -> str:
@@ -547,6 +574,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if best_line:
         needs = f", solving needs R_S = {', '.join(f'{t:g}' for t in sorted(thresholds))}" if thresholds else ""
         text += f"\n\nBest target return reached (mean over trials{needs}): {best_line}"
+    last_tasks = {m: [t.mean(axis=0) for r, _ in table[m] if (t := last_update_tasks(r.out)) is not None] for m in table}
+    tasks_line = "; ".join(
+        f"{m} ({', '.join(f'{x:.2f}' for x in np.mean(v, axis=0))})" for m, v in last_tasks.items() if v
+    )
+    if tasks_line:
+        text += f"\n\nMean θ of the episodes of each trial's last PPO update (mean over trials): {tasks_line}"
     if pending:
         text += f"\n\nNot finished (left out of the tables): {', '.join(pending)}"
     print("\n" + text)

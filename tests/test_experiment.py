@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from agents_torchrl.experiment import (
@@ -19,6 +20,7 @@ from agents_torchrl.experiment import (
     _budget_frames,
     _frames_per_batch,
     format_table,
+    last_update_tasks,
     plan_runs,
     run_outcome,
     run_status,
@@ -138,6 +140,16 @@ def test_run_status_skips_finished_resumes_unfinished_and_refuses_other_runs(tmp
         run_status(other)
 
 
+def test_last_update_tasks_reads_the_last_line(tmp_path):
+    assert last_update_tasks(tmp_path) is None  # no curriculum.jsonl
+    lines = [{"update": 1, "tasks": [[1.0], [2.0]]}, {"update": 2, "tasks": [[3.0], [4.0], [4.0]]}]
+    (tmp_path / "curriculum.jsonl").write_text("".join(json.dumps(line) + "\n" for line in lines))
+    np.testing.assert_array_equal(last_update_tasks(tmp_path), [[3.0], [4.0], [4.0]])
+    np.testing.assert_array_equal(last_update_tasks(tmp_path, tail_bytes=60), [[3.0], [4.0], [4.0]])
+    (tmp_path / "curriculum.jsonl").write_text('{"update": 1, "tasks": [[1.0]]}\n{"update": 2, "tas')
+    np.testing.assert_array_equal(last_update_tasks(tmp_path), [[1.0]])  # the final line was cut short by a kill
+
+
 # -------------------------------------------------------------------------- end to end
 def _experiment(out: Path, *args: str) -> subprocess.CompletedProcess:
     command = [
@@ -161,6 +173,7 @@ def test_tiny_experiment_runs_in_parallel_resumes_and_skips(tmp_path):
     assert "| dr | 0.000 (1) | 0.001 ± 0.000 |" in table  # 1 update, unsolved
     summary = json.loads((out / "summary.json").read_text())
     assert summary["methods"]["nc"]["frames"]["max"] == 128
+    assert "nc (4.00)" in table  # Target only plays θ_t = 4 rooms
     assert (out / "plots" / "returns_vs_updates.png").is_file()
 
     # a larger f_max resumes the unfinished run from its checkpoint
