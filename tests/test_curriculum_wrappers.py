@@ -183,6 +183,8 @@ def test_teacher_instance_or_name_and_clear_errors():
     assert env.unwrapped is not None and env.get_wrapper_attr("teacher") is teacher
     with pytest.raises(UnknownNameError, match="unknown teacher 'curriculum_magic'.*curate"):
         gym.make("CurriculumMultiRoom-v0", teacher="curriculum_magic")
+    with pytest.raises(TypeError, match="teacher 'curate' has no setting.*'samples_per_rund'.*samples_per_round"):
+        gym.make("CurriculumMultiRoom-v0", teacher="curate", teacher_kwargs={"samples_per_rund": 8})
     with pytest.raises(gym.error.Error):
         gym.make("CurriculumNoSuchDomain-v0")
     with pytest.raises(TypeError, match="ParametricEnv"):

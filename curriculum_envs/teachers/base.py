@@ -12,6 +12,7 @@ Data flows one hop each way: env → wrapper (records the episode) → ``teacher
 from __future__ import annotations
 
 import json
+import inspect
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -240,4 +241,22 @@ def make_teacher(name: str | Teacher, space: TaskSpace, **kwargs: Any) -> Teache
         raise UnknownNameError(f"unknown teacher {name!r}; known teachers: {', '.join(teacher_names())}")
     cls = _REGISTRY[key]
     options = {**space.teacher_defaults.get(cls.name, {}), **kwargs}
+    _check_settings(cls, options)
     return cls(space, **options)
+
+
+def _check_settings(cls: type[Teacher], options: Mapping[str, Any]) -> None:
+    """Name a misspelt teacher setting and list the right ones, before the constructor's bare
+    TypeError (which gymnasium.make re-raises inside a long message) can."""
+    parameters = inspect.signature(cls.__init__).parameters.values()
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters):
+        return  # the teacher takes any keyword: it checks them itself
+    known = sorted(
+        p.name for p in parameters
+        if p.name not in ("self", "space") and p.kind in (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+    )
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        raise TypeError(
+            f"teacher {cls.name!r} has no setting(s) {', '.join(map(repr, unknown))}; its settings are: {', '.join(known)}"
+        )
