@@ -48,6 +48,8 @@ def silence_gym_notice() -> None:
     try:
         with contextlib.redirect_stderr(captured):
             import gym  # noqa: F401  (the import is the point)
+    except Exception:  # a gym that fails to import is not ours to report: procgen / TorchRL will
+        pass
     finally:
         rest = captured.getvalue()
         if notice:

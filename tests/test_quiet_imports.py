@@ -51,3 +51,14 @@ def test_only_the_notice_is_dropped(tmp_path: Path):
         pythonpath=tmp_path,
     )
     assert "another warning" in stderr and "unmaintained" not in stderr
+
+
+def test_a_gym_that_fails_to_import_does_not_break_ours(tmp_path: Path):
+    (tmp_path / "gym").mkdir()
+    (tmp_path / "gym" / "__init__.py").write_text("import sys\nprint('half a notice', file=sys.stderr)\nraise ImportError('broken gym')\n")
+    stderr = _stderr_of(
+        "import sys\nfrom curriculum_envs.quiet_imports import silence_gym_notice\nsilence_gym_notice()\n"
+        "assert 'gym' not in sys.modules\n",
+        pythonpath=tmp_path,
+    )
+    assert "half a notice" in stderr  # what it printed is passed on
