@@ -115,9 +115,26 @@ def test_automatic_hyperparameters_square_box():
     np.testing.assert_allclose(np.diag(hp.cov0), [15 / 12, 15 / 12])  # 4 values: (n² − 1)/12
     np.testing.assert_allclose(hp.delta_mean, [0.3, 0.3])
     np.testing.assert_allclose(hp.cov_update, np.diag([0.36, 0.36]))
-    assert hp.lambda_theta == pytest.approx(0.1 / (3 * math.sqrt(2)))  # 0.1 / ‖θ_t − θ_e‖
+    assert hp.lambda_theta == pytest.approx(0.1 * 3 * math.sqrt(2))  # 0.1 · ‖θ_t − θ_e‖, as B.1 prints it
     assert hp.lambda_d == pytest.approx(0.5 / (3 / math.sqrt(2)))  # corner (3, 0) is 3/√2 off the line
     assert hp.corner.tolist() in ([3.0, 0.0], [0.0, 3.0])
+
+
+def test_initial_update_starts_multiroom_in_one_room_as_in_app_f():
+    # App. F: over 10 trials MultiRoom's initial curriculum was θ_i = 1.056 ± 0.073 (median
+    # 1.000). A student that completes 1 room now and then (return 0.6, 10 % of the episodes) and
+    # nothing else: with B.1's printed λ_θ = 0.1·‖θ_t − θ_e‖ the initial update lands there too
+    # (the reciprocal reading gave a mean of 1.25 and a median of 1.14 here).
+    ends = []
+    for seed in range(10):
+        luck = np.random.default_rng(seed + 100)
+        teacher = Curate(rooms_space(), seed=seed)
+        while teacher.updates == 0:
+            task = teacher.sample()
+            solved_by_chance = task[0] == 1 and luck.random() < 0.1
+            teacher.observe(Episode(task, 0.6 if solved_by_chance else 0.0, 40))
+        ends.append(float(teacher.theta_i[0]))
+    assert np.median(ends) < 1.05 and np.mean(ends) < 1.12, ends
 
 
 def test_automatic_hyperparameters_oblong_box():
@@ -125,7 +142,7 @@ def test_automatic_hyperparameters_oblong_box():
     hp = automatic_hyperparameters(space)
     np.testing.assert_allclose(hp.delta_mean, [0.4, 0.2])
     np.testing.assert_allclose(np.diag(hp.cov_update), [0.64, 0.16])
-    assert hp.lambda_theta == pytest.approx(0.1 / math.sqrt(20))
+    assert hp.lambda_theta == pytest.approx(0.1 * math.sqrt(20))
     # corner (4, 0): rejection from (2, 1)/√5 is (0.8, −1.6), of norm √3.2
     assert hp.lambda_d == pytest.approx(0.5 / math.sqrt(3.2))
 
@@ -133,7 +150,7 @@ def test_automatic_hyperparameters_oblong_box():
 def test_automatic_hyperparameters_1d_and_fixed_axes():
     hp = automatic_hyperparameters(rooms_space())
     assert hp.lambda_d == 0.0
-    assert hp.lambda_theta == pytest.approx(0.1 / 3)
+    assert hp.lambda_theta == pytest.approx(0.3)
     np.testing.assert_allclose(hp.delta_mean, [0.3])
     np.testing.assert_allclose(hp.cov_update, [[0.36]])
     fixed = automatic_hyperparameters(mixed_space())
