@@ -111,31 +111,34 @@ def time_vector_env(name: str, mode: str, steps: int, num_envs: int = 64, block:
     curriculum = ProcgenCurriculumVectorEnv(name, num_envs, "curate", distribution_mode=mode, seed=seed)
     curriculum.reset(seed=seed)
     bare = make_procgen_env(spec.game, num_envs, mode, rand_seed=seed)  # Procgen's defaults: 4 threads
+    rounds = max(1, steps // block)
+    # one fresh random action per slot and step (block k is the same for both sides): a block
+    # replayed every round would give each slot the same 50 moves over and over, a steady drift
+    # that ends episodes more often than random play does
     rng = np.random.default_rng(seed)
-    actions = rng.integers(0, 15, size=(block, num_envs)).astype(np.int32)
+    actions = rng.integers(0, 15, size=(rounds + 1, block, num_envs)).astype(np.int32)
 
-    def run_curriculum() -> float:
+    def run_curriculum(k: int) -> float:
         t0 = time.perf_counter()
-        for a in actions:
+        for a in actions[k]:
             curriculum.step(a)
         return time.perf_counter() - t0
 
-    def run_bare() -> float:
+    def run_bare(k: int) -> float:
         t0 = time.perf_counter()
-        for a in actions:
+        for a in actions[k]:
             bare.act(a)
             bare.observe()
         return time.perf_counter() - t0
 
-    run_curriculum(), run_bare()  # warm-up
-    episodes0, loads0 = curriculum.episodes_finished, curriculum.levels_loaded
+    run_curriculum(rounds), run_bare(rounds)  # warm-up
+    episodes0, loads0, ahead0 = curriculum.episodes_finished, curriculum.levels_loaded, curriculum.levels_built_ahead
     t_curriculum, t_bare, ratios = 0.0, 0.0, []
-    rounds = max(1, steps // block)
     for k in range(rounds):  # alternate which side goes first; pair adjacent blocks
         if k % 2:
-            b, c = run_bare(), run_curriculum()
+            b, c = run_bare(k), run_curriculum(k)
         else:
-            c, b = run_curriculum(), run_bare()
+            c, b = run_curriculum(k), run_bare(k)
         t_curriculum += c
         t_bare += b
         ratios.append(b / c)
@@ -147,6 +150,7 @@ def time_vector_env(name: str, mode: str, steps: int, num_envs: int = 64, block:
         "ratio_median_pair": float(np.median(ratios)),
         "episodes_per_step": (curriculum.episodes_finished - episodes0) / n,
         "levels_loaded": curriculum.levels_loaded - loads0,
+        "built_ahead": (curriculum.levels_built_ahead - ahead0) / max(1, curriculum.levels_loaded - loads0),
         "steps": n,
     }
     curriculum.close()
@@ -186,12 +190,12 @@ def main(argv: Sequence[str] | None = None, *, only_start: bool = False) -> int:
     if only_start:
         return 0
     print(f"\nvector env ({args.mode}, {args.envs} slots, CURATE, random actions, {args.steps} steps per side; steps/s)")
-    print(f"{'game':<10} {'curriculum':>10} {'bare':>8} {'ratio':>6} {'pair median':>12} {'episodes/step':>14}")
+    print(f"{'game':<10} {'curriculum':>10} {'bare':>8} {'ratio':>6} {'pair median':>12} {'episodes/step':>14} {'built ahead':>12}")
     for name in args.games:
         r = time_vector_env(name, args.mode, args.steps, args.envs)
         print(
             f"{name:<10} {r['curriculum_steps_per_s']:10.1f} {r['bare_steps_per_s']:8.1f} {r['ratio']:6.2f} {r['ratio_median_pair']:12.2f} "
-            f"{r['episodes_per_step']:14.3f}"
+            f"{r['episodes_per_step']:14.3f} {r['built_ahead']:11.0%}"
         )
     print("\ngoals: level start median < 1 ms; vector env ratio >= 0.9")
     return 0

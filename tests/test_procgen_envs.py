@@ -323,6 +323,38 @@ def test_fresh_levels_from_slot_resets_are_the_generators_levels():
     envs.close()
 
 
+def test_fresh_levels_are_edited_while_procgen_steps():
+    """A finished slot gets a level already built from an earlier slot's reset (its own reset
+    becomes the spare for the next one), so the edit is off the step's critical path; the levels
+    are still the generator's, and a burst of more ends than queued levels falls back to the
+    slots' own resets."""
+    space = LEAPER.task_space("easy")
+    envs = ProcgenCurriculumVectorEnv("Leaper", 16, RecordingTeacher(space, seed=3), seed=3, prefetch=1)
+    single = ParametricProcgenEnv("Leaper")
+    jumps_before = envs.generator.jumps
+    envs.reset(seed=3)
+    jumps_after_reset = envs.generator.jumps
+    assert jumps_after_reset - jumps_before == 16 + 1, "a full reset jumps for every slot and the queued levels"
+    loaded, ahead, checked = envs.levels_loaded, envs.levels_built_ahead, 0
+    most_ends = 0
+    for obs, _, term, trunc, infos in _run(envs, 500, seed=3):
+        ended = np.flatnonzero(term | trunc)
+        most_ends = max(most_ends, len(ended))
+        assert len(envs._spare_resets) <= envs.prefetch
+        for i in ended[:1]:
+            if checked < 5:
+                first, _ = single.reset(options={"task": infos["task"][i].tolist(), "level_seed": int(infos["level_seed"][i])})
+                assert np.array_equal(first, obs[i]), "a level edited from a spare reset differs from the generator's"
+                checked += 1
+    fresh, built_ahead = envs.levels_loaded - loaded, envs.levels_built_ahead - ahead
+    assert fresh >= 40 and checked == 5
+    assert envs.generator.jumps == jumps_after_reset, "fresh levels should need no seed jump"
+    assert most_ends > envs.prefetch, "the run should include a burst of ends (the fallback path)"
+    assert 0.6 * fresh <= built_ahead < fresh, (built_ahead, fresh)
+    single.close()
+    envs.close()
+
+
 def test_disabled_autoreset_holds_finished_slots_until_masked_reset():
     envs = ProcgenCurriculumVectorEnv("Leaper", 4, "dr", seed=0, autoreset_mode=AutoresetMode.DISABLED)
     envs.reset(seed=0)

@@ -154,6 +154,25 @@ def test_maze_predictor_agrees_with_the_state(generators):
         assert not maze_game._predict(seed, theta + 1, "hard")
 
 
+@pytest.mark.parametrize("name", ["Maze", "BossFight"])
+def test_seed_conditioned_levels_are_procgens_bytes_with_done_set(name):
+    """A seed-conditioned level skips decode / validate / encode of the jump's bytes: they must
+    be exactly what the validated route gives, and pass the validator."""
+    spec = GAME_SPECS[name]
+    for mode in ("easy", "hard"):
+        gen = LevelGenerator(spec, mode, cache_size=0)
+        space = gen.task_space
+        rng = np.random.default_rng(5)
+        for level_seed in range(12):
+            level = gen.make(space.sample(rng), level_seed)
+            raw, state = gen.jumper.vanilla_with_bytes(level.procgen_seed)
+            assert raw != level.state and decode(raw).header.done == 0
+            state.header.done = 1
+            assert level.state == codec.checked_state_bytes(state, game=spec.game, distribution_mode=gen.mode_id)
+            assert decode(level.state).header.done == 1
+        gen.close()
+
+
 def test_bad_requests_raise_clear_errors(generators):
     gen = generators[("Leaper", "easy")]
     with pytest.raises(ValueError, match="road_lanes"):

@@ -246,10 +246,15 @@ class SeedJumper:
 
     def vanilla(self, procgen_seed: int) -> ProcgenState:
         """The decoded first state of vanilla level ``procgen_seed``, stale fields fixed."""
-        state = codec.decode(self.jump(procgen_seed))
+        return self.vanilla_with_bytes(procgen_seed)[1]
+
+    def vanilla_with_bytes(self, procgen_seed: int) -> tuple[bytes, ProcgenState]:
+        """:meth:`vanilla` and the bytes Procgen wrote for it (before the stale-field fixes)."""
+        raw = self.jump(procgen_seed)
+        state = codec.decode(raw)
         for part, name, value in self._stale:
             setattr(getattr(state, part), name, value)
-        return state
+        return raw, state
 
     def close(self) -> None:
         self.env.close()
@@ -264,6 +269,19 @@ def load_state(env: Any, index: int, data: bytes | ProcgenState, *, game: str, d
     state = codec.decode(data) if isinstance(data, (bytes, bytearray, memoryview)) else data
     raw = codec.checked_state_bytes(state, game=game, distribution_mode=distribution_mode)
     env.call_c_func("set_state", int(index), raw, len(raw))
+
+
+def _started(raw: bytes) -> bytes:
+    """A just-reset state Procgen wrote, with ``done = 1`` (the slot that loads it reports a new
+    episode): the bytes ``checked_state_bytes`` gives for the decoded state with ``done`` set
+    (the codec round trip is byte-exact; a test pins the equality), without the decode /
+    validate / encode. Nothing needs validating: every other byte is Procgen's own output for
+    a level of the generator's game and mode (checked on the template), and ``done`` is a bool
+    set to 1. A seed-conditioned level is this; one with stale fields to fix is not.
+    """
+    data = bytearray(raw)
+    _INT.pack_into(data, codec.header_offsets(raw)["done"], 1)
+    return bytes(data)
 
 
 class LevelGenerator:
@@ -309,7 +327,12 @@ class LevelGenerator:
             return cached
         spec = self.spec
         if spec.seed_candidates is not None:
-            state, procgen_seed, measured = self._condition(theta, level_seed)
+            raw, state, procgen_seed, measured = self._condition(theta, level_seed)
+            if not self.jumper._stale:  # Procgen's own bytes: only `done` changes (see below)
+                data = _started(raw)
+                level = Level(data, theta, np.asarray(measured, dtype=np.float64), level_seed, procgen_seed)
+                self._remember(key, level)
+                return level
         else:
             procgen_seed = level_seed % 2**31
             state = self.jumper.vanilla(procgen_seed)
@@ -376,10 +399,10 @@ class LevelGenerator:
                 break
             if spec.predict is not None and not spec.predict(candidate, theta, mode):
                 continue
-            state = self.jumper.vanilla(candidate)
+            raw, state = self.jumper.vanilla_with_bytes(candidate)
             measured = spec.measure(state)
             if np.array_equal(measured, theta):
-                return state, candidate, measured
+                return raw, state, candidate, measured
         raise ProcgenStateError(f"{spec.name}: no level with θ = {theta.tolist()} among {max_tries} candidate seeds")
 
     def close(self) -> None:

@@ -24,10 +24,14 @@ bytes for the same (θ, level seed):
   env: seed jump + do(θ)) for levels the teacher pins (replays), seed-conditioned games (Maze)
   and explicit resets; a few of these are built ahead (``prefetch``) while Procgen's threads step
   the slots;
-* for a fresh level of a state-editing game (Leaper), the vanilla level Procgen itself just reset
-  the finished slot to, edited in place (``adopt_resets``, no seed jump); its level seed is the
+* for a fresh level of a state-editing game (Leaper), a vanilla level Procgen itself reset a
+  finished slot to, edited in place (``adopt_resets``, no seed jump); its level seed is the
   seed Procgen drew. Every loaded level fixes that seed in advance (a one-seed range drawn from
   this env's seeded generator), so the seeds differ between slots and repeat with ``reset(seed=)``.
+  The edit runs while Procgen's threads step: a finished slot gets a level already built (from
+  an earlier slot's reset, or by seed jumps on a full reset) and its own fresh reset is kept as
+  a spare, edited into the next queued level during the next step. Only when more episodes end
+  in one step than levels are queued is a level edited from the slot's own reset on the spot.
 
 Autoreset modes (``autoreset_mode=``):
 
@@ -75,6 +79,7 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
 import struct
 from collections import deque
 from dataclasses import dataclass
@@ -155,11 +160,12 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
             seed, so one is drawn (and reported) for every episode the teacher does not pin.
         prefetch: how many levels to build ahead while Procgen steps (default ⌈N/16⌉).
         adopt_resets: for games realized by state editing, build a fresh level (one the
-            teacher does not pin) from the vanilla level Procgen itself just reset the slot to,
+            teacher does not pin) from a vanilla level Procgen itself reset a finished slot to,
             instead of jumping the generator to a new seed: the level seed is the seed Procgen
             drew, and the bytes equal ``LevelGenerator.make(θ, that seed)`` exactly (see
             :meth:`~curriculum_envs.procgen_suite.levels.LevelGenerator.make_from_reset`). It
-            saves the jump, the dominant cost of a level start.
+            saves the jump, the dominant cost of a level start, and the edit runs while
+            Procgen steps (the module docstring says how).
         terminal_reward: pay only the completion bonus on the done step (the "-T" mode of
             App. E.2); the teacher then learns from terminal returns too.
         completion_bonus: the bonus of terminal mode (10, as every Procgen game pays).
@@ -235,6 +241,9 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         self._level_rng = np.random.default_rng(seed)
         self._queue: deque[_Draw] = deque()  # the teacher's next levels, built ahead where useful
         self.adopt_resets = bool(adopt_resets) and self.spec_game.intervene is not None
+        # vanilla levels Procgen reset finished slots to while those slots got a level built
+        # earlier: each becomes a queued fresh level while Procgen steps (see _top_up)
+        self._spare_resets: deque[bytes] = deque()
         self._buffer = self.env._ffi.new(f"char[{MAX_STATE_SIZE}]")
         self._seed_offsets: tuple[int, int, int] | None = None  # level_seed_low / _high in a state
         self._header_prefix = b""
@@ -251,6 +260,7 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         self._ended_by_hook = np.zeros(n, dtype=bool)  # DISABLED: a held slot Procgen did not reset
         self.episodes_finished = 0
         self.levels_loaded = 0
+        self.levels_built_ahead = 0  # loads whose level was ready before the slot's episode ended
 
     # ----------------------------------------------------------- teacher side
     def _draw_level(self) -> _Draw:
@@ -271,10 +281,34 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         return self._queue.popleft() if self._queue else self._draw_level()
 
     def _top_up(self) -> None:
+        """Called while Procgen's threads step the slots: draw the next levels and build them.
+
+        A fresh level of a state-editing game is built from a spare reset (a vanilla level a
+        finished slot was reset to while that slot got an already built level); with no spare
+        left it waits and is built at load time from the slot's own reset. Either way its bytes
+        are ``make(θ, seed of that reset)``: where the reset comes from only moves the work
+        into the time Procgen's threads step, off the step's critical path.
+        """
         while len(self._queue) < self.prefetch:
             self._queue.append(self._draw_level())
+        if not self._spare_resets:
+            return
+        for k, draw in enumerate(self._queue):
+            if draw.level is None:
+                level = self.generator.make_from_reset(self._spare_resets.popleft(), draw.task)
+                self._queue[k] = dataclasses.replace(draw, level=level)
+                if not self._spare_resets:
+                    return
+
+    def _prime_queue(self) -> None:
+        """Build the queued fresh levels now (seed jumps): the spare resets then keep them built."""
+        self._top_up()
+        for k, draw in enumerate(self._queue):
+            if draw.level is None:
+                self._queue[k] = dataclasses.replace(draw, level=self._build(draw.task, None))
 
     def _drop_queue(self) -> None:
+        self._spare_resets.clear()
         while self._queue:
             draw = self._queue.popleft()
             self.teacher.abandon(draw.task.copy(), draw.level_seed)
@@ -287,7 +321,8 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         """Put a level into slot ``index`` (one single-index set_state) and start its record.
 
         ``just_reset``: the slot has just ended an episode, so Procgen already reset it to a fresh
-        vanilla level; a draw without a level is then built from that state (no seed jump).
+        vanilla level; a draw without a level is then built from that state (no seed jump), a
+        draw with one leaves that state as a spare for the next queued level.
         """
         level = drawn.level
         if level is None:
@@ -296,6 +331,10 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
                 if just_reset
                 else self._build(drawn.task, None)
             )
+        else:
+            self.levels_built_ahead += 1
+            if just_reset and self.adopt_resets and len(self._spare_resets) < self.prefetch:
+                self._spare_resets.append(self._slot_state(index))  # edited into a queued level in _top_up
         data = self._with_next_seed(level.state)
         self.env.call_c_func("set_state", int(index), data, len(data))
         if self._hook is not None:
@@ -372,6 +411,8 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         for i in indices:
             natural = self._needs_reset[i] and self._episodes.episode_id[i] >= 0 and not self._ended_by_hook[i]
             self._load(i, self._next_level(), just_reset=bool(natural))
+        if self.adopt_resets and mask is None:
+            self._prime_queue()
         _, ob, _ = self.env.observe()
         infos = self._infos(np.zeros(self.num_envs, dtype=bool))
         if self._hook is None:
