@@ -15,6 +15,13 @@ Two measurements, each side by side with its baseline in the same run:
   ``ProcgenGym3Env(num=64)`` of the same game with the same random actions, as a ratio. The two
   run in alternating blocks of 50 steps so a change in machine load hits both; the ratio is
   given over all blocks and as the median over adjacent pairs of blocks (robust to load bursts).
+  The actions are fresh random ones every step (the same for both sides). A third Procgen env,
+  the *replay*, starts each block in the curriculum's slot states and repeats its actions and
+  its ``get_state`` / ``set_state`` calls, playing the very same levels frame for frame:
+  *layer* = replay time ÷ curriculum time is the cost of the curriculum layer alone (teacher,
+  level builds, bookkeeping); *levels* = bare time ÷ replay time is what the teacher's choice of
+  levels and the two C calls do to Procgen's own speed (a teacher that picks short or cheap
+  levels changes it either way). ratio = layer × levels.
 
 Goals (issue 4): level start median < 1 ms; vector env ≥ 0.9× bare Procgen.
 
@@ -36,7 +43,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from curriculum_envs.procgen_suite.games import GAME_SPECS
-from curriculum_envs.procgen_suite.levels import LevelGenerator, make_procgen_env
+from curriculum_envs.procgen_suite.levels import MAX_STATE_SIZE, LevelGenerator, make_procgen_env
 from curriculum_envs.procgen_suite.vector import ProcgenCurriculumVectorEnv
 
 
@@ -131,16 +138,68 @@ def time_vector_env(name: str, mode: str, steps: int, num_envs: int = 64, block:
             bare.observe()
         return time.perf_counter() - t0
 
-    run_curriculum(rounds), run_bare(rounds)  # warm-up
+    # the replay: a third Procgen env that starts each block in the curriculum's slot states and
+    # repeats the block's actions and the curriculum's own get_state / set_state calls, so it
+    # plays the same levels step for step; curriculum vs replay is the cost of our layer alone,
+    # replay vs bare what the teacher's levels and those C calls do to Procgen's own speed
+    replay = make_procgen_env(spec.game, num_envs, mode, rand_seed=seed)
+    calls: list[list[tuple[str, int, bytes | None]]] = [[] for _ in range(block)]
+    at_step = [0]
+    call_c_func = curriculum.env.call_c_func
+
+    def recording(name: str, index: int, *args):
+        if name in ("get_state", "set_state"):
+            calls[at_step[0]].append((name, int(index), args[0] if name == "set_state" else None))
+        return call_c_func(name, index, *args)
+
+    curriculum.env.call_c_func = recording
+    buffer = replay._ffi.new(f"char[{MAX_STATE_SIZE}]")
+
+    def replay_calls(step_calls: list[tuple[str, int, bytes | None]]) -> None:
+        for name, index, data in step_calls:
+            if data is None:
+                n = replay.call_c_func("get_state", index, buffer, MAX_STATE_SIZE)
+                bytes(replay._ffi.buffer(buffer, n))
+            else:
+                replay.call_c_func("set_state", index, data, len(data))
+
+    def run_curriculum_and_replay(k: int, check: bool = False) -> tuple[float, float]:
+        for step_calls in calls:
+            step_calls.clear()
+        replay.set_state(curriculum.env.get_state())
+        seen = []
+        t0 = time.perf_counter()
+        for j, a in enumerate(actions[k]):
+            at_step[0] = j
+            out = curriculum.step(a)
+            if check:
+                seen.append((out[0].copy(), out[1].copy(), out[2] | out[3]))
+        c = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        for j, (a, step_calls) in enumerate(zip(actions[k], calls)):
+            replay.act(a)
+            rew, _, first = replay.observe()
+            replay_calls(step_calls)
+            if check:  # the same rewards, episode ends and (after the swaps) frames
+                frames = replay.observe()[1]["rgb"]
+                obs, reward, done = seen[j]
+                if not (np.array_equal(reward, rew) and np.array_equal(done, first) and np.array_equal(obs, frames)):
+                    raise AssertionError(f"the replay left the curriculum's trajectory at step {j} of a block")
+        return c, time.perf_counter() - t0
+
+    run_curriculum_and_replay(rounds, check=True), run_bare(rounds)  # warm-up; checks the replay
     episodes0, loads0, ahead0 = curriculum.episodes_finished, curriculum.levels_loaded, curriculum.levels_built_ahead
-    t_curriculum, t_bare, ratios = 0.0, 0.0, []
+    t_curriculum, t_bare, t_replay, ratios = 0.0, 0.0, 0.0, []
     for k in range(rounds):  # alternate which side goes first; pair adjacent blocks
         if k % 2:
-            b, c = run_bare(k), run_curriculum(k)
+            b = run_bare(k)
+            c, r = run_curriculum_and_replay(k)
         else:
-            c, b = run_curriculum(k), run_bare(k)
+            c, r = run_curriculum_and_replay(k)
+            b = run_bare(k)
         t_curriculum += c
         t_bare += b
+        t_replay += r
         ratios.append(b / c)
     n = rounds * block
     result = {
@@ -148,6 +207,8 @@ def time_vector_env(name: str, mode: str, steps: int, num_envs: int = 64, block:
         "bare_steps_per_s": n / t_bare,
         "ratio": t_bare / t_curriculum,
         "ratio_median_pair": float(np.median(ratios)),
+        "layer_ratio": t_replay / t_curriculum,
+        "levels_ratio": t_bare / t_replay,
         "episodes_per_step": (curriculum.episodes_finished - episodes0) / n,
         "levels_loaded": curriculum.levels_loaded - loads0,
         "built_ahead": (curriculum.levels_built_ahead - ahead0) / max(1, curriculum.levels_loaded - loads0),
@@ -155,6 +216,7 @@ def time_vector_env(name: str, mode: str, steps: int, num_envs: int = 64, block:
     }
     curriculum.close()
     bare.close()
+    replay.close()
     return result
 
 
@@ -190,11 +252,15 @@ def main(argv: Sequence[str] | None = None, *, only_start: bool = False) -> int:
     if only_start:
         return 0
     print(f"\nvector env ({args.mode}, {args.envs} slots, CURATE, random actions, {args.steps} steps per side; steps/s)")
-    print(f"{'game':<10} {'curriculum':>10} {'bare':>8} {'ratio':>6} {'pair median':>12} {'episodes/step':>14} {'built ahead':>12}")
+    print(
+        f"{'game':<10} {'curriculum':>10} {'bare':>8} {'ratio':>6} {'pair median':>12} | {'replay':>7} {'layer':>6} {'levels':>7} | "
+        f"{'episodes/step':>14} {'built ahead':>12}"
+    )
     for name in args.games:
         r = time_vector_env(name, args.mode, args.steps, args.envs)
         print(
-            f"{name:<10} {r['curriculum_steps_per_s']:10.1f} {r['bare_steps_per_s']:8.1f} {r['ratio']:6.2f} {r['ratio_median_pair']:12.2f} "
+            f"{name:<10} {r['curriculum_steps_per_s']:10.1f} {r['bare_steps_per_s']:8.1f} {r['ratio']:6.2f} {r['ratio_median_pair']:12.2f} | "
+            f"{r['curriculum_steps_per_s'] / r['layer_ratio']:7.1f} {r['layer_ratio']:6.2f} {r['levels_ratio']:7.2f} | "
             f"{r['episodes_per_step']:14.3f} {r['built_ahead']:11.0%}"
         )
     print("\ngoals: level start median < 1 ms; vector env ratio >= 0.9")

@@ -1,0 +1,40 @@
+"""benchmarks/procgen_levels.py runs end to end on a small configuration (the figures
+themselves are the benchmark's job, not a test's), and its replay retraces the curriculum."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("procgen")
+
+SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "procgen_levels.py"
+
+
+def _load():
+    spec = importlib.util.spec_from_file_location("procgen_levels_benchmark", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("game", ["Leaper", "Maze"])
+def test_vector_env_benchmark_runs_and_its_replay_retraces_the_curriculum(game):
+    bench = _load()
+    result = bench.time_vector_env(game, "easy", steps=300, num_envs=8, block=50)  # raises if the replay diverges
+    assert result["steps"] == 300 and result["levels_loaded"] > 0
+    for key in ("ratio", "layer_ratio", "levels_ratio"):
+        assert math.isfinite(result[key]) and result[key] > 0
+    assert math.isclose(result["ratio"], result["layer_ratio"] * result["levels_ratio"], rel_tol=1e-9)
+    if game == "Leaper":
+        assert result["built_ahead"] > 0.5
+
+
+def test_level_start_benchmark_reports_every_figure(capsys):
+    bench = _load()
+    assert bench.main(["--games", "Maze", "--starts", "5", "--only-start"]) == 0
+    out = capsys.readouterr().out
+    assert "Maze" in out and "level start" in out
