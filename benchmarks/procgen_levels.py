@@ -112,10 +112,12 @@ def _natural_reset_states(game: str, mode: str, count: int, seed: int) -> list[b
     return states[:count]
 
 
-def time_vector_env(name: str, mode: str, steps: int, num_envs: int = 64, block: int = 50, seed: int = 0) -> dict[str, float]:
+def time_vector_env(
+    name: str, mode: str, steps: int, num_envs: int = 64, block: int = 50, seed: int = 0, teacher: str = "curate"
+) -> dict[str, float]:
     """Steps/s of the native curriculum vector env and of bare Procgen, in alternating blocks."""
     spec = GAME_SPECS[name]
-    curriculum = ProcgenCurriculumVectorEnv(name, num_envs, "curate", distribution_mode=mode, seed=seed)
+    curriculum = ProcgenCurriculumVectorEnv(name, num_envs, teacher, distribution_mode=mode, seed=seed)
     curriculum.reset(seed=seed)
     bare = make_procgen_env(spec.game, num_envs, mode, rand_seed=seed)  # Procgen's defaults: 4 threads
     rounds = max(1, steps // block)
@@ -233,6 +235,7 @@ def main(argv: Sequence[str] | None = None, *, only_start: bool = False) -> int:
     parser.add_argument("--steps", type=int, default=2000, help="vector steps timed per side and game")
     parser.add_argument("--envs", type=int, default=64, help="slots of the vector envs")
     parser.add_argument("--only-start", action="store_true", help="only the level-start part")
+    parser.add_argument("--teacher", default="curate", help="the vector env's teacher (default curate, as the goal states)")
     args = parser.parse_args(argv)
     only_start = only_start or args.only_start
     unknown = sorted(set(args.games) - set(GAME_SPECS))
@@ -251,13 +254,13 @@ def main(argv: Sequence[str] | None = None, *, only_start: bool = False) -> int:
         )
     if only_start:
         return 0
-    print(f"\nvector env ({args.mode}, {args.envs} slots, CURATE, random actions, {args.steps} steps per side; steps/s)")
+    print(f"\nvector env ({args.mode}, {args.envs} slots, {args.teacher}, random actions, {args.steps} steps per side; steps/s)")
     print(
         f"{'game':<10} {'curriculum':>10} {'bare':>8} {'ratio':>6} {'pair median':>12} | {'replay':>7} {'layer':>6} {'levels':>7} | "
         f"{'episodes/step':>14} {'built ahead':>12}"
     )
     for name in args.games:
-        r = time_vector_env(name, args.mode, args.steps, args.envs)
+        r = time_vector_env(name, args.mode, args.steps, args.envs, teacher=args.teacher)
         print(
             f"{name:<10} {r['curriculum_steps_per_s']:10.1f} {r['bare_steps_per_s']:8.1f} {r['ratio']:6.2f} {r['ratio_median_pair']:12.2f} | "
             f"{r['curriculum_steps_per_s'] / r['layer_ratio']:7.1f} {r['layer_ratio']:6.2f} {r['levels_ratio']:7.2f} | "
