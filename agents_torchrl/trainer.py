@@ -345,7 +345,8 @@ class Trainer:
                 return TensorboardLogger(exp_name="torchrl_logs", log_dir=str(self.run_dir))
             except ImportError as exc:
                 raise ValueError(
-                    f"logger='tensorboard' needs the tensorboard package ({exc}): pip install tensorboard, or use logger='csv'"
+                    f"logger='tensorboard' needs the tensorboard package ({exc}): pip install tensorboard "
+                    "(or the curriculum-envs[tensorboard] extra), or use logger='csv'"
                 ) from None
         from torchrl.record.loggers.csv import CSVLogger
 

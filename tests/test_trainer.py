@@ -445,7 +445,8 @@ def test_cli_reports_errors_in_one_line(tmp_path, capsys):
         threads = torch.get_num_threads()
         assert main(["--env", "CurriculumMultiRoom-v0", "--logger", "tensorboard", "--out", str(tmp_path / "tb"),
                      "--set", "ppo.num_envs=2", "--set", "ppo.rollout_length=32", "--threads", "1"]) == 2
-        assert "pip install tensorboard" in capsys.readouterr().err
+        err = capsys.readouterr().err
+        assert "pip install tensorboard" in err and "curriculum-envs[tensorboard]" in err
         assert torch.get_num_threads() == threads  # the failed trainer gave its thread setting back
 
 
