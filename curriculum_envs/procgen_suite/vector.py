@@ -536,6 +536,7 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         self._queue.clear()
+        self._spare_resets.clear()
         if self._hook is not None:
             self._hook.close()
         self.generator.close()
