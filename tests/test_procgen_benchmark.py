@@ -36,5 +36,8 @@ def test_vector_env_benchmark_runs_and_its_replay_retraces_the_curriculum(game):
 def test_level_start_benchmark_reports_every_figure(capsys):
     bench = _load()
     assert bench.main(["--games", "Maze", "--starts", "5", "--only-start"]) == 0
-    out = capsys.readouterr().out
-    assert "Maze" in out and "level start" in out
+    row = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("Maze"))
+    numbers = [float(v) for v in row.replace("|", " ").replace("×", " ").split()[1:]]
+    median, p99 = numbers[0], numbers[1]
+    assert 0 < median <= p99, row  # milliseconds of real level starts
+    assert numbers[4] == 1.0, row  # Maze's predictor is exact: one seed jump per level start

@@ -326,20 +326,19 @@ class LevelGenerator:
             self._cache.move_to_end(key)
             return cached
         spec = self.spec
+        data = None
         if spec.seed_candidates is not None:
             raw, state, procgen_seed, measured = self._condition(theta, level_seed)
-            if not self.jumper._stale:  # Procgen's own bytes: only `done` changes (see below)
+            if not self.jumper._stale:  # Procgen's own bytes: only `done` changes (see _started)
                 data = _started(raw)
-                level = Level(data, theta, np.asarray(measured, dtype=np.float64), level_seed, procgen_seed)
-                self._remember(key, level)
-                return level
         else:
             procgen_seed = level_seed % 2**31
             state = self.jumper.vanilla(procgen_seed)
             spec.intervene(state, theta, level_seed, self.distribution_mode)
             measured = spec.measure(state)
-        state.header.done = 1  # the env that loads it reports first = True: a new episode
-        data = codec.checked_state_bytes(state, game=spec.game, distribution_mode=self.mode_id)
+        if data is None:  # edited or stale-fixed: validate what goes to set_state
+            state.header.done = 1  # the env that loads it reports first = True: a new episode
+            data = codec.checked_state_bytes(state, game=spec.game, distribution_mode=self.mode_id)
         level = Level(data, theta, np.asarray(measured, dtype=np.float64), level_seed, procgen_seed)
         self._remember(key, level)
         return level
