@@ -1,6 +1,6 @@
 """Procgen Curriculum Suite: how fast a θ-level starts, and what the curriculum costs per step.
 
-Two measurements, each side by side with its baseline in the same run:
+Three measurements, each side by side with its baseline in the same run:
 
 * **level start** — per game of ``GAME_SPECS``: ``LevelGenerator.make(θ, seed)`` (seed jump,
   stale-field fixes, do(θ), validation, encoding) on fresh seeds with θ uniform over Θ, against
@@ -22,6 +22,10 @@ Two measurements, each side by side with its baseline in the same run:
   level builds, bookkeeping); *levels* = bare time ÷ replay time is what the teacher's choice of
   levels and the two C calls do to Procgen's own speed (a teacher that picks short or cheap
   levels changes it either way). ratio = layer × levels.
+* **Procgen's own cost of θ-levels** — a bare ``ProcgenGym3Env(num=64)`` whose slots hold levels
+  of θ_e, the middle of Θ and θ_t, stepped with the no-op action (no layer, almost no episode
+  ends), beside the same env on Procgen's default levels: how much of the *levels* factor a
+  teacher's choice of levels costs in simulation and rendering alone.
 
 Goals (issue 4): level start median < 1 ms; vector env ≥ 0.9× bare Procgen.
 
@@ -222,6 +226,57 @@ def time_vector_env(
     return result
 
 
+NOOP = 4
+"""Procgen's no-op action (the empty key combination): the agent stands still."""
+
+
+def time_level_cost(name: str, mode: str, steps: int = 200, num_envs: int = 64, rounds: int = 3, seed: int = 0) -> dict[str, float]:
+    """Procgen's own ms/step on levels of fixed θ (θ_e, the middle of Θ, θ_t), beside its own
+    default levels, with no-op actions and no layer at all.
+
+    Every slot of one bare env is loaded with a θ-level (``set_state``, untimed) and stepped
+    ``steps`` times with the no-op action, so the agent stands still and episodes rarely end:
+    the figure is what a level costs Procgen to simulate and render, apart from resets. The
+    default row is the same env on Procgen's own levels. Blocks alternate over ``rounds``. A
+    curriculum that favours cheap or costly levels moves the vector env's *levels* factor by
+    this much whatever its layer costs.
+    """
+    spec = GAME_SPECS[name]
+    generator = LevelGenerator(spec, mode, cache_size=0)
+    space = generator.task_space
+    tasks = {"θ_e": space.low, "middle": space.discretize((space.low + space.high) / 2), "θ_t": space.high}
+    levels = {
+        label: [generator.make(task, seed + 1000 * k + i).state for i in range(num_envs)]
+        for k, (label, task) in enumerate(tasks.items())
+    }
+    generator.close()
+    env = make_procgen_env(spec.game, num_envs, mode, rand_seed=seed)
+    default = env.get_state()
+    noop = np.full(num_envs, NOOP, dtype=np.int32)
+    seconds = dict.fromkeys(["default", *tasks], 0.0)
+    ends = dict.fromkeys(seconds, 0)
+    for _ in range(rounds):
+        for label in seconds:
+            if label == "default":
+                env.set_state(default)
+            else:
+                for i, data in enumerate(levels[label]):
+                    env.call_c_func("set_state", i, data, len(data))
+            env.act(noop)  # warm-up step (the first frame after the loads)
+            env.observe()
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                env.act(noop)
+                ends[label] += int(env.observe()[2].sum())
+            seconds[label] += time.perf_counter() - t0
+    env.close()
+    n = rounds * steps
+    result = {f"{label}_ms": seconds[label] / n * 1e3 for label in seconds}
+    result.update({f"{label}_ends_per_step": ends[label] / n for label in seconds})
+    result.update({f"{label}_vs_default": seconds["default"] / seconds[label] for label in tasks})
+    return result
+
+
 def machine() -> str:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     return f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load average {load:.1f}, Python {platform.python_version()}"
@@ -265,6 +320,18 @@ def main(argv: Sequence[str] | None = None, *, only_start: bool = False) -> int:
             f"{name:<10} {r['curriculum_steps_per_s']:10.1f} {r['bare_steps_per_s']:8.1f} {r['ratio']:6.2f} {r['ratio_median_pair']:12.2f} | "
             f"{r['curriculum_steps_per_s'] / r['layer_ratio']:7.1f} {r['layer_ratio']:6.2f} {r['levels_ratio']:7.2f} | "
             f"{r['episodes_per_step']:14.3f} {r['built_ahead']:11.0%}"
+        )
+    print(
+        f"\nProcgen's own cost of θ-levels ({args.mode}, {args.envs} slots, bare env, no-op actions, no layer; "
+        "ms/step, and default levels ÷ θ-levels as speed)"
+    )
+    print(f"{'game':<10} {'default':>8} | {'θ_e':>7} {'speed':>6} | {'middle':>7} {'speed':>6} | {'θ_t':>7} {'speed':>6} | {'ends/step':>9}")
+    for name in args.games:
+        r = time_level_cost(name, args.mode, num_envs=args.envs)
+        ends = max(r[f"{label}_ends_per_step"] for label in ("default", "θ_e", "middle", "θ_t"))
+        print(
+            f"{name:<10} {r['default_ms']:8.3f} | {r['θ_e_ms']:7.3f} {r['θ_e_vs_default']:6.2f} | "
+            f"{r['middle_ms']:7.3f} {r['middle_vs_default']:6.2f} | {r['θ_t_ms']:7.3f} {r['θ_t_vs_default']:6.2f} | {ends:9.3f}"
         )
     print("\ngoals: level start median < 1 ms; vector env ratio >= 0.9")
     return 0

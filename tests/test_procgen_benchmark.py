@@ -41,3 +41,13 @@ def test_level_start_benchmark_reports_every_figure(capsys):
     median, p99 = numbers[0], numbers[1]
     assert 0 < median <= p99, row  # milliseconds of real level starts
     assert numbers[4] == 1.0, row  # Maze's predictor is exact: one seed jump per level start
+
+
+def test_level_cost_benchmark_times_each_theta_level_beside_procgens_own():
+    bench = _load()
+    result = bench.time_level_cost("Maze", "easy", steps=20, num_envs=4, rounds=1)
+    for label in ("default", "θ_e", "middle", "θ_t"):
+        assert math.isfinite(result[f"{label}_ms"]) and result[f"{label}_ms"] > 0
+        assert result[f"{label}_ends_per_step"] == 0, "a Maze agent that stands still never reaches the cheese"
+    for label in ("θ_e", "middle", "θ_t"):
+        assert math.isclose(result[f"{label}_vs_default"], result["default_ms"] / result[f"{label}_ms"], rel_tol=1e-9)

@@ -27,7 +27,7 @@ from gymnasium.vector import AutoresetMode
 pytest.importorskip("procgen")
 
 import curriculum_envs  # noqa: E402,F401  (registers the ids)
-from curriculum_envs.procgen_suite import LEAPER, codec  # noqa: E402
+from curriculum_envs.procgen_suite import LEAPER, MAZE, codec  # noqa: E402
 from curriculum_envs.procgen_suite.single import ParametricProcgenEnv  # noqa: E402
 from curriculum_envs.procgen_suite.terminal import TerminalReward, TerminalRewardVector  # noqa: E402
 from curriculum_envs.procgen_suite.vector import ProcgenCurriculumVectorEnv  # noqa: E402
@@ -351,6 +351,36 @@ def test_fresh_levels_are_edited_while_procgen_steps():
     assert envs.generator.jumps == jumps_after_reset, "fresh levels should need no seed jump"
     assert most_ends > envs.prefetch, "the run should include a burst of ends (the fallback path)"
     assert 0.6 * fresh <= built_ahead < fresh, (built_ahead, fresh)
+    single.close()
+    envs.close()
+
+
+def test_discarded_resets_of_seed_conditioned_slots_go_to_the_easiest_level():
+    """A Maze slot's natural reset is overwritten by the next level's set_state, so Procgen is
+    pointed at θ_e's level for it (the cheapest to build); the slots still play their own levels."""
+    space = MAZE.task_space("easy")
+    envs = ProcgenCurriculumVectorEnv("Maze", 8, RecordingTeacher(space, seed=4), seed=4)
+    assert not envs.adopt_resets
+    cheap = envs.generator.make(space.low, 0).procgen_seed
+    assert envs._discarded_reset_seed == cheap
+    assert MAZE.measure(envs.generator.jumper.vanilla(cheap)).tolist() == space.low.tolist()
+    single = ParametricProcgenEnv("Maze")
+    envs.reset(seed=4)
+    ends, checked = 0, 0
+    for obs, _, term, trunc, infos in _run(envs, 400, seed=4):
+        for i in np.flatnonzero(term | trunc):
+            ends += 1
+            state = codec.decode(envs.env.get_state()[i])
+            assert (state.header.level_seed_low, state.header.level_seed_high) == (cheap, cheap + 1)
+            assert MAZE.measure(state).tolist() == infos["task"][i].tolist(), "the slot kept the discarded reset"
+            if checked < 4:
+                first, _ = single.reset(options={"task": infos["task"][i].tolist(), "level_seed": int(infos["level_seed"][i])})
+                assert np.array_equal(first, obs[i])
+                checked += 1
+    assert ends >= 4 and checked == 4
+    leaper = ProcgenCurriculumVectorEnv("Leaper", 2, "dr", seed=0)
+    assert leaper.adopt_resets and leaper._discarded_reset_seed is None, "adopted resets keep distinct seeds"
+    leaper.close()
     single.close()
     envs.close()
 

@@ -244,6 +244,11 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         # vanilla levels Procgen reset finished slots to while those slots got a level built
         # earlier: each becomes a queued fresh level while Procgen steps (see _top_up)
         self._spare_resets: deque[bytes] = deque()
+        # where no reset is adopted, every natural reset is overwritten by set_state: point them
+        # all at the easiest task's level, the cheapest for Procgen to build (see _with_next_seed)
+        self._discarded_reset_seed = None if self.adopt_resets else self.generator.make(self.task_space.low, 0).procgen_seed
+        if self._discarded_reset_seed is not None and self._discarded_reset_seed >= LEVEL_SEED_BOUND:
+            self._discarded_reset_seed = None  # the range [s, s + 1) must fit an int32
         self._buffer = self.env._ffi.new(f"char[{MAX_STATE_SIZE}]")
         self._seed_offsets: tuple[int, int, int] | None = None  # level_seed_low / _high in a state
         self._header_prefix = b""
@@ -355,13 +360,21 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         env's seeded generator instead: the vanilla levels Procgen resets the slots to are
         distinct, and the same ``reset(seed=)`` gives the same ones. Only Procgen's choice of the
         next level reads these two fields.
+
+        Where resets are not adopted (seed-conditioned games such as Maze, or ``adopt_resets=
+        False``) the level Procgen resets a slot to is never seen: the next ``set_state``
+        overwrites all of it. Those resets all go to the Procgen seed of θ_e's level instead,
+        the cheapest level to build (a Maze reset costs Procgen ≈ 0.02 ms of CPU at θ = 0 and
+        ≈ 0.4 ms at θ = 6, measured), so a finished slot's thread is free sooner.
         """
         if self._seed_offsets is None or data[: self._seed_offsets[2]] != self._header_prefix:
             offsets = header_offsets(data)
             self._seed_offsets = (offsets["level_seed_low"], offsets["level_seed_high"], offsets["level_seed_low"])
             self._header_prefix = data[: offsets["level_seed_low"]]
         low_at, high_at, _ = self._seed_offsets
-        next_seed = int(self._level_rng.integers(LEVEL_SEED_BOUND))  # < 2**31 - 1, so next_seed + 1 fits
+        next_seed = self._discarded_reset_seed
+        if next_seed is None:
+            next_seed = int(self._level_rng.integers(LEVEL_SEED_BOUND))  # < 2**31 - 1, so next_seed + 1 fits
         patched = bytearray(data)
         _INT.pack_into(patched, low_at, next_seed)
         _INT.pack_into(patched, high_at, next_seed + 1)
