@@ -15,6 +15,7 @@ from curriculum_envs.spaces import Axis, TaskSpace
 from curriculum_envs.teachers import Episode, RobustPLR, make_teacher, teacher_names
 from curriculum_envs.teachers.plr import PROCGEN_PLR_DEFAULTS
 from curriculum_envs.teachers.plr_weights import (
+    average_ranks,
     maxmc_score,
     neighbour_baseline,
     rank_weights,
@@ -46,6 +47,19 @@ def test_rank_weights_hand_computed_buffer():
     # Σh = 205/144, so P_S = [16, 144, 36, 9] / 205.
     weights = rank_weights([0.5, 2.0, 1.0, 0.1], temperature=0.5)
     np.testing.assert_allclose(weights, np.array([16, 144, 36, 9]) / 205, rtol=1e-12)
+
+
+def test_average_ranks_match_scipy_rankdata_with_ties():
+    from scipy.stats import rankdata
+
+    assert average_ranks(np.array([3.0, 1.0, 1.0])).tolist() == [3.0, 1.5, 1.5]
+    assert average_ranks(np.array([])).shape == (0,)
+    rng = np.random.default_rng(0)
+    for size in (1, 2, 7, 50, 400):
+        values = rng.integers(0, 6, size).astype(float) * 0.5  # many ties
+        np.testing.assert_array_equal(average_ranks(values), rankdata(values, method="average"))
+        values = rng.normal(size=size)
+        np.testing.assert_array_equal(average_ranks(values), rankdata(values, method="average"))
 
 
 def test_temperature_is_a_power_not_a_division():

@@ -1,6 +1,7 @@
 """The maths of Prioritized Level Replay as pure functions of arrays (no teacher state).
 
 * :func:`rank_weights` — P_S, rank prioritization: h_i = (1/rank_i)^(1/β), normalized.
+* :func:`average_ranks` — the ranks it uses, ties sharing their mean rank.
 * :func:`staleness_weights` — P_C, staleness c_i normalized (uniform when every c_i = 0).
 * :func:`replay_distribution` — P = (1 − ρ)·P_S + ρ·P_C over the levels in the buffer.
 * :func:`replacement_slot` — Robust PLR's buffer rule: the lowest-support slot, if the newcomer's
@@ -28,9 +29,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.stats import rankdata
 
 __all__ = [
+    "average_ranks",
     "rank_weights",
     "staleness_weights",
     "replay_distribution",
@@ -47,6 +48,23 @@ def _vector(values: Sequence[float] | np.ndarray, what: str) -> np.ndarray:
     if not np.isfinite(array).all():
         raise ValueError(f"{what} must be finite, got {array!r}")
     return array
+
+
+def average_ranks(values: np.ndarray) -> np.ndarray:
+    """Ranks 1 … n of ``values`` in ascending order, ties sharing the mean of the ranks they span
+    (``scipy.stats.rankdata(values, method="average")``, which a golden test compares against;
+    computed here because importing scipy.stats costs ≈ 0.5 s at ``import curriculum_envs``).
+    """
+    x = np.asarray(values, dtype=np.float64).reshape(-1)
+    n = x.size
+    order = np.argsort(x, kind="stable")
+    ordered = x[order]
+    starts = np.flatnonzero(np.r_[True, ordered[1:] != ordered[:-1]])  # first position of each tie group
+    ends = np.r_[starts[1:], n]  # one past its last
+    group_rank = (starts + ends + 1) / 2.0  # mean of the 1-based ranks starts+1 … ends
+    ranks = np.empty(n)
+    ranks[order] = np.repeat(group_rank, ends - starts)
+    return ranks
 
 
 def rank_weights(scores: Sequence[float] | np.ndarray, temperature: float) -> np.ndarray:
@@ -71,7 +89,7 @@ def rank_weights(scores: Sequence[float] | np.ndarray, temperature: float) -> np
     s = _vector(scores, "level scores")
     if s.size == 0:
         return s
-    ranks = rankdata(-s, method="average")
+    ranks = average_ranks(-s)
     log_h = -np.log(ranks) / beta
     h = np.exp(log_h - log_h.max())
     return h / h.sum()

@@ -31,7 +31,6 @@ import sys
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.optimize import brentq
 
 __all__ = ["reps_dual", "reps_weights", "weights_kl", "weighted_gaussian_fit", "reps_update"]
 
@@ -127,6 +126,8 @@ def reps_weights(rewards: ArrayLike, epsilon: float, eta_min: float) -> tuple[np
         while slope(high) <= 0.0:
             step *= 2.0
             high += step
+        from scipy.optimize import brentq  # here, not at the top: importing it costs ≈ 0.35 s
+
         log_eta = brentq(slope, log_lower, high, xtol=1e-13, rtol=4 * np.finfo(float).eps)
     eta_unit = math.exp(log_eta)
     with np.errstate(over="ignore", under="ignore"):
