@@ -12,6 +12,7 @@ Modules, one job each:
 * :mod:`~agents_torchrl.config` / :mod:`~agents_torchrl.cli` — ``curate-train``.
 * :mod:`~agents_torchrl.demo` — ``make demo``'s few-minute CPU training.
 * :mod:`~agents_torchrl.plots`, :mod:`~agents_torchrl.evaluate` — ``curate-plot``, ``curate-eval``.
+* :mod:`~agents_torchrl.torch_stack` — names the torchrl extra when torch / tensordict / torchrl are missing.
 
 Importing the package is cheap: torch / torchrl load with the submodules that need them. It
 does import the old ``gym`` when that is installed (the procgen extra brings it), with its

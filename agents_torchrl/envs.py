@@ -19,6 +19,8 @@ finished episodes to its teacher itself; the trainer only installs the evaluator
 
 from __future__ import annotations
 
+import agents_torchrl.torch_stack  # noqa: F401  (first: names the torchrl extra if it is missing)
+
 from collections.abc import Mapping, Sequence
 from typing import Any
 

@@ -34,6 +34,8 @@ Example:
 
 from __future__ import annotations
 
+import agents_torchrl.torch_stack  # noqa: F401  (first: names the torchrl extra if it is missing)
+
 import math
 from dataclasses import dataclass, field
 

@@ -28,6 +28,8 @@ agent's batch is flattened and shuffled transition by transition.
 
 from __future__ import annotations
 
+import agents_torchrl.torch_stack  # noqa: F401  (first: names the torchrl extra if it is missing)
+
 import math
 from dataclasses import dataclass
 from typing import Any

@@ -35,6 +35,8 @@ Run directory (``config.out``)::
 
 from __future__ import annotations
 
+import agents_torchrl.torch_stack  # noqa: F401  (first: names the torchrl extra if it is missing)
+
 import base64
 import csv
 import json

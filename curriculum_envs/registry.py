@@ -149,11 +149,9 @@ from curriculum_envs.bipedal import register_bipedal_envs  # noqa: E402
 
 register_bipedal_envs()
 
-# The Procgen Curriculum Suite (ParametricLeaper-v0, CurriculumLeaper-v0, ...): only when the
-# procgen extra is installed. find_spec does not import procgen (which imports the old gym).
-import importlib.util  # noqa: E402
+# The Procgen Curriculum Suite (ParametricLeaper-v0, CurriculumLeaper-v0, ...): registered
+# whether or not the procgen extra is installed, so that making an env without it says what to
+# install instead of "doesn't exist"; procgen itself is imported only when an env is made.
+from curriculum_envs.procgen_suite.registry import register_procgen_envs  # noqa: E402
 
-if importlib.util.find_spec("procgen") is not None:
-    from curriculum_envs.procgen_suite.registry import register_procgen_envs  # noqa: E402
-
-    register_procgen_envs()
+register_procgen_envs()

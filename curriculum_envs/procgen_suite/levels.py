@@ -172,7 +172,13 @@ def make_procgen_env(game: str, num: int, distribution_mode: str, *, rand_seed: 
     from curriculum_envs.quiet_imports import silence_gym_notice
 
     silence_gym_notice()  # procgen imports the old gym, which prints a notice meant for gym users
-    from procgen import ProcgenGym3Env
+    try:
+        from procgen import ProcgenGym3Env
+    except ImportError as exc:
+        raise ImportError(
+            f"the Procgen Curriculum Suite needs Procgen ({exc}); install the procgen extra: "
+            "pip install 'curriculum-envs[procgen]' (in a checkout: pip install -e '.[procgen]')"
+        ) from None
 
     if distribution_mode not in DISTRIBUTION_MODES:
         raise ValueError(f"distribution_mode must be one of {sorted(DISTRIBUTION_MODES)}, got {distribution_mode!r}")
