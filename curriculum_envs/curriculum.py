@@ -109,8 +109,13 @@ class _Attribution:
 
     def report_scores(self, teacher: Teacher, episode_ids: Iterable[int], scores: Iterable[float]) -> int:
         """Forward learner scores of finished episodes to the teacher; returns how many matched."""
+        ids, values = list(episode_ids), list(scores)
+        if len(ids) != len(values):
+            raise ValueError(
+                f"report_scores got {len(ids)} episode ids and {len(values)} scores; expected one score per episode id"
+            )
         matched = 0
-        for episode_id, score in zip(episode_ids, scores, strict=True):
+        for episode_id, score in zip(ids, values):
             score = float(score)
             if not np.isfinite(score):
                 raise ValueError(f"score of episode {episode_id} must be finite, got {score!r}")
@@ -318,6 +323,8 @@ class CurriculumVectorEnv(VectorEnv):
                 f"sub-envs {waiting} finished their episodes: with autoreset DISABLED call "
                 "reset(options={'reset_mask': mask}) before stepping them again"
             )
+        if isinstance(actions, (np.ndarray, list)) and len(actions) != self.num_envs:
+            raise ValueError(f"step got {len(actions)} actions for {self.num_envs} sub-envs; expected one per sub-env")
         next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
         # NEXT_STEP: sub-envs that finished last step are reset inside this step (reward 0).
         restarting = np.flatnonzero(self._autoreset) if next_step else ()

@@ -53,6 +53,10 @@ def parse_reset_options(space: TaskSpace, options: Mapping[str, Any] | None) -> 
     return theta, _check_level_seed(options.get(LEVEL_SEED_KEY))
 
 
+_DOMAIN_RESET_OPTIONS = frozenset({TASK_KEY, LEVEL_SEED_KEY, "reset_mask"})
+"""What a domain's reset reads, plus the vector envs' ``reset_mask`` (which may reach sub-envs)."""
+
+
 def task_space_of(env: gym.Env | gym.vector.VectorEnv) -> TaskSpace:
     """The TaskSpace declared by ``env`` (looked up through wrappers)."""
     space = env.metadata.get("task_space") if hasattr(env, "metadata") else None
@@ -89,6 +93,11 @@ class ParametricEnv(gym.Env):
         generator is re-seeded from it alone, so the level does not depend on history.
         """
         theta, level_seed = parse_reset_options(self.task_space, options)
+        unknown = sorted(set(options or {}) - _DOMAIN_RESET_OPTIONS)
+        if unknown:  # a misspelt "task" would otherwise play θ_t without a word
+            raise InvalidTaskError(
+                f"unknown reset options {unknown}; {type(self).__name__} accepts {TASK_KEY!r} and {LEVEL_SEED_KEY!r}"
+            )
         gym.Env.reset(self, seed=level_seed if level_seed is not None else seed)
         self.current_task = theta
         self.current_level_seed = level_seed

@@ -42,15 +42,17 @@ class IndependentCurriculaWarning(UserWarning):
     """A vector env was built from single curriculum envs: each sub-env has its own teacher."""
 
 
-def _inside_gymnasium_vectorizer() -> bool:
-    """True when called (directly or in a worker) by gymnasium's per-env vectorization."""
-    frame = sys._getframe(1)
+def _gymnasium_vectorizer_stacklevel() -> int | None:
+    """When gymnasium's per-env vectorization (``make_vec`` or an async worker) is building
+    this env: the ``stacklevel`` that makes a warning issued in its caller point at the code
+    that called ``make_vec`` (so the one warning of all sub-envs is shown once); else None."""
+    frame, depth = sys._getframe(2), 2  # the caller of make_curriculum_env is stacklevel 2
     while frame is not None:
         code = frame.f_code
         if code.co_name in ("make_vec", "_async_worker") and "gymnasium" in code.co_filename:
-            return True
-        frame = frame.f_back
-    return False
+            return depth + (frame.f_back is not None and code.co_name == "make_vec")
+        frame, depth = frame.f_back, depth + 1
+    return None
 
 
 def _check_base_id(base_id: str) -> None:
@@ -67,14 +69,15 @@ def make_curriculum_env(
 ) -> CurriculumEnv:
     """Entry point of ``Curriculum<Domain>-v0``: a single env with its own teacher."""
     _check_base_id(base_id)
-    if _inside_gymnasium_vectorizer():
+    stacklevel = _gymnasium_vectorizer_stacklevel()
+    if stacklevel is not None:
         warnings.warn(
             f"building {base_id}'s curriculum env inside gymnasium's sync/async vectorization: every "
             "sub-env gets its own independent teacher. For one teacher serving all sub-envs, call "
             "gymnasium.make_vec(id, num_envs=N, teacher=...) without vectorization_mode "
             "(add asynchronous=True for worker processes).",
             IndependentCurriculaWarning,
-            stacklevel=2,
+            stacklevel=stacklevel,
         )
     env = gym.make(base_id, **env_kwargs)
     return CurriculumEnv(env, teacher, teacher_kwargs=teacher_kwargs, seed=seed)

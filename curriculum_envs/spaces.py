@@ -271,8 +271,10 @@ class TaskSpace:
                     f"expected exactly {list(self.names)}"
                 )
             values = [task[n] for n in self.names]
-        elif isinstance(task, (str, bytes)):
-            raise InvalidTaskError(f"{what} must be an array, list or dict of numbers, got {task!r}")
+        elif task is None or isinstance(task, (str, bytes)):
+            raise InvalidTaskError(
+                f"{what} must be an array, list or dict of numbers for axes {list(self.names)}, got {task!r}"
+            )
         else:
             values = task
         try:
@@ -338,7 +340,11 @@ class TaskSpace:
 
         Returns shape (dim,) when ``n`` is None, else (n, dim).
         """
-        size = (1 if n is None else n, self.dim)
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy Generator (numpy.random.default_rng(seed)), got {rng!r}")
+        if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0):
+            raise ValueError(f"n must be None or a non-negative integer, got {n!r}")
+        size = (1 if n is None else int(n), self.dim)
         uniform = rng.uniform(self.low, self.high, size=size)
         integers = rng.integers(self.low.astype(np.int64), self.high.astype(np.int64) + 1, size=size)
         samples = np.where(self.integer_mask, integers.astype(np.float64), uniform)
@@ -406,6 +412,12 @@ class TaskSpace:
             raise TaskSpaceError(f"unknown task-space keys {sorted(unknown)}; expected some of {sorted(known)}")
         raw_axes = data.get("axes")
         if isinstance(raw_axes, Mapping):
+            for name, spec in raw_axes.items():
+                if not isinstance(spec, Mapping):
+                    raise TaskSpaceError(
+                        f"axis {name!r}: expected a mapping of its low, high, kind, ..., got {spec!r} "
+                        "('axes' is either a mapping {name: {low, high, ...}} or a list of axis mappings)"
+                    )
             raw_axes = [{"name": name, **dict(spec)} for name, spec in raw_axes.items()]
         if not isinstance(raw_axes, list) or not raw_axes:
             raise TaskSpaceError(f"'axes' must be a non-empty list or mapping of axes, got {raw_axes!r}")
@@ -429,7 +441,10 @@ class TaskSpace:
     def from_file(cls, path: str | Path) -> TaskSpace:
         """Read a declaration from ``.toml``, ``.yaml``/``.yml`` or ``.json``."""
         path = Path(path)
-        text = path.read_text()
+        try:
+            text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise TaskSpaceError(f"{path}: a task-space declaration must be UTF-8 text ({exc})") from None
         suffix = path.suffix.lower()
         try:
             if suffix == ".toml":

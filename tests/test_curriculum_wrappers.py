@@ -172,8 +172,22 @@ def test_make_vec_builds_one_teacher_for_all_sub_envs():
 
 
 def test_explicit_sync_vectorization_warns_about_independent_teachers():
-    with pytest.warns(IndependentCurriculaWarning, match="independent teacher"):
-        envs = gym.make_vec("CurriculumMultiRoom-v0", num_envs=2, vectorization_mode="sync", teacher="dr")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("default")  # Python's own filter: one warning per code location
+        envs = gym.make_vec("CurriculumMultiRoom-v0", num_envs=3, vectorization_mode="sync", teacher="dr")
+    ours = [w for w in caught if issubclass(w.category, IndependentCurriculaWarning)]
+    assert len(ours) == 1 and "independent teacher" in str(ours[0].message), [str(w.message) for w in caught]
+    assert ours[0].filename == __file__, "the warning should point at the make_vec call"
+    envs.close()
+
+
+def test_vector_env_names_a_wrong_number_of_actions_or_scores():
+    envs = gym.make_vec("CurriculumMultiRoom-v0", num_envs=2, teacher="dr")
+    envs.reset(seed=0)
+    with pytest.raises(ValueError, match="step got 3 actions for 2 sub-envs"):
+        envs.step(np.zeros(3, dtype=np.int64))
+    with pytest.raises(ValueError, match="report_scores got 2 episode ids and 1 scores"):
+        envs.report_scores(np.array([0, 1]), np.array([0.1]))
     envs.close()
 
 

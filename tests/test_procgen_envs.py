@@ -31,6 +31,7 @@ from curriculum_envs.procgen_suite import LEAPER, MAZE, codec  # noqa: E402
 from curriculum_envs.procgen_suite.single import ParametricProcgenEnv  # noqa: E402
 from curriculum_envs.procgen_suite.terminal import TerminalReward, TerminalRewardVector  # noqa: E402
 from curriculum_envs.procgen_suite.vector import ProcgenCurriculumVectorEnv  # noqa: E402
+from curriculum_envs.errors import InvalidTaskError  # noqa: E402
 from curriculum_envs.teachers import Episode, Teacher  # noqa: E402
 
 UP = 5  # Procgen's action combos: index 5 is ("UP",)
@@ -141,6 +142,22 @@ def test_bad_arguments_raise_clear_errors():
         ProcgenCurriculumVectorEnv("Maze", 2, "dr", autoreset_mode=AutoresetMode.NEXT_STEP)
     with pytest.raises(ValueError, match="unknown Procgen curriculum game"):
         ProcgenCurriculumVectorEnv("Pong", 2, "dr")
+    single = gym.make("ParametricMaze-v0")
+    with pytest.raises(InvalidTaskError, match=r"unknown reset options \['taks'\]"):
+        single.reset(options={"taks": [2]})  # a typo must not silently play θ_t
+    single.reset(seed=0)
+    for action in (-1, 15):  # Procgen would read −1 as "force a reset"
+        with pytest.raises(ValueError, match=f"action {action} is outside Procgen's 15 actions"):
+            single.step(action)
+    single.close()
+    envs = ProcgenCurriculumVectorEnv("Maze", 2, "dr", seed=0)
+    envs.reset(seed=0)
+    with pytest.raises(ValueError, match="step got 3 actions for 2 slots"):
+        envs.step(np.zeros(3, dtype=np.int64))
+    with pytest.raises(ValueError, match="action -1 is outside Procgen's 15 actions"):
+        envs.step(np.array([0, -1]))
+    envs.step(np.array([0, 14]))
+    envs.close()
 
 
 # ------------------------------------------------------------ the teacher contract

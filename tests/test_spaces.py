@@ -57,6 +57,7 @@ def test_validate_accepts_arrays_lists_and_dicts(mixed):
         ({"lanes": 1}, r"missing axes \['speed'\]"),
         ({"lanes": 1, "speed": 1, "wind": 0}, r"unknown axes \['wind'\]"),
         ("hard", r"array, list or dict"),
+        (None, r"array, list or dict of numbers for axes \['lanes', 'speed'\], got None"),
         ([["a", "b"]], r"not numeric"),
     ],
 )
@@ -98,6 +99,18 @@ def test_malformed_space_declarations():
         TaskSpace.from_dict({"axes": [{"name": "a", "low": 0, "hi": 1}]})
     with pytest.raises(TaskSpaceError, match="missing 'high'"):
         TaskSpace.from_dict({"axes": [{"name": "a", "low": 0}]})
+    with pytest.raises(TaskSpaceError, match=r"axis 'a': expected a mapping of its low, high.*got \[0, 1\]"):
+        TaskSpace.from_dict({"axes": {"a": [0, 1]}})
+    with pytest.raises(TaskSpaceError, match=r"axis 'name': expected a mapping.*got 'a'"):
+        TaskSpace.from_dict({"axes": {"name": "a", "low": 0, "high": 1}})  # one axis written as the mapping
+
+
+def test_sample_rejects_a_seed_or_a_negative_count(mixed):
+    with pytest.raises(TypeError, match=r"rng must be a numpy Generator.*got 0"):
+        mixed.sample(0, 2)
+    with pytest.raises(ValueError, match=r"n must be None or a non-negative integer, got -1"):
+        mixed.sample(np.random.default_rng(0), -1)
+    assert mixed.sample(np.random.default_rng(0), 0).shape == (0, 2)
 
 
 def test_sample_clip_discretize(mixed):
@@ -195,6 +208,9 @@ teacher_defaults: {curate: {samples_per_round: 16}}
     (tmp_path / "space.ini").write_text("")
     with pytest.raises(TaskSpaceError, match="unknown declaration format '.ini'"):
         TaskSpace.from_file(tmp_path / "space.ini")
+    (tmp_path / "binary.toml").write_bytes(b"\xff\xfe\x00axes")
+    with pytest.raises(TaskSpaceError, match="binary.toml: a task-space declaration must be UTF-8 text"):
+        TaskSpace.from_file(tmp_path / "binary.toml")
 
 
 @settings(max_examples=60, deadline=None)

@@ -104,6 +104,8 @@ class ParametricProcgenEnv(ParametricEnv):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._needs_reset:
             raise RuntimeError("call reset() before step(): the episode has ended (or never started)")
+        if not 0 <= int(action) < ACTION_SPACE.n:  # Procgen reads −1 as "force a reset"
+            raise ValueError(f"action {action!r} is outside Procgen's {ACTION_SPACE.n} actions; expected 0 to {ACTION_SPACE.n - 1}")
         self._action[0] = int(action)
         self.procgen.act(self._action)
         rew, ob, first = self.procgen.observe()

@@ -441,7 +441,13 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
                 + ("" if self.autoreset_mode != AutoresetMode.DISABLED else
                    "; with autoreset DISABLED call reset(options={'reset_mask': mask}) for finished slots")
             )
-        self._actions[:] = np.asarray(actions).reshape(self.num_envs)
+        actions = np.asarray(actions)
+        if actions.size != self.num_envs:
+            raise ValueError(f"step got {actions.size} actions for {self.num_envs} slots; expected one per slot")
+        self._actions[:] = actions.reshape(self.num_envs)
+        if self._actions.min() < 0 or self._actions.max() >= ACTION_SPACE.n:  # Procgen reads −1 as "force a reset"
+            bad = int(self._actions[(self._actions < 0) | (self._actions >= ACTION_SPACE.n)][0])
+            raise ValueError(f"action {bad} is outside Procgen's {ACTION_SPACE.n} actions; expected 0 to {ACTION_SPACE.n - 1}")
         self.env.act(self._actions)  # Procgen's threads step every slot ...
         self._top_up()  # ... while the next levels are built here
         rew, ob, first = self.env.observe()
