@@ -260,10 +260,10 @@ def test_agent_ignorant_matches_episodes_out_of_order():
 
 
 def test_episodes_that_match_no_sample_do_not_count_as_returns():
-    teacher = Curate(rooms_space(), seed=0)
+    teacher = Curate(continuous_space(), seed=0)
     first = teacher.sample()
     assert teacher.pending_samples == 8
-    other = np.array([5.0])  # not a task of any sample
+    other = np.array([1.234567, 0.1234567])  # a task of the space, but of no sample
     teacher.observe(Episode(other, 1.0, 10))
     assert teacher.pending_samples == 8
     teacher.observe(Episode(first, 0.0, 10))

@@ -301,7 +301,7 @@ class ACCEL(RobustPLR):
             raise _bad("accel", "must be a mapping with the keys ['config', 'state']")
         mine = asdict(self.accel_config)
         if data["config"] != mine:
-            raise CheckpointError(f"accel: state was saved with settings {data['config']}, this teacher has {mine}")
+            raise CheckpointError(f"state was saved with settings {data['config']}, this teacher has {mine}")
         raw = _record(data["state"], AccelState, "accel.state")
         if not isinstance(raw["batch"], list) or not isinstance(raw["children"], list):
             raise _bad("accel.state", "must hold the lists 'batch' and 'children'")

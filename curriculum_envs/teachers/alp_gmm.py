@@ -343,11 +343,8 @@ class ALPGMM(Teacher):
         return sample_mixture_task(self.space, self.mixture, self.rng)
 
     def observe(self, episode: Episode) -> None:
-        episode_return = float(episode.episode_return)
-        if not math.isfinite(episode_return):
-            raise ValueError(f"alp_gmm: episode return must be finite, got {episode.episode_return!r}")
-        task = self.space.validate(np.asarray(episode.task, dtype=np.float64).reshape(-1))
-        super().observe(episode)
+        super().observe(episode)  # checked first (Teacher.check_episode): a task of the space, a finite return
+        task, episode_return = episode.task, episode.episode_return
         # Step 1: alp_new = |r_new − r_old| against the nearest earlier task of the history.
         x, r = self.space.normalize(task), self.normalize_reward(episode_return)
         lo = max(0, self._n - self.config.history_size)
@@ -408,8 +405,7 @@ class ALPGMM(Teacher):
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         """Restore a :meth:`state_dict`; a malformed or mismatched one raises
         :class:`CheckpointError` and changes nothing."""
-        if not isinstance(state, Mapping):
-            raise CheckpointError(f"alp_gmm: teacher state must be a mapping, got {type(state).__name__}")
+        self.check_state_origin(state)  # another teacher's or another space's state says so first
         data = state.get("alp_gmm")
         keys = {"config", "tasks", "rewards", "alps", "mixture", "fits"}
         if not isinstance(data, Mapping) or set(data) != keys:

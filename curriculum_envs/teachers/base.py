@@ -2,7 +2,11 @@
 
 * :class:`Episode` — what a teacher learns from: the task played, its return, its length.
 * :class:`Teacher` — sample tasks, observe finished episodes, optional evaluator hook,
-  JSON-safe ``state_dict``, ``describe()`` for logs.
+  JSON-safe ``state_dict``, ``describe()`` for logs. Two checks are the base class's, so every
+  teacher applies them alike: :meth:`Teacher.check_episode` runs before any ``observe`` (a task
+  outside Θ, a NaN return or a negative length is refused, not learnt from), and
+  :meth:`Teacher.check_state_origin` before any ``load_state_dict`` reads its entries (another
+  teacher's or another space's state says so).
 * :func:`register_teacher`, :func:`make_teacher`, :func:`teacher_names` — the registry.
 
 Data flows one hop each way: env → wrapper (records the episode) → ``teacher.observe``;
@@ -11,16 +15,18 @@ Data flows one hop each way: env → wrapper (records the episode) → ``teacher
 
 from __future__ import annotations
 
+import functools
 import json
 import inspect
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, ClassVar
 
 import numpy as np
 
-from curriculum_envs.errors import CheckpointError, UnknownNameError
+from curriculum_envs.errors import CheckpointError, InvalidTaskError, UnknownNameError
 from curriculum_envs.spaces import TaskSpace
 
 __all__ = [
@@ -45,6 +51,10 @@ class Episode:
     ``level_seed`` pins the level that was played (replay-based teachers use it);
     ``episode_id`` numbers episodes within one wrapper, so a learner's late score
     (:meth:`Teacher.observe_score`) can be matched to its episode.
+
+    Every teacher checks an episode before it learns from it (:meth:`Teacher.check_episode`):
+    its task must be a task of the teacher's space, its return finite, its length a whole
+    number ≥ 0.
     """
 
     task: np.ndarray
@@ -52,6 +62,36 @@ class Episode:
     length: int
     level_seed: int | None = None
     episode_id: int | None = None
+
+
+TASK_TOLERANCE = 1e-6
+"""Relative slack :meth:`Teacher.check_episode` allows past a bound or an integer: float32
+rounding of a valid task (0.3 stored as float32 is 0.30000001) is snapped back, a real
+out-of-bounds value is refused."""
+
+
+def _checks_episode(observe: Callable[[Teacher, Episode], None]) -> Callable[[Teacher, Episode], None]:
+    """Wrap a teacher's ``observe`` so that :meth:`Teacher.check_episode` runs once, first.
+
+    The check runs on the outermost call only: a subclass's ``super().observe(episode)`` gets
+    the episode already checked and passes it on untouched (one check per episode, even for
+    ACCEL → Robust PLR → Teacher).
+    """
+
+    @functools.wraps(observe)
+    def checked_observe(self: Teacher, episode: Episode) -> None:
+        if episode is self._observing:  # a subclass's super().observe: checked already
+            observe(self, episode)
+            return
+        episode = self.check_episode(episode)
+        outer, self._observing = self._observing, episode
+        try:
+            observe(self, episode)
+        finally:
+            self._observing = outer
+
+    checked_observe.checks_episode = True  # type: ignore[attr-defined]
+    return checked_observe
 
 
 def rng_state(rng: np.random.Generator) -> dict[str, Any]:
@@ -84,6 +124,21 @@ class Teacher(ABC):
     replay_updates_only: ClassVar[bool] = False
     """Whether learners should make gradient updates only on episodes flagged ``info["replay"]``
     (PLR⊥'s robustness: Robust PLR and ACCEL set it). Learners read it; teachers never enforce it."""
+
+    _observing: Episode | None = None
+    """The episode an ``observe`` call is learning from (set by the episode check's wrapper)."""
+
+    _episode_bounds: tuple[TaskSpace, tuple[tuple[float, float, bool], ...], np.ndarray] | None = None
+    """Cache of :meth:`check_episode`: the space it was built for, its (low, high, integer) per
+    axis, and the per-axis :data:`TASK_TOLERANCE` slack."""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Every ``observe`` a subclass defines checks its episode first (:meth:`check_episode`),
+        so no teacher can learn silently from a task outside its space or a NaN return."""
+        super().__init_subclass__(**kwargs)
+        observe = cls.__dict__.get("observe")
+        if observe is not None and not getattr(observe, "checks_episode", False):
+            cls.observe = _checks_episode(observe)  # type: ignore[method-assign]
 
     def __init__(self, space: TaskSpace, *, seed: int | None = None) -> None:
         if not isinstance(space, TaskSpace):
@@ -138,10 +193,86 @@ class Teacher(ABC):
         """``n`` tasks in a row, shape (n, dim)."""
         return np.stack([self.sample() for _ in range(n)]) if n else np.zeros((0, self.space.dim))
 
+    @_checks_episode
     def observe(self, episode: Episode) -> None:
-        """Learn from one finished training episode. Subclasses call ``super().observe``."""
+        """Learn from one finished training episode. Subclasses call ``super().observe``.
+
+        The episode is checked first (:meth:`check_episode`, for every subclass too): a task
+        outside the space raises :class:`InvalidTaskError`, a non-finite return or a negative
+        length ``ValueError``, and the teacher is left as it was.
+        """
         self.episodes_observed += 1
-        self.frames_observed += int(episode.length)
+        self.frames_observed += episode.length
+
+    def check_episode(self, episode: Episode) -> Episode:
+        """``episode`` as teachers learn from it, or a clear error naming the bad field.
+
+        Returns ``episode`` itself when it is already clean (a float64 task of the space, a float
+        return, an int length: what the wrappers report), else a copy with the task as a float64
+        array of shape (dim,), the return a float and the length an int. Integer tasks given as
+        floats pass; values within :data:`TASK_TOLERANCE` of a bound or of a whole number on an
+        integer axis (float32 rounding) are snapped onto it.
+
+        Raises:
+            InvalidTaskError: the task has the wrong length, is NaN/inf, lies outside the bounds
+                or is fractional on an integer axis.
+            ValueError: the return is not a finite number, or the length not a whole number ≥ 0.
+            TypeError: ``episode`` is not an :class:`Episode`.
+        """
+        if not isinstance(episode, Episode):
+            raise TypeError(f"{self.name}.observe takes an Episode, got {type(episode).__name__}")
+        task, episode_return, length = episode.task, episode.episode_return, episode.length
+        clean = True
+        if type(episode_return) is not float:
+            episode_return, clean = _finite_return(self.name, episode_return), False
+        elif episode_return - episode_return != 0.0:  # NaN or ±inf
+            _finite_return(self.name, episode_return)
+        if type(length) is not int or length < 0:
+            length, clean = _episode_length(self.name, length), False
+        if not self._is_clean_task(task):
+            task, clean = self._episode_task(task), False
+        if clean:
+            return episode
+        return replace(episode, task=task, episode_return=episode_return, length=length)
+
+    def _is_clean_task(self, task: Any) -> bool:
+        """The fast path of :meth:`check_episode` (about 1 µs on a 6-axis space, a fifth of
+        ``TaskSpace.validate``): a float64 array of shape (dim,), in bounds, whole on integer axes."""
+        cached = self._episode_bounds
+        if cached is None or cached[0] is not self.space:
+            cached = self._cache_bounds()
+        bounds = cached[1]
+        if type(task) is not np.ndarray or task.dtype != np.float64 or task.shape != (len(bounds),):
+            return False
+        for value, (low, high, integer) in zip(task.tolist(), bounds):
+            if not low <= value <= high or (integer and value != int(value)):  # NaN fails low <= value
+                return False
+        return True
+
+    def _cache_bounds(self) -> tuple[TaskSpace, tuple[tuple[float, float, bool], ...], np.ndarray]:
+        space = self.space
+        bounds = tuple(zip(space.low.tolist(), space.high.tolist(), space.integer_mask.tolist()))
+        slack = TASK_TOLERANCE * np.maximum(np.abs(space.low), np.abs(space.high))
+        self._episode_bounds = (space, bounds, slack)
+        return self._episode_bounds
+
+    def _episode_task(self, task: Any) -> np.ndarray:
+        """The slow path: a task of the space as float64 (dim,), snapped within tolerance, or an
+        InvalidTaskError that names the value and what the space expects."""
+        try:
+            return self.space.validate(task)
+        except InvalidTaskError as exc:
+            problem = exc
+        try:
+            array = np.asarray(task, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            array = None
+        if array is not None and array.shape == (self.space.dim,) and np.isfinite(array).all():
+            space, slack = self.space, self._cache_bounds()[2]
+            snapped = np.clip(np.where(space.integer_mask, np.round(array), array), space.low, space.high)
+            if (np.abs(snapped - array) <= slack).all():
+                return snapped
+        raise InvalidTaskError(f"{self.name}.observe: bad episode task ({problem})") from None
 
     def set_evaluator(self, evaluator: Evaluator | None) -> None:
         """Install the learner's evaluation hook (Algorithm 2's EVALUATEAGENT), or remove it."""
@@ -187,19 +318,76 @@ class Teacher(ABC):
             "frames_observed": self.frames_observed,
         }
 
-    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+    def check_state_origin(self, state: Any) -> None:
+        """The first check of every ``load_state_dict``: ``state`` is a mapping saved by a teacher
+        of this name for this task space. Subclasses call it before reading their own entries,
+        so loading another teacher's (or another space's) state says so, not which entry broke.
+
+        Raises:
+            CheckpointError: ``state is for teacher 'X', not 'Y'``, or ``saved for a different
+                task space`` (naming what differs).
+        """
         if not isinstance(state, Mapping):
             raise CheckpointError(f"{self.name}: teacher state must be a mapping, got {type(state).__name__}")
-        if state.get("teacher") != self.name:
-            raise CheckpointError(f"state is for teacher {state.get('teacher')!r}, not {self.name!r}")
-        if state.get("space") != self.space.to_dict():
-            raise CheckpointError(f"{self.name}: state was saved for a different task space")
+        if "teacher" not in state:
+            raise CheckpointError(
+                f"{self.name}: teacher state has no 'teacher' entry; expected a state_dict() of {self.name!r}"
+            )
+        if state["teacher"] != self.name:
+            raise CheckpointError(f"state is for teacher {state['teacher']!r}, not {self.name!r}")
+        saved, mine = state.get("space"), self.space.to_dict()
+        if saved != mine:
+            raise CheckpointError(
+                f"{self.name}: state was saved for a different task space ({_space_difference(saved, mine)})"
+            )
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        """Restore a :meth:`state_dict`; a malformed or mismatched one raises
+        :class:`CheckpointError` and changes nothing."""
+        self.check_state_origin(state)
         try:
-            self.rng = restore_rng(state["rng"])
-            self.episodes_observed = int(state["episodes_observed"])
-            self.frames_observed = int(state["frames_observed"])
+            rng = restore_rng(state["rng"])
+            episodes, frames = int(state["episodes_observed"]), int(state["frames_observed"])
         except (KeyError, TypeError, ValueError) as exc:
             raise CheckpointError(f"{self.name}: corrupt teacher state ({exc!r})") from None
+        self.rng, self.episodes_observed, self.frames_observed = rng, episodes, frames
+
+
+def _finite_return(teacher: str, value: Any) -> float:
+    """An episode return as a float, or a ValueError naming it."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = math.nan
+    if isinstance(value, bool) or not math.isfinite(number):
+        raise ValueError(f"{teacher}.observe: episode return must be a finite number, got {value!r}")
+    return number
+
+
+def _episode_length(teacher: str, value: Any) -> int:
+    """An episode length as an int, or a ValueError naming it."""
+    if not isinstance(value, bool) and isinstance(value, (int, np.integer, float, np.floating)):
+        if math.isfinite(value) and value >= 0 and value == int(value):
+            return int(value)
+    raise ValueError(f"{teacher}.observe: episode length must be a whole number of steps ≥ 0, got {value!r}")
+
+
+def _space_difference(saved: Any, mine: Mapping[str, Any]) -> str:
+    """What differs between a saved space declaration and this teacher's, in a few words."""
+    if not isinstance(saved, Mapping):
+        return f"the state has no space declaration, got {saved!r}"
+    keys = [key for key in sorted({*saved, *mine}) if saved.get(key) != mine.get(key)]
+    if "axes" in keys:
+        return f"saved axes {_axes_summary(saved)}, this teacher's {_axes_summary(mine)}"
+    return "; ".join(f"saved {key} {saved.get(key)!r}, this teacher's {mine.get(key)!r}" for key in keys)
+
+
+def _axes_summary(declaration: Mapping[str, Any]) -> Any:
+    """``['rooms [1, 4]', ...]`` from a space declaration's axes (as they are, if malformed)."""
+    axes = declaration.get("axes")
+    if not isinstance(axes, list):
+        return axes
+    return [f"{a.get('name')} [{a.get('low')}, {a.get('high')}]" if isinstance(a, Mapping) else a for a in axes]
 
 
 _REGISTRY: dict[str, type[Teacher]] = {}

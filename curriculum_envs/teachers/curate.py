@@ -692,11 +692,8 @@ class Curate(Teacher):
         return self._sample_curriculum()
 
     def observe(self, episode: Episode) -> None:
-        episode_return = float(episode.episode_return)
-        if not np.isfinite(episode_return):
-            raise ValueError(f"curate: episode return must be finite, got {episode.episode_return!r}")
-        super().observe(episode)
-        task = np.asarray(episode.task, dtype=np.float64).reshape(-1)
+        super().observe(episode)  # checked first (Teacher.check_episode): a task of the space, a finite return
+        task, episode_return = episode.task, episode.episode_return
         self._remember_solved(task, episode_return)
         update = self._update
         if update is not None:
@@ -710,7 +707,7 @@ class Curate(Teacher):
         if self._updates == 0:
             return  # the initial update has not run yet
         # Alg. 1: D, R_D ← ROLLOUTAGENTONPARALLELTASKS; f ← f + NUMFRAMES(D)
-        self._rollout_frames += int(episode.length)
+        self._rollout_frames += episode.length
         self._rollout_return_sum += episode_return
         self._rollout_episodes += 1
         if self._rollout_frames < self.config.window_frames:

@@ -273,12 +273,12 @@ class IncrementalCurriculum(Teacher):
         super().observe(episode)
         state = self.state
         current = self.stages[state.stage]
-        task = np.asarray(episode.task, dtype=np.float64).reshape(-1)
-        if task.shape != current.shape or not np.allclose(task, current):
+        task = episode.task  # checked by Teacher.observe: float64, shape (dim,)
+        if not np.allclose(task, current):
             return  # not the current stage: does not count towards its R_D
-        state.window_frames += int(episode.length)
+        state.window_frames += episode.length
         state.window_episodes += 1
-        state.window_return_sum += float(episode.episode_return)
+        state.window_return_sum += episode.episode_return
         if state.window_frames < self.window_frames:
             return
         r_d = state.window_return_sum / state.window_episodes
@@ -320,8 +320,7 @@ class IncrementalCurriculum(Teacher):
         The settings must match this teacher's: with another R_S, window or off-curriculum rate
         the resumed run would not continue the saved one.
         """
-        if not isinstance(state, Mapping):
-            raise CheckpointError(f"{self.name}: teacher state must be a mapping, got {type(state).__name__}")
+        self.check_state_origin(state)  # another teacher's or another space's state says so first
         try:
             stages = np.asarray(state["stages"], dtype=np.float64)
             config = dict(state["config"])

@@ -259,7 +259,9 @@ class RobustPLRConfig:
 
 # ------------------------------------------------------------------------- checkpoints
 def _bad(what: str, problem: str) -> CheckpointError:
-    return CheckpointError(f"robust_plr: state entry {what!r} {problem}")
+    """A CheckpointError naming the state entry at fault; ``load_state_dict`` prefixes the
+    teacher's name (Robust PLR's or ACCEL's, which shares these parsers)."""
+    return CheckpointError(f"state entry {what!r} {problem}")
 
 
 def _int(value: Any, what: str, minimum: int = 0) -> int:
@@ -500,11 +502,9 @@ class RobustPLR(Teacher):
 
     def observe(self, episode: Episode) -> None:
         """Step 3-4: update the played level's returns, and offer a level not yet buffered."""
-        episode_return = float(episode.episode_return)
-        if not math.isfinite(episode_return):
-            raise ValueError(f"{self.name}: episode return must be finite, got {episode.episode_return!r}")
-        super().observe(episode)
-        task = [float(v) for v in self.space.validate(np.asarray(episode.task, dtype=np.float64).reshape(-1))]
+        super().observe(episode)  # checked first (Teacher.check_episode): a task of the space, a finite return
+        episode_return = episode.episode_return
+        task = episode.task.tolist()
         handout = self._claim(task, episode.level_seed)
         level_seed = episode.level_seed
         if level_seed is None and handout is not None:
@@ -530,17 +530,18 @@ class RobustPLR(Teacher):
         score = float(score)
         if not math.isfinite(score):
             raise ValueError(f"{self.name}: a learner score must be finite, got {score!r}")
+        episode = self.check_episode(episode)  # the same task key observe() used
         self.state.learner_scores += 1
         if episode.level_seed is None:
             return
-        task = [float(v) for v in self.space.validate(np.asarray(episode.task, dtype=np.float64).reshape(-1))]
+        task = episode.task.tolist()
         key = (tuple(task), int(episode.level_seed))
         slot = self._index.get(key)
         if slot is not None:
             self.state.levels[slot].learner_score = score
             self._sync(slot)
         else:  # a late score: the level may enter the buffer with it
-            episode_return = float(episode.episode_return)
+            episode_return = episode.episode_return
             fallback = self._return_score(task, episode_return, episode_return)
             self._offer(self._new_level(task, key[1], episode_return, fallback, score, self.state.samples))
         self._scored_level(episode, key, score)
@@ -674,9 +675,11 @@ class RobustPLR(Teacher):
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         """Restore a :meth:`state_dict`; a malformed or mismatched one raises
         :class:`CheckpointError` and changes nothing."""
-        if not isinstance(state, Mapping):
-            raise CheckpointError(f"{self.name}: teacher state must be a mapping, got {type(state).__name__}")
-        parsed = self._parse_state(state)
+        self.check_state_origin(state)  # another teacher's or another space's state says so first
+        try:
+            parsed = self._parse_state(state)
+        except CheckpointError as exc:
+            raise CheckpointError(f"{self.name}: {exc}") from None
         previous = Teacher.state_dict(self)
         try:
             Teacher.load_state_dict(self, state)
@@ -691,9 +694,7 @@ class RobustPLR(Teacher):
             raise _bad("plr", "must be a mapping with the keys ['baseline', 'config', 'state']")
         mine = asdict(self.config)
         if data["config"] != mine:
-            raise CheckpointError(
-                f"{self.name}: state was saved with settings {data['config']}, this teacher has {mine}"
-            )
+            raise CheckpointError(f"state was saved with settings {data['config']}, this teacher has {mine}")
         raw = _record(data["state"], PLRState, "plr.state")
         samples = _int(raw["samples"], "samples")
         next_ticket = _int(raw["next_ticket"], "next_ticket")
