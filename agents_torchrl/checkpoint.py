@@ -12,6 +12,9 @@
       state["trainer"]           # counters, RNG states, config hash
 
 * :func:`config_hash` — the fingerprint a resumed run must match.
+* :func:`check_resume_config`, :func:`config_differences` — which entries of a new config differ
+  from the checkpoint's (named with both values), checked by ``curate-train --resume`` before any
+  env is built; :data:`RESUMABLE_SETTINGS` are the ones that may change.
 
 ``model.pt`` holds tensors and plain containers only (``state_dict``s), loaded with
 ``torch.load(weights_only=True)``; everything else is JSON. Every failure — missing file,
@@ -40,7 +43,10 @@ __all__ = [
     "FORMAT_VERSION",
     "atomic_write_bytes",
     "atomic_write_json",
+    "RESUMABLE_SETTINGS",
+    "check_resume_config",
     "checkpoint_exists",
+    "config_differences",
     "config_hash",
     "load_checkpoint",
     "save_checkpoint",
@@ -51,16 +57,63 @@ FORMAT_VERSION = 1
 MODEL_FILE, TEACHER_FILE, TRAINER_FILE = "model.pt", "teacher.json", "trainer.json"
 
 # Config entries that may differ when a run is resumed (where it runs, how long, how it logs).
-_RESUMABLE_KEYS = frozenset(
-    {"out", "frames", "max_updates", "device", "progress", "logger", "checkpoint_every", "workers", "task_space", "threads",
-     "time_limit"}
+RESUMABLE_SETTINGS = (
+    "frames", "max_updates", "time_limit", "device", "workers", "threads", "logger", "progress", "checkpoint_every"
 )
+"""The settings a user may change on ``--resume``, in the order error messages list them."""
+# ... plus the run directory itself (``out``: resuming elsewhere is resuming a copy) and the
+# task space the trainer records (a fact about the env, not a setting).
+_RESUMABLE_KEYS = frozenset({*RESUMABLE_SETTINGS, "out", "task_space"})
+_RESUMABLE_TEXT = f"{', '.join(RESUMABLE_SETTINGS[:-1])} and {RESUMABLE_SETTINGS[-1]}"
 
 
 def config_hash(config: Mapping[str, Any]) -> str:
     """SHA-256 of the resolved config, without the entries a resumed run may change."""
     relevant = {k: v for k, v in config.items() if k not in _RESUMABLE_KEYS}
     return hashlib.sha256(json.dumps(relevant, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def _flatten(config: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"ppo": {"lr": 1e-4}}`` → ``{"ppo.lr": 1e-4}``, values normalised as the hash sees them."""
+    out: dict[str, Any] = {}
+    for key, value in config.items():
+        if not prefix and key in _RESUMABLE_KEYS:
+            continue
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):  # an empty mapping adds no entries
+            out.update(_flatten(value, f"{name}."))
+        else:
+            out[name] = json.loads(json.dumps(value, default=str))
+    return out
+
+
+def config_differences(saved: Mapping[str, Any], current: Mapping[str, Any]) -> list[str]:
+    """The entries (dotted keys) that make ``current`` hash differently from ``saved``, one
+    ``"teacher: 'dr' in the checkpoint, 'curate' now"`` line each, sorted by key."""
+    old, new = _flatten(saved), _flatten(current)
+    missing = object()
+    lines = []
+    for key in sorted(set(old) | set(new)):
+        before, after = old.get(key, missing), new.get(key, missing)
+        if before != after:
+            shown_before = "unset" if before is missing else repr(before)
+            shown_after = "unset" if after is missing else repr(after)
+            lines.append(f"{key}: {shown_before} in the checkpoint, {shown_after} now")
+    return lines
+
+
+def _mismatch_error(folder: Path, trainer: Mapping[str, Any], saved: Any, current: Mapping[str, Any] | None,
+                    expected_hash: str) -> CheckpointError:
+    differences = config_differences(saved, current) if isinstance(saved, Mapping) and current is not None else []
+    what = (
+        "; ".join(differences)
+        if differences
+        else f"config hash {str(trainer.get('config_hash'))[:12]}… vs {expected_hash[:12]}…"
+    )
+    return CheckpointError(
+        f"checkpoint {folder} was written by a run with a different configuration ({what}): resume with the run's "
+        f"own config (only {_RESUMABLE_TEXT} may change)"
+    )
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -129,26 +182,75 @@ def _read(path: Path) -> bytes:
 
 
 def _parse_json(path: Path, data: bytes) -> Any:
+    # Decoded as UTF-8 first: json.loads(bytes) would guess UTF-16/32 from the first bytes of a
+    # binary file and report a codec error that names neither the file nor the problem.
     try:
-        return json.loads(data)
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise CheckpointError(f"checkpoint file {path} is corrupt (not valid JSON: {exc})") from None
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise CheckpointError(
+            f"checkpoint file {path} is corrupt (not valid UTF-8 JSON: byte {data[exc.start]:#04x} at offset "
+            f"{exc.start} is not UTF-8)"
+        ) from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise CheckpointError(f"checkpoint file {path} is corrupt (not valid UTF-8 JSON: {exc})") from None
 
 
-def load_checkpoint(run_dir: str | Path, *, expected_config_hash: str | None = None) -> dict[str, Any]:
-    """Read and verify ``run_dir``'s checkpoint; see the module docstring for the returned keys.
-
-    Raises :class:`CheckpointError` for a missing, corrupt, torn or mismatched checkpoint
-    (``expected_config_hash`` given and different from the one the checkpoint was written with).
-    """
-    run_dir = Path(run_dir)
-    folder = run_dir / CHECKPOINT_DIR
-    if not folder.is_dir():
-        raise CheckpointError(f"{run_dir} has no checkpoint folder ({folder}); nothing to resume or evaluate")
+def _read_trainer_record(folder: Path) -> dict[str, Any]:
     trainer_path = folder / TRAINER_FILE
     trainer = _parse_json(trainer_path, _read(trainer_path))
     if not isinstance(trainer, dict) or "sha256" not in trainer:
         raise CheckpointError(f"checkpoint file {trainer_path} is corrupt (no file hashes)")
+    return trainer
+
+
+def _saved_config(run_dir: Path, trainer: Mapping[str, Any]) -> Any:
+    """The config the checkpoint was written with: trainer.json's copy, else the run's config.json."""
+    if isinstance(trainer.get("config"), Mapping):
+        return trainer["config"]
+    config_path = run_dir / "config.json"
+    return _parse_json(config_path, _read(config_path)) if config_path.is_file() else None
+
+
+def check_resume_config(run_dir: str | Path, config: Mapping[str, Any]) -> None:
+    """Raise :class:`CheckpointError` naming every differing entry when ``run_dir``'s checkpoint
+    was written with another resolved ``config`` than the one given (what
+    :func:`load_checkpoint` would refuse by hash); does nothing when there is no checkpoint.
+
+    Reads only ``trainer.json`` (and ``config.json`` for old checkpoints), not the weights, so
+    ``curate-train --resume`` can check before building any env.
+    """
+    run_dir = Path(run_dir)
+    folder = run_dir / CHECKPOINT_DIR
+    if not (folder / TRAINER_FILE).is_file():
+        return
+    trainer = _read_trainer_record(folder)
+    expected = config_hash(config)
+    if trainer.get("config_hash") != expected:
+        raise _mismatch_error(folder, trainer, _saved_config(run_dir, trainer), config, expected)
+
+
+def load_checkpoint(
+    run_dir: str | Path,
+    *,
+    expected_config_hash: str | None = None,
+    expected_config: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Read and verify ``run_dir``'s checkpoint; see the module docstring for the returned keys.
+
+    Raises :class:`CheckpointError` for a missing, corrupt, torn or mismatched checkpoint
+    (``expected_config_hash`` given, or computed from ``expected_config``, and different from
+    the one the checkpoint was written with). With ``expected_config`` the message names the
+    differing entries and both values instead of two hashes.
+    """
+    if expected_config_hash is None and expected_config is not None:
+        expected_config_hash = config_hash(expected_config)
+    run_dir = Path(run_dir)
+    folder = run_dir / CHECKPOINT_DIR
+    if not folder.is_dir():
+        raise CheckpointError(f"{run_dir} has no checkpoint folder ({folder}); nothing to resume or evaluate")
+    trainer = _read_trainer_record(folder)
     if trainer.get("format_version") != FORMAT_VERSION:
         raise CheckpointError(
             f"checkpoint {folder} has format version {trainer.get('format_version')!r}; this learner reads "
@@ -176,9 +278,5 @@ def load_checkpoint(run_dir: str | Path, *, expected_config_hash: str | None = N
     config_path = run_dir / "config.json"
     config = _parse_json(config_path, _read(config_path)) if config_path.is_file() else trainer.get("config")
     if expected_config_hash is not None and trainer.get("config_hash") != expected_config_hash:
-        raise CheckpointError(
-            f"checkpoint {folder} was written by a run with a different configuration (config hash "
-            f"{str(trainer.get('config_hash'))[:12]}… vs {expected_config_hash[:12]}…): resume with the run's own "
-            "config (only frames, device, logging and checkpoint frequency may change)"
-        )
+        raise _mismatch_error(folder, trainer, _saved_config(run_dir, trainer), expected_config, expected_config_hash)
     return {"config": config, "model": model, "teacher": teacher["teacher"], "trainer": trainer}

@@ -31,6 +31,19 @@ from agents_torchrl.config import TrainConfig, load_config_file, merge, parse_ov
 __all__ = ["main", "build_parser", "config_from_args"]
 
 
+def json_object(text: str) -> dict[str, Any]:
+    """``--teacher-kwargs`` values: a JSON object, else an argparse error saying so."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise argparse.ArgumentTypeError(
+            f"expected a JSON object such as '{{\"rounds\": 5}}', got {text!r} ({exc})"
+        ) from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"expected a JSON object such as '{{\"rounds\": 5}}', got {text!r}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="curate-train",
@@ -38,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--env", help="gym id, e.g. CurriculumMultiRoom-v0 (the preset is picked from it)")
     parser.add_argument("--teacher", help="curriculum: curate, incremental, dr, target, ...")
-    parser.add_argument("--teacher-kwargs", type=json.loads, help="JSON object of teacher arguments")
+    parser.add_argument("--teacher-kwargs", type=json_object, help="JSON object of teacher arguments")
     parser.add_argument("--seed", type=int)
     parser.add_argument("--frames", type=float, help="f_max, the frame budget (e.g. 1e8)")
     parser.add_argument("--out", help="run directory (default runs/<env>-<teacher>-<seed>)")
@@ -69,7 +82,12 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         config_path = args.resume / "config.json"
         if not config_path.is_file():
             raise ValueError(f"--resume {args.resume}: no config.json there (is it a run directory?)")
-        data = json.loads(config_path.read_text())
+        try:
+            data = json.loads(config_path.read_text(encoding="utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ValueError(f"--resume {args.resume}: {config_path} is not valid UTF-8 JSON ({exc})") from None
+        if not isinstance(data, dict):
+            raise ValueError(f"--resume {args.resume}: {config_path} must hold a JSON object, got {type(data).__name__}")
         data["out"] = str(args.resume)
     if args.config is not None:
         data = merge(data, load_config_file(args.config))
@@ -105,6 +123,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``curate-train`` (``agents_torchrl.cli:main``)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    from agents_torchrl.checkpoint import check_resume_config
     from agents_torchrl.trainer import Trainer  # heavy imports after argument errors
 
     try:
@@ -114,6 +133,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             if not torch.cuda.is_available():
                 raise ValueError(f"--device {args.device}: no CUDA device is available here")
+        if args.resume is not None:
+            # Before any env is built: names the entries that differ from the checkpoint's config.
+            check_resume_config(args.resume, config.resolve())
         trainer = Trainer(config, resume=args.resume is not None)
     except (CurriculumEnvsError, ValueError, LookupError, OSError) as exc:
         print(f"curate-train: error: {exc}", file=sys.stderr)

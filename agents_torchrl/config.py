@@ -5,6 +5,8 @@
   of the preset's hyperparameters.
 * :func:`load_config_file` — a ``.toml`` / ``.yaml`` / ``.yml`` / ``.json`` file as a dict.
 * :func:`parse_override` — ``key=value`` strings (``ppo.lr=3e-4``) into nested dict entries.
+* :func:`check_env_id` — an unregistered env id as an error naming close matches and the
+  curriculum ids (before a preset is picked from it).
 
 Example:
     >>> cfg = TrainConfig.from_dict({"env": "CurriculumMultiRoom-v0", "ppo": {"lr": 3e-4}})
@@ -16,7 +18,9 @@ Example:
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import json
+import os
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -25,9 +29,9 @@ from typing import Any
 
 from curriculum_envs.errors import UnknownNameError
 
-from agents_torchrl.presets import PPOConfig, Preset, get_preset, preset_for_env
+from agents_torchrl.presets import PPOConfig, Preset, as_float, as_int, get_preset, preset_for_env
 
-__all__ = ["TrainConfig", "DERIVED_KEYS", "load_config_file", "parse_override", "merge"]
+__all__ = ["TrainConfig", "DERIVED_KEYS", "check_env_id", "load_config_file", "parse_override", "merge"]
 
 DERIVED_KEYS = frozenset({"task_space"})
 """Entries the trainer adds to ``config.json`` (facts about the env, not settings): ignored on input."""
@@ -90,10 +94,17 @@ class TrainConfig:
         return cfg
 
     def validate(self) -> None:
-        self.frames = int(float(self.frames))  # accepts 1e8
-        self.seed = int(self.seed)
+        self.frames = as_int(self.frames, "frames")  # accepts 1e8
+        self.seed = as_int(self.seed, "seed")
+        if not isinstance(self.env, str):
+            raise ValueError(f"env must be a gym id string, got {self.env!r}")
+        if isinstance(self.out, os.PathLike):
+            self.out = os.fspath(self.out)
+        for name in ("teacher_kwargs", "ppo", "env_kwargs"):
+            if not isinstance(getattr(self, name), Mapping):
+                raise ValueError(f"{name} must be a mapping of names to values (a JSON object), got {getattr(self, name)!r}")
         for name in ("eval_episodes", "eval_envs", "eval_every", "evaluator_episodes_per_task", "checkpoint_every"):
-            value = int(getattr(self, name))
+            value = as_int(getattr(self, name), name)
             if value < 1:
                 raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)!r}")
             setattr(self, name, value)
@@ -102,13 +113,13 @@ class TrainConfig:
         if self.logger not in ("csv", "tensorboard", "none"):
             raise ValueError(f"logger must be 'csv', 'tensorboard' or 'none', got {self.logger!r}")
         if self.max_updates is not None:
-            self.max_updates = int(self.max_updates)
+            self.max_updates = as_int(self.max_updates, "max_updates")
         if self.threads is not None:
-            if isinstance(self.threads, bool) or int(self.threads) < 1:
+            if isinstance(self.threads, bool) or as_int(self.threads, "threads") < 1:
                 raise ValueError(f"threads must be a positive integer or null, got {self.threads!r}")
-            self.threads = int(self.threads)
+            self.threads = as_int(self.threads, "threads")
         if self.time_limit is not None:
-            self.time_limit = float(self.time_limit)
+            self.time_limit = as_float(self.time_limit, "time_limit (seconds)")
             if not self.time_limit > 0:
                 raise ValueError(f"time_limit must be a positive number of seconds or null, got {self.time_limit!r}")
         workers = self.workers
@@ -121,10 +132,16 @@ class TrainConfig:
             )
         if self.replay_gradient_mask is not None and not isinstance(self.replay_gradient_mask, bool):
             raise ValueError(f"replay_gradient_mask must be true, false or null (auto), got {self.replay_gradient_mask!r}")
+        if self.solved_threshold is not None:
+            self.solved_threshold = as_float(self.solved_threshold, "solved_threshold")
         if self.fixed_task is not None:
-            self.fixed_task = [float(x) for x in (self.fixed_task if isinstance(self.fixed_task, list) else [self.fixed_task])]
+            entries = self.fixed_task if isinstance(self.fixed_task, list) else [self.fixed_task]
+            self.fixed_task = [as_float(x, "fixed_task entry") for x in entries]
 
     def preset_obj(self) -> Preset:
+        """The named preset, else the one picked from the env id (checked first: a misspelt id is
+        reported as unknown, not as an env no preset matches)."""
+        check_env_id(self.env)
         return get_preset(self.preset) if self.preset else preset_for_env(self.env)
 
     def ppo_config(self) -> PPOConfig:
@@ -143,6 +160,27 @@ class TrainConfig:
                 f"must equal ppo.num_envs={data['ppo']['num_envs']} (or be 0 for no worker processes)"
             )
         return data
+
+
+def check_env_id(env_id: str) -> None:
+    """Raise :class:`UnknownNameError` naming close matches and this package's curriculum ids
+    when ``env_id`` is not a registered gym id (instead of gymnasium's traceback later on)."""
+    import gymnasium as gym
+
+    from curriculum_envs import curriculum_ids  # importing the package registers its ids
+
+    try:
+        gym.spec(env_id)
+        return
+    except (gym.error.Error, ModuleNotFoundError):
+        pass
+    close = difflib.get_close_matches(env_id, list(gym.registry), n=3, cutoff=0.8)
+    hint = f"; did you mean {' or '.join(map(repr, close))}?" if close else ""
+    ours = sorted(i for i in curriculum_ids() if i.startswith("Curriculum") and "Terminal-" not in i)
+    raise UnknownNameError(
+        f"unknown env id {env_id!r}{hint} (curriculum ids: {', '.join(ours)}; Procgen games also have a "
+        "...Terminal-v0 variant)"
+    )
 
 
 def load_config_file(path: str | Path) -> dict[str, Any]:

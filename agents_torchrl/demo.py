@@ -23,10 +23,11 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from agents_torchrl.config import TrainConfig
 
-__all__ = ["main", "demo_config"]
+__all__ = ["main", "demo_config", "thin_trace"]
 
 
 def demo_config(out: str | Path = "demo_output/multiroom-curate", *, seed: int = 0, minutes: float = 3.0) -> TrainConfig:
@@ -62,8 +63,20 @@ def curriculum_trace(out: Path) -> list[tuple[int, list[float] | None]]:
     return [(e["update"], e["mean"]) for e in entries]
 
 
+def thin_trace(trace: Sequence[tuple[int, Any]], max_points: int = 8) -> list[tuple[int, Any]]:
+    """Evenly spaced entries of ``trace`` (at most ``max_points`` plus the last one), always
+    ending with its last entry, which appears once (the printed curve once ended ``13: 1.30, 13: 1.30``)."""
+    if len(trace) <= max_points:
+        return list(trace)
+    stride = -(-len(trace) // max_points)  # ceil: every stride-th entry, at most max_points of them
+    indices = list(range(0, len(trace), stride))
+    if indices[-1] != len(trace) - 1:
+        indices.append(len(trace) - 1)
+    return [trace[i] for i in indices]
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="curate-demo-train", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m agents_torchrl.demo", description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="demo_output/multiroom-curate")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--minutes", type=float, default=3.0, help="approximate training budget")
@@ -85,7 +98,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     trace = [(u, m) for u, m in curriculum_trace(out) if m is not None]
     if trace:
-        shown = trace if len(trace) <= 8 else trace[:: max(1, len(trace) // 8)] + [trace[-1]]
+        shown = thin_trace(trace)
         print("CURATE's curriculum mean (rooms) by PPO update: " + ", ".join(f"{u}: {m[0]:.2f}" for u, m in shown))
     try:
         from agents_torchrl import plots

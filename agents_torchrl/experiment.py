@@ -232,8 +232,8 @@ def train_command(run: RunSpec, *, resume: bool, python: str = sys.executable) -
 # --------------------------------------------------------------------------- run state
 def _read_json(path: Path) -> dict[str, Any] | None:
     try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError):
+        data = json.loads(path.read_bytes().decode("utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):  # unreadable state counts as absent
         return None
     return data if isinstance(data, dict) else None
 

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import json
 import math
 import sys
@@ -147,9 +148,19 @@ def _require_file(run_dir: Path, key: str) -> Path:
     return path
 
 
+def _read_text(path: Path) -> str:
+    """The file as UTF-8 text (what the trainer writes); a binary file is a RunFormatError naming it."""
+    try:
+        return path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise RunFormatError(
+            f"{path}: not valid UTF-8 text (byte offset {exc.start}); is it a file the trainer wrote?"
+        ) from None
+
+
 def _read_json(path: Path) -> dict[str, Any]:
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(_read_text(path))
     except json.JSONDecodeError as exc:
         raise RunFormatError(f"{path}: not valid JSON: {exc}") from None
     if not isinstance(data, dict):
@@ -236,7 +247,7 @@ def read_metrics(path: str | Path) -> dict[str, np.ndarray]:
     :data:`REQUIRED_METRICS` is absent or the file has no rows (the run has not finished an update).
     """
     path = Path(path)
-    with path.open(newline="") as handle:
+    with io.StringIO(_read_text(path), newline="") as handle:
         reader = csv.DictReader(handle)
         columns = list(reader.fieldnames or [])
         rows = [{k: _parse_cell(v) for k, v in row.items() if k is not None} for row in reader]
@@ -265,7 +276,7 @@ def read_curriculum(path: str | Path) -> list[dict[str, Any]]:
     """Read ``curriculum.jsonl``: one record per update, sorted by update; blank lines skipped."""
     path = Path(path)
     records = []
-    for number, line in enumerate(path.read_text().splitlines(), start=1):
+    for number, line in enumerate(_read_text(path).splitlines(), start=1):
         if not line.strip():
             continue
         try:

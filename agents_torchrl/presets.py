@@ -115,15 +115,46 @@ class PPOConfig:
             if isinstance(current, bool):
                 coerced[name] = _as_bool(value, name)
             elif isinstance(current, int):
-                coerced[name] = int(value)
+                coerced[name] = as_int(value, f"ppo.{name}")
             elif isinstance(current, float):
-                coerced[name] = float(value)
+                coerced[name] = as_float(value, f"ppo.{name}")
             else:
                 coerced[name] = value
         return dataclasses.replace(self, **coerced)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+
+def as_int(value: Any, name: str) -> int:
+    """``value`` as an integer (``8``, ``"8"``, ``1e8``); anything else raises a ValueError that
+    names the setting, so ``--set ppo.num_envs=abc`` says which key was wrong and what it takes."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return value
+    number: Any = value
+    if isinstance(value, str):
+        try:
+            return int(value.strip())
+        except ValueError:
+            try:
+                number = float(value)
+            except ValueError:
+                number = None
+    if isinstance(number, float) and number.is_integer():
+        return int(number)
+    raise ValueError(f"{name} must be an integer, got {value!r}")
+
+
+def as_float(value: Any, name: str) -> float:
+    """``value`` as a float (``3e-4``, ``"3e-4"``, ``1``); anything else raises a ValueError naming the setting."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            pass
+    raise ValueError(f"{name} must be a number (e.g. 3e-4), got {value!r}")
 
 
 def _as_bool(value: Any, name: str) -> bool:

@@ -162,7 +162,7 @@ class Trainer:
                 f"{self.run_dir} already holds a checkpoint: pass --resume {self.run_dir} to continue it, or "
                 "choose another --out"
             )
-        checkpoint = load_checkpoint(self.run_dir, expected_config_hash=self.hash) if resume else None
+        checkpoint = load_checkpoint(self.run_dir, expected_config_hash=self.hash, expected_config=self.resolved) if resume else None
         counters = checkpoint["trainer"] if checkpoint else {}
         self.update_count = int(counters.get("updates", 0))
         self.frames = int(counters.get("frames", 0))

@@ -13,7 +13,7 @@ Importing the package registers its env ids with Gymnasium (``ParametricMultiRoo
 from __future__ import annotations
 
 from curriculum_envs.curriculum import CurriculumEnv, CurriculumVectorEnv
-from curriculum_envs.errors import CheckpointError, InvalidTaskError, TaskSpaceError, UnknownNameError
+from curriculum_envs.errors import CheckpointError, InvalidTaskError, TaskSpaceError, UnknownNameError, UnknownSettingError
 from curriculum_envs.parametric import ParametricEnv, ParametricWrapper, task_space_of
 from curriculum_envs.registry import curriculum_ids, register_domain
 from curriculum_envs.spaces import Axis, TaskSpace
@@ -36,6 +36,7 @@ __all__ = [
     "TaskSpaceError",
     "InvalidTaskError",
     "UnknownNameError",
+    "UnknownSettingError",
     "CheckpointError",
 ]
 

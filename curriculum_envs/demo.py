@@ -1,7 +1,8 @@
-"""``make demo``: CURATE learning a curriculum for a simulated student on MultiRoom's task space.
+"""``curate-demo``: the teachers compared on MultiRoom's task space with a simulated student (no network, seconds).
 
-Until the PPO trainer lands, the demo drives the teachers with :class:`SimulatedStudent` (App.
-H.1's transfer structure without a network), which takes seconds instead of GPU-hours:
+(``make demo`` runs the other demo, :mod:`agents_torchrl.demo`: minutes of real PPO training
+with CURATE.) This one drives the teachers with :class:`SimulatedStudent` (App. H.1's transfer
+structure without a network), which takes seconds instead of GPU-hours:
 
 1. curate / incremental / domain_randomization / target each run Algorithm 1 against fresh
    students on θ_1 = rooms ∈ [1, 4], R_S = 0.7, over a few seeds.
@@ -12,7 +13,7 @@ H.1's transfer structure without a network), which takes seconds instead of GPU-
    paper's tables), and a plot of that run's curriculum mean and target return against updates
    goes to ``demo_output/curriculum.png``.
 
-Run it with ``make demo`` or ``python -m curriculum_envs.demo [--seeds N] [--output DIR]``.
+Run it with ``curate-demo`` or ``python -m curriculum_envs.demo [--seeds N] [--output DIR]``.
 """
 
 from __future__ import annotations
@@ -132,7 +133,12 @@ def representative_run(stats: dict, max_updates: int) -> tuple[int, CurriculumRu
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="curate-demo",
+        description="CURATE and the baseline teachers compared on MultiRoom's task space with a simulated "
+        "student (no network; seconds). `make demo` runs the other demo, python -m agents_torchrl.demo: "
+        "minutes of real PPO training with CURATE.",
+    )
     parser.add_argument("--seeds", type=int, default=3, help="seeds per teacher in the comparison")
     parser.add_argument("--output", default="demo_output", help="folder for curriculum.png")
     parser.add_argument("--max-updates", type=int, default=MAX_UPDATES, help="budget f_max in updates")

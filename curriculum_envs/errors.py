@@ -1,12 +1,20 @@
 """Exceptions raised by curriculum-envs: one family, so callers can catch them together.
 
-All of them subclass :class:`ValueError` (bad input) or :class:`LookupError` (unknown name),
-so code written against the standard library's exceptions keeps working.
+All of them subclass :class:`ValueError` (bad input), :class:`LookupError` (unknown name) or
+:class:`TypeError` (an unknown keyword setting), so code written against the standard library's
+exceptions keeps working.
 """
 
 from __future__ import annotations
 
-__all__ = ["CurriculumEnvsError", "TaskSpaceError", "InvalidTaskError", "UnknownNameError", "CheckpointError"]
+__all__ = [
+    "CurriculumEnvsError",
+    "TaskSpaceError",
+    "InvalidTaskError",
+    "UnknownNameError",
+    "UnknownSettingError",
+    "CheckpointError",
+]
 
 
 class CurriculumEnvsError(Exception):
@@ -30,3 +38,8 @@ class UnknownNameError(CurriculumEnvsError, LookupError):
 
 class CheckpointError(CurriculumEnvsError, ValueError):
     """A saved state is corrupt or does not match the object it is loaded into."""
+
+
+class UnknownSettingError(CurriculumEnvsError, TypeError):
+    """Keyword settings a constructor does not take (e.g. ``teacher_kwargs``); the message lists
+    the known ones. A TypeError, as Python raises for an unexpected keyword argument."""

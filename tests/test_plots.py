@@ -169,6 +169,15 @@ def test_main_reports_missing_file_and_fails(tmp_path: Path, capsys: pytest.Capt
     assert "curate-plot: error:" in err and str(empty) in err and "config.json" in err
 
 
+@pytest.mark.parametrize("name", ["config.json", "metrics.csv", "curriculum.jsonl"])
+def test_main_reports_a_binary_run_file_by_name(tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str) -> None:
+    run = write_run(tmp_path, "r", teacher="dr", seed=0, space=SPACE_1D, train=[0.1], target=[0.1])
+    (run / name).write_bytes(b"\xfe\x00\xff\x00binary")
+    assert plots.main([str(run)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err == f"curate-plot: error: {run / name}: not valid UTF-8 text (byte offset 0); is it a file the trainer wrote?"
+
+
 def test_teacher_falls_back_to_config_without_result(tmp_path: Path) -> None:
     run = write_run(tmp_path, "r", teacher="incremental", seed=3, space=SPACE_1D, train=[0.1], target=[0.1],
                     with_result=False)

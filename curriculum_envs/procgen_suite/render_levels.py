@@ -17,11 +17,14 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import sys
 from collections.abc import Sequence
 
 import numpy as np
 
+from curriculum_envs.errors import CurriculumEnvsError
 from curriculum_envs.procgen_suite.single import ParametricProcgenEnv
+from curriculum_envs.procgen_suite.vector import GAME_SPECS, resolve_spec
 
 __all__ = ["render_level_grid", "main"]
 
@@ -54,31 +57,44 @@ def render_level_grid(
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="curate-render-levels", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--game", default="Leaper", help="suite game (default Leaper)")
+    parser.add_argument("--game", default="Leaper", help=f"suite game: {', '.join(GAME_SPECS)} (default Leaper)")
     parser.add_argument("--mode", default="easy", choices=["easy", "hard"], help="distribution mode")
     parser.add_argument("--seed", type=int, default=0, help="level seed (default 0)")
     parser.add_argument("--max", type=int, default=3, dest="max_value", help="largest value per axis (default 3)")
     parser.add_argument("--small", action="store_true", help="use the 64×64 observations")
     parser.add_argument("--out", default="procgen_levels.png", help="output PNG path")
     args = parser.parse_args(argv)
+    if args.max_value < 0:
+        parser.error(f"--max must be a non-negative integer, got {args.max_value}")
+    if not 0 <= args.seed < 2**31 - 1:
+        parser.error(f"--seed must be a level seed in [0, 2**31 - 1), got {args.seed}")
+    try:
+        game = resolve_spec(args.game).name  # before any env: an unknown game is a usage error
+    except ValueError as exc:
+        print(f"{parser.prog}: error: --game: {exc}", file=sys.stderr)
+        return 2
+    try:
+        frames, thetas = render_level_grid(
+            game, distribution_mode=args.mode, level_seed=args.seed, max_value=args.max_value, hires=not args.small
+        )
+    except (CurriculumEnvsError, ImportError) as exc:  # a bad task or level seed; procgen not installed
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return 2
 
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    frames, thetas = render_level_grid(
-        args.game, distribution_mode=args.mode, level_seed=args.seed, max_value=args.max_value, hires=not args.small
-    )
     rows, cols = frames.shape[:2]
     fig, axes = plt.subplots(rows, cols, figsize=(2.4 * cols, 2.6 * rows), squeeze=False)
-    labels = {"Leaper": ("R", "W")}.get(args.game, ("θ1=", "θ2="))
+    labels = {"Leaper": ("R", "W")}.get(game, ("θ1=", "θ2="))
     for k, theta in enumerate(thetas):
         ax = axes[k // cols][k % cols]
         ax.imshow(frames[k // cols, k % cols])
         ax.set_title(", ".join(f"{label}{v}" for label, v in zip(labels, theta)), fontsize=10)
         ax.axis("off")
-    fig.suptitle(f"{args.game} ({args.mode}), level seed {args.seed}", fontsize=12)
+    fig.suptitle(f"{game} ({args.mode}), level seed {args.seed}", fontsize=12)
     fig.tight_layout()
     fig.savefig(args.out, dpi=80)
     plt.close(fig)

@@ -26,7 +26,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from curriculum_envs.errors import CheckpointError, InvalidTaskError, UnknownNameError
+from curriculum_envs.errors import CheckpointError, InvalidTaskError, UnknownNameError, UnknownSettingError
 from curriculum_envs.spaces import TaskSpace
 
 __all__ = [
@@ -445,6 +445,6 @@ def _check_settings(cls: type[Teacher], options: Mapping[str, Any]) -> None:
     )
     unknown = sorted(set(options) - set(known))
     if unknown:
-        raise TypeError(
+        raise UnknownSettingError(
             f"teacher {cls.name!r} has no setting(s) {', '.join(map(repr, unknown))}; its settings are: {', '.join(known)}"
         )
