@@ -6,8 +6,10 @@
 
 Both report ``info["task"]`` (the task the returned observation belongs to) and, on the step an
 episode ends, ``info["episode_task"]`` / ``info["episode_return"]`` (the finished episode's task
-and return, the pair the teacher learned from). A finished episode's return is always attributed
-to the task it was played on, in every autoreset mode.
+and return, the pair the teacher learned from) and ``info["episode_replay"]`` (whether it replayed
+a stored level; in ``SAME_STEP`` mode ``info["replay"]`` already belongs to the next episode). A
+finished episode's return is always attributed to the task it was played on, in every autoreset
+mode.
 
 How tasks reach sub-envs (no extra round trip on ordinary steps): each sub-env is wrapped in a
 :class:`TaskSlot`. An explicit reset carries every sub-env's task in the reset options (each slot
@@ -17,7 +19,10 @@ choice already knows the return that just came in; ``SAME_STEP``: the reset happ
 step that ended the episode, so each slot holds its next task one episode ahead).
 
 Determinism: ``reset(seed=s)`` seeds the teacher's generator and the generator of level seeds, so
-the same seeds give the same task sequence and the same levels, in sync and async mode alike.
+the same seeds give the same task sequence and the same levels, in sync and async mode alike
+(episodes cut short are handed back newest first, so a teacher that offers them again offers them
+in their first order). A teacher keeps what it has learned across ``reset(seed=s)``: only one that
+has learned nothing yet replays a fresh teacher's tasks exactly.
 """
 
 from __future__ import annotations
@@ -226,11 +231,20 @@ class CurriculumVectorEnv(VectorEnv):
         self._autoreset = np.zeros(self.num_envs, dtype=bool)  # NEXT_STEP: reset happens next step
         self._needs_reset = np.ones(self.num_envs, dtype=bool)  # DISABLED: waiting for reset_mask
         self._replays: dict[int, bool] = {}  # replay flags of drawn levels not yet started
+        # when each slot's running and pending tasks were drawn (a counter): a reset hands them
+        # back newest first, so a teacher that re-offers returned tasks (CURATE's round) offers
+        # them again in the order it first handed them out
+        self._draws = 0
+        self._drawn_current = np.zeros(self.num_envs, dtype=np.int64)
+        self._drawn_pending = np.zeros(self.num_envs, dtype=np.int64)
         self.episodes_finished = 0
 
     # ------------------------------------------------------------ teacher side
-    def _draw(self, index: int) -> Assignment:
-        """The teacher's next task for sub-env ``index`` plus the level it is played on."""
+    def _draw(self, index: int, *, pending: bool = False) -> Assignment:
+        """The teacher's next task for sub-env ``index`` plus the level it is played on:
+        its next episode's (``pending``) or the one starting now."""
+        (self._drawn_pending if pending else self._drawn_current)[index] = self._draws
+        self._draws += 1
         task, level_seed = self.teacher.sample_level()
         task = self.task_space.validate(task)
         if self.teacher.is_replay_level(level_seed):
@@ -242,7 +256,7 @@ class CurriculumVectorEnv(VectorEnv):
     def _send_pending(self, indices: Sequence[int]) -> None:
         """Write the pending task of the given slots, touching only those sub-envs."""
         for i in indices:
-            self._pending[i] = self._draw(i)
+            self._pending[i] = self._draw(i, pending=True)
         if isinstance(self.env, SyncVectorEnv):
             for i in indices:
                 self.env.envs[i].curriculum_pending = self._pending[i]
@@ -290,13 +304,16 @@ class CurriculumVectorEnv(VectorEnv):
         if seed is not None:
             base = seed if isinstance(seed, int) else seed[0]
             self._seed_curriculum(base)
-        for i in indices:  # unfinished episodes (and unplayed pending tasks) go back to the teacher
+        handed_back = []  # unfinished episodes (and unplayed pending tasks) go back to the teacher
+        for i in indices:
             if not self._needs_reset[i] and not self._autoreset[i]:
-                self.teacher.abandon(self._episodes.task[i].copy(), self._episodes.seed_of(i))
+                handed_back.append((self._drawn_current[i], self._episodes.task[i].copy(), self._episodes.seed_of(i)))
             if self._pending[i] is not None:
                 pending_task, pending_seed = self._pending[i]
-                self.teacher.abandon(np.asarray(pending_task), pending_seed)
+                handed_back.append((self._drawn_pending[i], np.asarray(pending_task), pending_seed))
                 self._pending[i] = None
+        for _, task, level_seed in sorted(handed_back, key=lambda item: item[0], reverse=True):  # newest first
+            self.teacher.abandon(task, level_seed)
         batch: list[Assignment | None] = [None] * self.num_envs
         for i in indices:
             batch[i] = self._draw(i)
@@ -336,6 +353,7 @@ class CurriculumVectorEnv(VectorEnv):
         episodes.length += 1
         for i in restarting:  # start() zeroes the return and length just added for these slots
             self._start_from_info(infos, i, self._pending[i])
+            self._drawn_current[i] = self._drawn_pending[i]
             self._pending[i] = None
         finished = np.flatnonzero(done)
         if finished.size:
@@ -343,6 +361,9 @@ class CurriculumVectorEnv(VectorEnv):
             infos["_episode_task"] = done
             infos["episode_return"] = np.where(done, episodes.episode_return, 0.0)
             infos["_episode_return"] = done.copy()
+            # the finished episode's own replay flag: in SAME_STEP, info["replay"] is the next one's
+            infos["episode_replay"] = done & episodes.replay
+            infos["_episode_replay"] = done.copy()
             infos["finished_episode_id"] = np.where(done, episodes.episode_id, -1)
             infos["_finished_episode_id"] = done.copy()
             for i in finished:
@@ -351,6 +372,7 @@ class CurriculumVectorEnv(VectorEnv):
                 final = infos  # the reset info of the new episode is merged at the top level
                 for i in finished:
                     self._start_from_info(final, i, self._pending[i])
+                    self._drawn_current[i] = self._drawn_pending[i]
                 self._send_pending(finished.tolist())
             elif next_step:
                 self._send_pending(finished.tolist())
@@ -482,6 +504,7 @@ class CurriculumEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if terminated or truncated:
             info["episode_task"] = self._episode.task[0].copy()
             info["episode_return"] = float(self._episode.episode_return[0])
+            info["episode_replay"] = bool(self._episode.replay[0])
             if self._reporting:
                 self.teacher.observe(self._episode.finish(0))
                 self._reporting = False

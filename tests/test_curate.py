@@ -519,3 +519,37 @@ def test_abandoned_evaluation_sample_is_offered_again():
         teacher.observe(Episode(task, 0.0, 10))
     assert teacher.pending_samples == 8  # the next round started with fresh samples
     teacher.abandon(np.array([9.0]))  # unknown task: ignored, no error
+
+
+def test_a_restored_teacher_offers_again_the_samples_whose_returns_never_came():
+    """A state saved while the round's θ_j were being played: in the restored (new) process those
+    episodes do not exist, so the samples are offered again and the round can finish. On a
+    continuous space no later episode ever matches them by chance."""
+    space = TaskSpace([Axis("a", 0.0, 1.0), Axis("b", 0.0, 2.0)], solved_threshold=0.7)
+    saved = make_teacher("curate", space, seed=0, samples_per_round=4, initial_rounds=1)
+    in_flight = [saved.sample() for _ in range(3)]
+    saved.observe(Episode(in_flight[1], episode_return=0.5, length=10))  # one of them came back
+    restored = make_teacher("curate", space, seed=1, samples_per_round=4, initial_rounds=1)
+    restored.load_state_dict(json.loads(json.dumps(saved.state_dict())))
+    assert restored.pending_samples == 3
+    offered = [restored.sample() for _ in range(3)]
+    expected = [in_flight[0], in_flight[2], saved.sample()]  # the two lost ones first, then the unplayed one
+    for task, want in zip(offered, expected):
+        np.testing.assert_array_equal(task, want)
+    for task in offered:
+        restored.observe(Episode(task, episode_return=0.1, length=10))
+    assert restored.updates == 1 and restored.phase == "training"
+
+
+def test_reseeding_a_teacher_that_learned_nothing_replays_a_fresh_teachers_tasks():
+    space = TaskSpace([Axis("a", 0.0, 1.0)], solved_threshold=0.7)
+    fresh = make_teacher("curate", space, seed=0)
+    expected = [fresh.sample() for _ in range(5)]
+    teacher = make_teacher("curate", space, seed=7)
+    [teacher.sample() for _ in range(5)]  # a round handed out, no return yet
+    teacher.reseed(0)
+    np.testing.assert_array_equal(np.stack([teacher.sample() for _ in range(5)]), np.stack(expected))
+    teacher.observe(Episode(expected[0], episode_return=0.2, length=10))  # now it has learned something
+    pending = teacher.pending_samples
+    teacher.reseed(0)
+    assert teacher.pending_samples == pending, "a reseed keeps a round that has returns"

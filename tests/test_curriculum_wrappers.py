@@ -155,9 +155,9 @@ def test_full_reset_hands_unfinished_tasks_back():
     _, infos = envs.reset(seed=0)
     running = infos["task"].copy()
     envs.reset()
-    assert len(teacher.abandoned) == 2
-    np.testing.assert_array_equal(np.stack(teacher.abandoned), running)
-    assert teacher.abandoned_seeds == [int(s) for s in infos["level_seed"]]  # the levels they played
+    assert len(teacher.abandoned) == 2  # newest first: slot 1's task was drawn after slot 0's
+    np.testing.assert_array_equal(np.stack(teacher.abandoned), running[::-1])
+    assert teacher.abandoned_seeds == [int(s) for s in infos["level_seed"]][::-1]  # the levels they played
     assert teacher.observed == []  # cut-short episodes never reach observe()
 
 
@@ -283,3 +283,39 @@ def test_replay_flags_and_learner_scores_reach_the_teacher(asynchronous):
     assert [i for i, _ in teacher.scores] == finished_ids
     with pytest.raises(ValueError, match="must be finite"):
         envs.report_scores([finished_ids[0]], [float("nan")])
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_reset_with_a_seed_repeats_a_fresh_curate_teachers_tasks(mode):
+    """reset(seed=0) again, or after reset(seed=1), gives a fresh env's tasks: the running tasks
+    go back newest first, and a CURATE that has learned nothing redraws its round."""
+    fresh = gym.make_vec("CurriculumMultiRoom-v0", num_envs=8, teacher="curate", autoreset_mode=mode)
+    expected = fresh.reset(seed=0)[1]["task"]
+    fresh.close()
+    envs = gym.make_vec("CurriculumMultiRoom-v0", num_envs=8, teacher="curate", autoreset_mode=mode)
+    for seed in (0, 0, 1, 0):
+        tasks = envs.reset(seed=seed)[1]["task"]
+        if seed == 0:
+            np.testing.assert_array_equal(tasks, expected)
+    assert len(np.unique(expected)) > 1, "the check needs tasks that differ between slots"
+    envs.close()
+
+
+def test_episode_replay_is_the_finished_episodes_flag_in_same_step_mode():
+    envs = CurriculumVectorEnv(
+        [TaskEchoEnv] * 4, teacher="robust_plr",
+        teacher_kwargs={"buffer_size": 8, "replay_prob": 0.5}, autoreset_mode=AutoresetMode.SAME_STEP, seed=0,
+    )
+    _, infos = envs.reset(seed=0)
+    started = infos["replay"].copy()
+    checked = differs = 0
+    for _ in range(120):
+        _, _, term, trunc, infos = envs.step(np.zeros(4, dtype=np.int64))
+        done = term | trunc
+        if done.any():
+            np.testing.assert_array_equal(infos["episode_replay"][done], started[done])
+            checked += int(done.sum())
+            differs += int((infos["replay"][done] != started[done]).sum())
+        started = np.where(done, infos["replay"], started)
+    assert checked > 40 and differs > 0, (checked, differs)  # info["replay"] there is the next episode's
+    envs.close()

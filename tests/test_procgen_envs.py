@@ -619,3 +619,28 @@ def test_every_game_declares_table_2_teacher_defaults():
                 "l1_value_loss", 0.1, 0.1), (spec.name, mode)  # fmt: skip
     leaper = GAME_SPECS["Leaper"].task_spaces["easy"].teacher_defaults
     assert leaper["curate"]["window_frames"] == leaper["incremental"]["window_frames"] == 64 * 512
+
+
+def test_reset_with_a_seed_repeats_a_fresh_curate_teachers_levels_and_flags_finished_replays():
+    fresh = ProcgenCurriculumVectorEnv("Maze", 8, "curate", seed=0)
+    expected = fresh.reset(seed=0)[1]
+    fresh.close()
+    envs = ProcgenCurriculumVectorEnv("Maze", 8, "curate", seed=0)
+    for seed in (0, 0, 1, 0):
+        infos = envs.reset(seed=seed)[1]
+        if seed == 0:
+            np.testing.assert_array_equal(infos["task"], expected["task"])
+            np.testing.assert_array_equal(infos["level_seed"], expected["level_seed"])
+    envs.close()
+    space = LEAPER.task_space("easy")
+    envs = ProcgenCurriculumVectorEnv("Leaper", 6, RecordingTeacher(space, seed=5, replay_every_other=True), seed=5)
+    started = envs.reset(seed=5)[1]["replay"].copy()
+    checked = 0
+    for _, _, term, trunc, infos in _run(envs, 300, seed=5):
+        done = term | trunc
+        if done.any():
+            np.testing.assert_array_equal(infos["episode_replay"][done], started[done])
+            checked += int(done.sum())
+        started = np.where(done, infos["replay"], started)
+    assert checked >= 6
+    envs.close()

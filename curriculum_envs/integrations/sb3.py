@@ -16,7 +16,7 @@ underneath has already attributed the finished episode to its task and told the 
 
 Per sub-env info keys: ``task``, ``level_seed``, ``episode_id``, ``replay`` (the episode the
 returned observation belongs to) and, on the step an episode ends, ``episode_task``,
-``episode_return``, ``finished_episode_id`` (the finished one), ``terminal_observation``,
+``episode_return``, ``episode_replay``, ``finished_episode_id`` (the finished one), ``terminal_observation``,
 ``TimeLimit.truncated`` and ``episode`` (``{"r", "l", "t"}`` as SB3's ``Monitor`` writes it, so
 SB3 logs ``ep_rew_mean`` without a ``VecMonitor``). The sub-env's own last-step info is merged in;
 its reset info is in ``reset_infos[i]``.
@@ -60,12 +60,13 @@ CURRICULUM_INFO_KEYS = (
     "replay",
     "episode_task",
     "episode_return",
+    "episode_replay",
     "finished_episode_id",
 )
 """Info keys written by the curriculum wrappers; on a finished step they are kept beside the
 sub-env's last-step info (the others of the new episode's reset info go to ``reset_infos``)."""
 
-_FINISHED_KEYS = ("episode_task", "episode_return", "finished_episode_id")
+_FINISHED_KEYS = ("episode_task", "episode_return", "episode_replay", "finished_episode_id")
 
 
 def _unbatch(infos: Mapping[str, Any], index: int) -> dict[str, Any]:

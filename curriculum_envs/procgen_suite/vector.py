@@ -62,7 +62,8 @@ Infos on every step and reset (the keys of CurriculumVectorEnv, plus Procgen's):
 read back from that level's state; ``level_seed``; ``episode_id``; ``replay``;
 ``prev_level_complete`` — Procgen's success flag of the step's finished episode. On a step that
 ends episodes also ``episode_task``, ``episode_return``, ``episode_length``,
-``episode_measured_task``, ``episode_level_seed`` and ``finished_episode_id`` (masked by ``_key``).
+``episode_measured_task``, ``episode_level_seed``, ``episode_replay`` and ``finished_episode_id``
+(masked by ``_key``).
 Terminated vs truncated: Procgen reports one ``done``; an episode that reaches the game's
 timeout without completing the level is ``truncated``, every other end is ``terminated``.
 
@@ -313,9 +314,11 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
                 self._queue[k] = dataclasses.replace(draw, level=self._build(draw.task, None))
 
     def _drop_queue(self) -> None:
+        """Hand the queued draws back to the teacher, newest first (a teacher that re-offers
+        returned tasks then offers them in the order it first handed them out)."""
         self._spare_resets.clear()
         while self._queue:
-            draw = self._queue.popleft()
+            draw = self._queue.pop()
             self.teacher.abandon(draw.task.copy(), draw.level_seed)
 
     def _slot_state(self, index: int) -> bytes:
@@ -413,14 +416,14 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
             indices = np.flatnonzero(mask)
         if seed is not None:  # the same order as CurriculumVectorEnv: reseed, then hand tasks back
             base = int(seed if isinstance(seed, (int, np.integer)) else seed[0])
-            self._drop_queue()
             self.teacher.reseed(base)
             self._level_rng = np.random.default_rng(base)
             self._episodes.restart_numbering()
-        for i in indices:
-            if self._running[i]:
-                self.teacher.abandon(self._episodes.task[i].copy(), self._episodes.seed_of(i))
-                self._running[i] = False
+            self._drop_queue()  # drawn after every running episode's level
+        # running episodes newest first: their ids follow the order their levels were drawn
+        for i in sorted((int(i) for i in indices if self._running[i]), key=lambda i: -self._episodes.episode_id[i]):
+            self.teacher.abandon(self._episodes.task[i].copy(), self._episodes.seed_of(i))
+            self._running[i] = False
         for i in indices:
             natural = self._needs_reset[i] and self._episodes.episode_id[i] >= 0 and not self._ended_by_hook[i]
             self._load(i, self._next_level(), just_reset=bool(natural))
@@ -478,6 +481,7 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
             "episode_return": np.where(done, episodes.episode_return, 0.0),
             "episode_length": np.where(done, episodes.length, 0),
             "episode_level_seed": np.where(done, episodes.level_seed, -1),
+            "episode_replay": done & episodes.replay,  # info["replay"] is the next episode's by now
             "finished_episode_id": np.where(done, episodes.episode_id, -1),
         }
         final_info = self._infos(complete)

@@ -925,6 +925,32 @@ class Curate(Teacher):
             raise
         for name, value in parsed.items():
             setattr(self, name, value)
+        self._offer_unreturned_again()
+
+    def _offer_unreturned_again(self) -> None:
+        """Samples θ_j handed out before the state was saved whose returns R_j never came go back
+        to the front of the queue, behind nothing: a restored teacher runs in a new process (a
+        resumed training), where the episodes that would have returned them no longer exist.
+        Without this the round would wait for ever (a continuous space never plays the exact
+        task again by chance). Each (θ_j, task_j, R_j) triple stays together."""
+        update = self._update
+        if update is None or update.returns is None:
+            return
+        handed = range(update.handed_out)
+        returned = [j for j in handed if update.returns[j] is not None]
+        order = returned + [j for j in handed if update.returns[j] is None] + list(range(update.handed_out, len(update.returns)))
+        update.thetas, update.tasks = update.thetas[order], update.tasks[order]
+        update.returns = [update.returns[j] for j in order]
+        update.handed_out = len(returned)
+
+    def reseed(self, seed: int | None) -> None:
+        """Re-seed the generator; a teacher that has learned nothing yet also redraws the initial
+        round's samples, so ``reset(seed=s)`` replays a fresh teacher's tasks exactly (what it
+        has learned is kept: its samples and its policy are its state, not its randomness)."""
+        super().reseed(seed)
+        update = self._update
+        if self._updates == 0 and update is not None and all(r is None for r in update.returns):
+            self._update = None  # the next sample() begins the initial update from the new generator
 
     def _parse_state(self, data: Any) -> dict[str, Any]:
         """Check a saved ``state["curate"]`` entry by entry; returns the attributes to set."""
