@@ -69,7 +69,10 @@ class Axis:
         high: hardest value (θ_t on this axis unless the space declares another target).
         kind: ``"int"`` (values are whole numbers) or ``"float"``; ``"integer"``/``"continuous"``
             are accepted spellings.
-        step: the increment the incremental curriculum (Algorithm 3's Δ_θ) uses on this axis.
+        step: the increment the incremental curriculum (Algorithm 3's Δ_θ) and ACCEL's edits use
+            on this axis. Default: 1 on an integer axis; a tenth of the extent on a float axis
+            (1 on a fixed one), so a short continuous axis gets a staircase of ten stages rather
+            than one jump past its bound.
         description: one line for humans.
     """
 
@@ -77,7 +80,7 @@ class Axis:
     low: float
     high: float
     kind: AxisKind = "float"
-    step: float = 1.0
+    step: float | None = None
     description: str = ""
 
     def __post_init__(self) -> None:
@@ -91,7 +94,10 @@ class Axis:
         object.__setattr__(self, "kind", kind)
         low = _finite_number(self.low, f"axis {self.name!r}: low")
         high = _finite_number(self.high, f"axis {self.name!r}: high")
-        step = _finite_number(self.step, f"axis {self.name!r}: step")
+        if self.step is None:
+            step = 1.0 if kind == "int" or high == low else (high - low) / 10.0
+        else:
+            step = _finite_number(self.step, f"axis {self.name!r}: step")
         if low > high:
             raise TaskSpaceError(f"axis {self.name!r}: low ({low:g}) must not exceed high ({high:g})")
         if step <= 0:
@@ -144,7 +150,7 @@ class Axis:
             low=data["low"],
             high=data["high"],
             kind=kind,
-            step=data.get("step", 1.0),
+            step=data.get("step"),
             description=data.get("description", ""),
         )
 

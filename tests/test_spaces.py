@@ -226,3 +226,13 @@ def test_discretize_always_gives_a_valid_task(lows, widths, kinds, point):
     task = space.discretize(point[: space.dim])
     assert space.contains(task)
     assert math.isclose(float(np.abs(task - space.clip(point[: space.dim])).max()), 0.0, abs_tol=0.5 + 1e-9)
+
+
+def test_default_steps_are_one_on_integer_axes_and_a_tenth_of_a_float_axis():
+    assert Axis("rooms", 1, 4, kind="int").step == 1.0
+    assert Axis("pole_length", 0.25, 1.5).step == pytest.approx(0.125)
+    assert Axis("fixed", 2.0, 2.0).step == 1.0
+    assert Axis("speed", 0.0, 1.0, step=0.3).step == 0.3  # a declared step is kept
+    space = TaskSpace([Axis("pole_length", 0.25, 1.5)])
+    assert TaskSpace.from_dict(space.to_dict()) == space
+    assert TaskSpace.from_dict({"axes": [{"name": "g", "low": 2, "high": 12}]}).steps.tolist() == [1.0]
