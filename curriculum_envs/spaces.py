@@ -211,6 +211,8 @@ class TaskSpace:
             array = np.array(values, dtype=dtype)
             array.flags.writeable = False
             object.__setattr__(self, attribute, array)
+        # (low, high, integer) per axis as Python values, for holds(): teachers check every episode
+        object.__setattr__(self, "_bounds", tuple((a.low, a.high, a.is_integer) for a in axes))
 
     # ------------------------------------------------------------------ views
     @property
@@ -316,6 +318,19 @@ class TaskSpace:
         fractional value on an integer axis.
         """
         return self._validate_array(self._as_array(task))
+
+    def holds(self, task: Any) -> bool:
+        """Whether ``task`` already is what :meth:`validate` returns: a float64 array of shape
+        (dim,), inside the bounds, whole on integer axes. No conversion and no error, about a
+        microsecond: the check for values that are usually clean (teachers run it on every
+        finished episode, then fall back to :meth:`validate` for the message)."""
+        bounds = self._bounds
+        if type(task) is not np.ndarray or task.dtype != np.float64 or task.shape != (len(bounds),):
+            return False
+        for value, (low, high, integer) in zip(task.tolist(), bounds):
+            if not low <= value <= high or (integer and value != int(value)):  # NaN fails low <= value
+                return False
+        return True
 
     def contains(self, task: TaskLike) -> bool:
         try:

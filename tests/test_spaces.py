@@ -236,3 +236,11 @@ def test_default_steps_are_one_on_integer_axes_and_a_tenth_of_a_float_axis():
     space = TaskSpace([Axis("pole_length", 0.25, 1.5)])
     assert TaskSpace.from_dict(space.to_dict()) == space
     assert TaskSpace.from_dict({"axes": [{"name": "g", "low": 2, "high": 12}]}).steps.tolist() == [1.0]
+
+
+def test_holds_is_true_only_for_what_validate_returns(mixed):
+    clean = mixed.validate([1, 1.0])
+    assert mixed.holds(clean) and mixed.holds(mixed.target_task) and mixed.holds(mixed.easiest)
+    for task in ([1, 1.0], clean.astype(np.float32), np.array([4.0, 1.0]), np.array([1.5, 1.0]),
+                 np.array([np.nan, 1.0]), np.array([1.0, 1.0, 1.0]), np.array([[1.0, 1.0]])):
+        assert not mixed.holds(task), task

@@ -128,10 +128,6 @@ class Teacher(ABC):
     _observing: Episode | None = None
     """The episode an ``observe`` call is learning from (set by the episode check's wrapper)."""
 
-    _episode_bounds: tuple[TaskSpace, tuple[tuple[float, float, bool], ...], np.ndarray] | None = None
-    """Cache of :meth:`check_episode`: the space it was built for, its (low, high, integer) per
-    axis, and the per-axis :data:`TASK_TOLERANCE` slack."""
-
     def __init_subclass__(cls, **kwargs: Any) -> None:
         """Every ``observe`` a subclass defines checks its episode first (:meth:`check_episode`),
         so no teacher can learn silently from a task outside its space or a NaN return."""
@@ -229,32 +225,11 @@ class Teacher(ABC):
             _finite_return(self.name, episode_return)
         if type(length) is not int or length < 0:
             length, clean = _episode_length(self.name, length), False
-        if not self._is_clean_task(task):
+        if not self.space.holds(task):
             task, clean = self._episode_task(task), False
         if clean:
             return episode
         return replace(episode, task=task, episode_return=episode_return, length=length)
-
-    def _is_clean_task(self, task: Any) -> bool:
-        """The fast path of :meth:`check_episode` (about 1 µs on a 6-axis space, a fifth of
-        ``TaskSpace.validate``): a float64 array of shape (dim,), in bounds, whole on integer axes."""
-        cached = self._episode_bounds
-        if cached is None or cached[0] is not self.space:
-            cached = self._cache_bounds()
-        bounds = cached[1]
-        if type(task) is not np.ndarray or task.dtype != np.float64 or task.shape != (len(bounds),):
-            return False
-        for value, (low, high, integer) in zip(task.tolist(), bounds):
-            if not low <= value <= high or (integer and value != int(value)):  # NaN fails low <= value
-                return False
-        return True
-
-    def _cache_bounds(self) -> tuple[TaskSpace, tuple[tuple[float, float, bool], ...], np.ndarray]:
-        space = self.space
-        bounds = tuple(zip(space.low.tolist(), space.high.tolist(), space.integer_mask.tolist()))
-        slack = TASK_TOLERANCE * np.maximum(np.abs(space.low), np.abs(space.high))
-        self._episode_bounds = (space, bounds, slack)
-        return self._episode_bounds
 
     def _episode_task(self, task: Any) -> np.ndarray:
         """The slow path: a task of the space as float64 (dim,), snapped within tolerance, or an
@@ -268,7 +243,8 @@ class Teacher(ABC):
         except (TypeError, ValueError):
             array = None
         if array is not None and array.shape == (self.space.dim,) and np.isfinite(array).all():
-            space, slack = self.space, self._cache_bounds()[2]
+            space = self.space
+            slack = TASK_TOLERANCE * np.maximum(np.abs(space.low), np.abs(space.high))
             snapped = np.clip(np.where(space.integer_mask, np.round(array), array), space.low, space.high)
             if (np.abs(snapped - array) <= slack).all():
                 return snapped
