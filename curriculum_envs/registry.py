@@ -50,7 +50,9 @@ def _gymnasium_vectorizer_stacklevel() -> int | None:
     while frame is not None:
         code = frame.f_code
         if code.co_name in ("make_vec", "_async_worker") and "gymnasium" in code.co_filename:
-            return depth + (frame.f_back is not None and code.co_name == "make_vec")
+            if code.co_name == "make_vec" and frame.f_back is not None:
+                return depth + 1  # make_vec's caller
+            return depth  # an async worker has no caller of ours: point at it
         frame, depth = frame.f_back, depth + 1
     return None
 

@@ -170,3 +170,26 @@ def test_other_autoreset_modes_are_refused_with_the_fix():
     venv.close()
     with pytest.raises(TypeError, match="VectorEnv"):
         CurriculumSB3VecEnv(gym.make("CartPole-v1"))
+
+
+def test_finished_infos_carry_the_finished_episodes_replay_flag():
+    venv = CurriculumVectorEnv(
+        [TaskEchoEnv] * 3, teacher="robust_plr", teacher_kwargs={"buffer_size": 8, "replay_prob": 0.5},
+        autoreset_mode=AutoresetMode.SAME_STEP, seed=0,
+    )
+    env = CurriculumSB3VecEnv(venv)
+    env.seed(2)
+    env.reset()
+    started = [bool(info["replay"]) for info in env.reset_infos]
+    replays = 0
+    for _ in range(120):
+        _, _, dones, infos = env.step(np.zeros(3, dtype=np.int64))
+        for i in range(3):
+            if dones[i]:
+                assert bool(infos[i]["episode_replay"]) == started[i]
+                replays += started[i]
+                started[i] = bool(infos[i]["replay"])  # the next episode's, as the returned observation
+            else:
+                assert "episode_replay" not in infos[i]
+    assert replays > 0
+    env.close()

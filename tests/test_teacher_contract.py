@@ -179,8 +179,11 @@ def test_a_state_of_another_space_is_refused_before_its_entries_are_read(name, o
 
 def test_the_space_message_says_what_differs():
     state = _fed("dr", OTHER_SPACES["wider bounds"]).state_dict()
-    with pytest.raises(CheckpointError, match=r"saved axes \['rooms \[1, 6\]'\], this teacher's \['rooms \[1, 4\]'\]"):
+    with pytest.raises(CheckpointError, match=r"saved axes \['rooms int \[1, 6\] step 1'\], this teacher's \['rooms int \[1, 4\] step 1'\]"):
         make_teacher("dr", ROOMS).load_state_dict(state)
+    coarse, fine = TaskSpace([Axis("size", 0.0, 1.0, step=1.0)]), TaskSpace([Axis("size", 0.0, 1.0)])
+    with pytest.raises(CheckpointError, match=r"saved axes \['size float \[0.0, 1.0\] step 1.0'\], this teacher's \['size float \[0.0, 1.0\] step 0.1'\]"):
+        make_teacher("dr", fine).load_state_dict(make_teacher("dr", coarse).state_dict())  # differ in step only
     state = _fed("dr", OTHER_SPACES["other threshold"]).state_dict()
     with pytest.raises(CheckpointError, match=r"saved solved_threshold 0.5, this teacher's 0.7"):
         make_teacher("dr", ROOMS).load_state_dict(state)

@@ -359,11 +359,15 @@ def _space_difference(saved: Any, mine: Mapping[str, Any]) -> str:
 
 
 def _axes_summary(declaration: Mapping[str, Any]) -> Any:
-    """``['rooms [1, 4]', ...]`` from a space declaration's axes (as they are, if malformed)."""
+    """``['rooms int [1, 4] step 1', ...]`` from a space declaration's axes (as they are, if
+    malformed): kind and step too, so axes that differ only there do not read alike."""
     axes = declaration.get("axes")
     if not isinstance(axes, list):
         return axes
-    return [f"{a.get('name')} [{a.get('low')}, {a.get('high')}]" if isinstance(a, Mapping) else a for a in axes]
+    return [
+        f"{a.get('name')} {a.get('kind')} [{a.get('low')}, {a.get('high')}] step {a.get('step')}" if isinstance(a, Mapping) else a
+        for a in axes
+    ]
 
 
 _REGISTRY: dict[str, type[Teacher]] = {}
