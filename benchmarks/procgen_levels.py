@@ -41,11 +41,13 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import struct
 import time
 from collections.abc import Sequence
 
 import numpy as np
 
+from curriculum_envs.procgen_suite.codec import header_offsets
 from curriculum_envs.procgen_suite.games import GAME_SPECS
 from curriculum_envs.procgen_suite.levels import MAX_STATE_SIZE, LevelGenerator, make_procgen_env
 from curriculum_envs.procgen_suite.vector import ProcgenCurriculumVectorEnv
@@ -67,25 +69,27 @@ def time_level_starts(name: str, mode: str, starts: int, seed: int = 0) -> dict[
     seeds = rng.integers(0, 2**31 - 1, size=starts).tolist()
     for task, level_seed in zip(tasks[:20], seeds[:20]):  # warm-up (first calls, caches)
         generator.make(task, level_seed + 1)
-    wall, cpu, jumps = [], [], generator.jumps
+    wall, cpu, jumps, procgen_seeds = [], [], generator.jumps, []
     for task, level_seed in zip(tasks, seeds):
         w0, c0 = time.perf_counter(), time.process_time()
-        generator.make(task, level_seed)
+        level = generator.make(task, level_seed)
         cpu.append(time.process_time() - c0)
         wall.append(time.perf_counter() - w0)
+        procgen_seeds.append(level.procgen_seed)
     jumps_per_start = (generator.jumps - jumps) / starts
     adopted = []
     if spec.intervene is not None:  # the vector env's route for fresh levels: no seed jump
-        for raw, task in zip(_natural_reset_states(spec.game, mode, min(starts, 200), seed), tasks):
+        resets = _natural_reset_states(generator, seeds[: min(starts, 200)], seed)
+        for (raw, level_seed), task in zip(resets, tasks):
             w0 = time.perf_counter()
-            generator.make_from_reset(raw, task)
+            generator.make_from_reset(raw, task, level_seed)
             adopted.append(time.perf_counter() - w0)
     generator.close()
 
     fresh_build, fresh_total = [], []
-    for level_seed in seeds[: max(20, starts // 5)]:
+    for procgen_seed in procgen_seeds[: max(20, starts // 5)]:  # an env for the level's vanilla seed
         w0 = time.perf_counter()
-        env = make_procgen_env(spec.game, 1, mode, start_level=int(level_seed), num_levels=1, num_threads=0)
+        env = make_procgen_env(spec.game, 1, mode, start_level=int(procgen_seed), num_levels=1, num_threads=0)
         env.observe()
         w1 = time.perf_counter()
         env.close()
@@ -101,19 +105,23 @@ def time_level_starts(name: str, mode: str, starts: int, seed: int = 0) -> dict[
     return result
 
 
-def _natural_reset_states(game: str, mode: str, count: int, seed: int) -> list[bytes]:
-    """States of a bare Procgen env right after natural episode ends (random play)."""
-    env = make_procgen_env(game, 16, mode, rand_seed=seed, num_threads=0)
+def _natural_reset_states(generator: LevelGenerator, level_seeds: Sequence[int], seed: int) -> list[tuple[bytes, int]]:
+    """(state, level seed): a bare Procgen env right after natural episode ends (random play),
+    each reset sent to a level seed's base seed, as the vector env sends its slots' resets."""
+    env = make_procgen_env(generator.spec.game, 1, generator.distribution_mode, rand_seed=seed, num_threads=0)
     rng = np.random.default_rng(seed)
-    states: list[bytes] = []
-    while len(states) < count:
-        env.act(rng.integers(0, 15, size=16).astype(np.int32))
-        first = env.observe()[2]
-        if first.any():
-            raws = env.get_state()
-            states += [raws[i] for i in np.flatnonzero(first)]
+    resets = []
+    for level_seed in level_seeds:
+        data = bytearray(env.get_state()[0])
+        base = generator.base_seed(level_seed)
+        struct.pack_into("<ii", data, header_offsets(bytes(data))["level_seed_low"], base, base + 1)
+        env.set_state([bytes(data)])
+        env.act(rng.integers(0, 15, size=1).astype(np.int32))
+        while not env.observe()[2][0]:
+            env.act(rng.integers(0, 15, size=1).astype(np.int32))
+        resets.append((env.get_state()[0], int(level_seed)))
     env.close()
-    return states[:count]
+    return resets
 
 
 def time_vector_env(

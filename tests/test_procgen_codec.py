@@ -113,6 +113,24 @@ def test_validator_rejects_states_that_kill_procgen(states, game, edit, message)
         validate(_edited(raw, edit))
 
 
+def test_validated_generator_texts_are_remembered_but_every_other_check_still_runs(states):
+    """A std::mt19937 text that passed is not parsed again (most states share two of their three
+    generators); a generator that is not seeded, or any other text, is still refused."""
+    state = decode(states[("maze", "easy")][0])
+    validate(state)
+    assert state.header.rand_gen.state in codec._VALID_MT_TEXTS
+    validate(state)  # the remembered text passes again
+    unseeded = _edited(states[("maze", "easy")][0], lambda s: setattr(s.header.rand_gen, "is_seeded", 0))
+    with pytest.raises(ProcgenStateError, match="is_seeded"):
+        validate(unseeded)
+    text = state.header.rand_gen.state
+    for broken in (text[:-1] + "9999", text.replace(" ", "  ", 1), text + " 1"):
+        bad = _edited(states[("maze", "easy")][0], lambda s: setattr(s.header.rand_gen, "state", broken))
+        with pytest.raises(ProcgenStateError, match="mt19937"):
+            validate(bad)
+        assert broken not in codec._VALID_MT_TEXTS
+
+
 def test_validator_checks_expected_game_and_mode(states):
     state = decode(states[("maze", "easy")][0])
     with pytest.raises(ProcgenStateError, match="the env runs 'leaper'"):

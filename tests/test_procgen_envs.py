@@ -28,6 +28,7 @@ pytest.importorskip("procgen")
 
 import curriculum_envs  # noqa: E402,F401  (registers the ids)
 from curriculum_envs.procgen_suite import LEAPER, MAZE, codec  # noqa: E402
+from curriculum_envs.procgen_suite.games.leaper import vanilla_lane_counts  # noqa: E402
 from curriculum_envs.procgen_suite.single import ParametricProcgenEnv  # noqa: E402
 from curriculum_envs.procgen_suite.terminal import TerminalReward, TerminalRewardVector  # noqa: E402
 from curriculum_envs.procgen_suite.vector import ProcgenCurriculumVectorEnv  # noqa: E402
@@ -330,6 +331,12 @@ def test_fresh_levels_from_slot_resets_are_the_generators_levels():
             key = (tuple(infos["task"][i]), int(infos["level_seed"][i]))
             assert key[1] not in {k[1] for k in seen}, "a fresh level seed came back"
             seen.add(key)
+            state = codec.decode(envs.env.get_state()[i])  # built on its level seed's lane-free base
+            assert state.header.current_level_seed == envs.generator.base_seed(key[1])
+            next_reset = state.header.level_seed_low  # where Procgen will reset the slot next
+            assert state.header.level_seed_high == next_reset + 1
+            assert next_reset == envs.generator.base_seed(int(envs._reset_level_seeds[i]))
+            assert vanilla_lane_counts(next_reset, "hard") == (0, 0)
             if checked < 6:
                 first, info = single.reset(options={"task": list(key[0]), "level_seed": key[1]})
                 assert np.array_equal(first, obs[i]), f"level {key} differs from the generator's"

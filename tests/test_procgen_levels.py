@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
+import struct
 
 import numpy as np
 import pytest
@@ -88,15 +90,47 @@ def test_cache_returns_the_same_level():
     gen.close()
 
 
-def test_leaper_at_vanilla_counts_is_the_vanilla_level(generators):
+def test_leaper_edit_at_vanilla_counts_keeps_the_vanilla_level(generators):
+    """The edit works on any vanilla level: asked for the counts the level has, it changes nothing."""
     gen = generators[("Leaper", "easy")]
     for seed in range(6):
         vanilla = gen.jumper.vanilla(seed)
         counts = leaper_game.measure_leaper(vanilla)
-        edited = decode(gen.make(counts, seed).state)
+        edited = gen.jumper.vanilla(seed)
+        leaper_game.intervene_leaper(edited, counts, seed, "easy")
         assert [e.astuple() for e in edited.entities] == [e.astuple() for e in vanilla.entities]
         assert np.array_equal(edited.grid.data, vanilla.grid.data)
         assert edited.tail == vanilla.tail
+
+
+@pytest.mark.parametrize("mode", ["easy", "hard"])
+def test_leaper_lane_counts_are_read_from_the_seed_without_a_jump(generators, mode):
+    gen = generators[("Leaper", mode)]
+    counts = set()
+    for seed in [*range(40), *np.random.default_rng(1).integers(0, 2**31 - 1, size=40).tolist()]:
+        state = gen.jumper.vanilla(seed)
+        jumped = (len(state.tail.road_lane_speeds), len(state.tail.water_lane_speeds))
+        assert leaper_game.vanilla_lane_counts(seed, mode) == jumped, f"seed {seed}"
+        counts.add(jumped)
+    assert len(counts) >= 4  # the check covers several difficulties, not only empty levels
+
+
+@pytest.mark.parametrize("mode", ["easy", "hard"])
+def test_leaper_levels_are_built_on_vanilla_levels_without_lanes(generators, mode):
+    """Every level seed's base is a lane-free vanilla level (its reset skips the lanes' pre-warm);
+    the bases of different level seeds differ, and every lane of the level is drawn anew."""
+    gen = generators[("Leaper", mode)]
+    bases = set()
+    for level_seed in range(12):
+        base = leaper_game.base_seed_leaper(level_seed, mode)
+        assert gen.base_seed(level_seed) == base and 0 <= base < 2**31 - 1
+        vanilla = gen.jumper.vanilla(base)
+        assert vanilla.tail.road_lane_speeds == [] and vanilla.tail.water_lane_speeds == []
+        level = gen.make(gen.task_space.high, level_seed)
+        assert level.procgen_seed == base and level.level_seed == level_seed
+        assert decode(level.state).header.current_level_seed == base
+        bases.add(base)
+    assert len(bases) == 12
 
 
 def _lane_rows(state, kind):
@@ -183,6 +217,8 @@ def test_bad_requests_raise_clear_errors(generators):
         LEAPER.task_space("extreme")
     with pytest.raises(ValueError, match="exactly one"):
         GameSpec("X", "maze", {"easy": MAZE.task_spaces["easy"]}, 500, measure=maze_game.measure_maze)
+    with pytest.raises(ValueError, match="base_seed= is for games realized by state editing"):
+        dataclasses.replace(MAZE, base_seed=lambda level_seed, mode: level_seed)
 
 
 def test_load_state_validates_before_procgen_sees_the_bytes(generators):
@@ -280,16 +316,44 @@ _EDITED_GAMES = [(name, mode) for name, spec in GAME_SPECS.items() if spec.inter
                  if name == "Leaper" or mode == "easy"]  # fmt: skip
 
 
+def _reset_states_to(game: str, mode: str, procgen_seeds: list[int], seed: int = 5) -> list[bytes]:
+    """States right after a natural episode end (random play) whose reset was sent to the given
+    Procgen seeds, as the vector env sends its slots' resets (a one-seed range in the state)."""
+    from procgen import ProcgenGym3Env
+
+    env = ProcgenGym3Env(num=1, env_name=game, distribution_mode=mode, rand_seed=seed, num_threads=0)
+    rng = np.random.default_rng(seed)
+    states = []
+    for procgen_seed in procgen_seeds:
+        data = bytearray(env.get_state()[0])
+        offsets = codec.header_offsets(bytes(data))
+        struct.pack_into("<ii", data, offsets["level_seed_low"], procgen_seed, procgen_seed + 1)
+        env.set_state([bytes(data)])
+        env.act(rng.integers(0, 15, size=1).astype(np.int32))
+        while not env.observe()[2][0]:
+            env.act(rng.integers(0, 15, size=1).astype(np.int32))
+        states.append(env.get_state()[0])
+    env.close()
+    return states
+
+
 @pytest.mark.parametrize("name, mode", _EDITED_GAMES)
 def test_level_from_a_natural_reset_equals_the_jumped_level(name, mode):
-    """make_from_reset (no seed jump) gives byte for byte the level make(θ, that seed) gives."""
+    """make_from_reset (no seed jump) gives byte for byte the level make(θ, level seed) gives."""
     spec = GAME_SPECS[name]
     gen = LevelGenerator(spec, mode, cache_size=0)
     rng = np.random.default_rng(0)
-    for raw in _reset_states(spec.game, mode, 4):
+    if spec.base_seed is None:  # the level seed is the seed Procgen's reset drew
+        resets = [(raw, None) for raw in _reset_states(spec.game, mode, 4)]
+    else:  # the reset was sent to the level seed's base
+        level_seeds = [3, 77, 2**31 - 2, 123456789]
+        resets = list(zip(_reset_states_to(spec.game, mode, [gen.base_seed(s) for s in level_seeds]), level_seeds))
+    for raw, level_seed in resets:
         theta = gen.task_space.sample(rng)
-        adopted = gen.make_from_reset(raw, theta)
-        assert adopted.level_seed == decode(raw).header.current_level_seed
+        adopted = gen.make_from_reset(raw, theta, level_seed)
+        expected_seed = decode(raw).header.current_level_seed if level_seed is None else level_seed
+        assert adopted.level_seed == expected_seed
+        assert adopted.procgen_seed == decode(raw).header.current_level_seed
         assert adopted.state == gen.make(theta, adopted.level_seed).state, f"{name}/{mode}: {theta.tolist()}"
         assert adopted.measured_task.tolist() == theta.tolist()
     gen.close()
@@ -302,7 +366,13 @@ def test_make_from_reset_refuses_what_it_cannot_adopt(generators):
     with pytest.raises(ProcgenStateError, match="expected leaper"):
         generators[("Leaper", "easy")].make_from_reset(maze_raw, [1, 1])
     gen = generators[("Leaper", "easy")]
-    gen.jumper.jump(3)
+    gen.jumper.jump(gen.base_seed(3))
     gen.env.act(np.array([4], dtype=np.int32))  # one step into the level
     with pytest.raises(ProcgenStateError, match="steps into its episode"):
-        gen.make_from_reset(gen.jumper.read_state(), [1, 1])
+        gen.make_from_reset(gen.jumper.read_state(), [1, 1], 3)
+    raw = gen.jumper.jump(gen.base_seed(3))
+    with pytest.raises(ProcgenStateError, match="pass the level seed"):
+        gen.make_from_reset(raw, [1, 1])
+    with pytest.raises(ProcgenStateError, match=f"level seed 4 is built on vanilla level {gen.base_seed(4)}"):
+        gen.make_from_reset(raw, [1, 1], 4)
+    assert gen.make_from_reset(raw, [1, 1], 3).state == gen.make([1, 1], 3).state

@@ -598,6 +598,11 @@ _MAX_DIM = 1024
 
 _DIGITS = b"0123456789"
 _MT_SPACES = b" " * 624
+_VALID_MT_TEXTS: set[str] = set()
+"""Texts that passed :func:`_check_randgen`'s text test. Most states a process validates share
+their ``level_seed_rand_gen`` and ``asset_rand_gen`` with many others (every level of one
+generator does), so each distinct text is checked once; a pure memo, cleared when it grows."""
+_VALID_MT_TEXTS_LIMIT = 1024
 
 
 def _check_randgen(game: str, name: str, gen: Any, *, must_be_seeded: bool) -> None:
@@ -606,6 +611,8 @@ def _check_randgen(game: str, name: str, gen: Any, *, must_be_seeded: bool) -> N
     if gen.is_seeded not in (0, 1) or (must_be_seeded and gen.is_seeded != 1):
         raise ProcgenStateError(f"{game} state: {name}.is_seeded is {gen.is_seeded!r}; Procgen asserts a seeded generator")
     text = gen.state
+    if type(text) is str and text in _VALID_MT_TEXTS:
+        return
     # 624 state words and the position index, separated by single spaces: deleting the ASCII
     # digits must leave exactly 624 spaces (one C-level pass instead of several str scans)
     raw = text.encode("ascii", "replace") if isinstance(text, str) else b""
@@ -620,6 +627,10 @@ def _check_randgen(game: str, name: str, gen: Any, *, must_be_seeded: bool) -> N
         raise ProcgenStateError(f"{game} state: {name}.state is not the text of a std::mt19937 (625 numbers)")
     if int(raw[raw.rfind(b" ") + 1 :]) > 624:
         raise ProcgenStateError(f"{game} state: {name}.state: the std::mt19937 position index must be at most 624")
+    if type(text) is str:
+        if len(_VALID_MT_TEXTS) >= _VALID_MT_TEXTS_LIMIT:
+            _VALID_MT_TEXTS.clear()
+        _VALID_MT_TEXTS.add(text)
 
 
 def _int32(value: Any) -> bool:

@@ -69,6 +69,7 @@ MAX_STATE_SIZE = 2**20
 """Procgen's own bound on a state's size (``procgen.env.MAX_STATE_SIZE``)."""
 
 _INT = struct.Struct("<i")
+_BASE_SEED_MEMO = 4096  # base seeds remembered per generator (a few ints each)
 
 Intervene = Callable[[ProcgenState, np.ndarray, int, str], None]
 Measure = Callable[[ProcgenState], np.ndarray]
@@ -99,6 +100,13 @@ class GameSpec:
             the step's reward / done / frame, end an episode Procgen keeps running, or replace
             a slot's step by a replay from a corrected state (Plunder's juice penalty,
             FruitBot-T's health). Default None: the envs' plain path, nothing per step.
+        base_seed: optional, for games realized by state editing: ``base_seed(level_seed, mode)``
+            is the Procgen seed whose vanilla level do(θ) edits into level seed ``level_seed``
+            (default: the level seed itself). A game whose edit redraws the content Procgen spends
+            most of its reset building points every level seed at a vanilla level without that
+            content, so no level start pays Procgen for work the edit throws away (Leaper: a
+            level without lanes, ≈ 0.2 ms to reset instead of up to 0.8 ms). It must depend on
+            the level seed and the mode alone; the envs send their slots' natural resets to it.
     """
 
     name: str
@@ -111,12 +119,15 @@ class GameSpec:
     predict: Predict | None = None
     description: str = ""
     step_hook: Callable[..., Any] | None = None
+    base_seed: Callable[[int, str], int] | None = None
 
     def __post_init__(self) -> None:
         if self.game not in codec.GAMES:
             raise ValueError(f"unknown Procgen game {self.game!r}; expected one of {', '.join(codec.GAMES)}")
         if (self.intervene is None) == (self.seed_candidates is None):
             raise ValueError(f"{self.name}: declare exactly one of intervene= or seed_candidates=")
+        if self.base_seed is not None and self.intervene is None:
+            raise ValueError(f"{self.name}: base_seed= is for games realized by state editing (intervene=)")
         unknown = sorted(set(self.task_spaces) - set(DISTRIBUTION_MODES))
         if unknown or not self.task_spaces:
             raise ValueError(f"{self.name}: task spaces must be declared for modes among {sorted(DISTRIBUTION_MODES)}, got {unknown}")
@@ -311,7 +322,10 @@ class LevelGenerator:
         self.env = self.jumper.env
         reference = self.jumper.vanilla(0)  # what every jump shares: header and step fields
         self._reference_header = reference.header
+        # the reference header's values in field order: a copy is one constructor call
+        self._reference_header_values = tuple(getattr(reference.header, f.name) for f in dataclasses.fields(reference.header))
         self._reference_step = {name: getattr(reference.base, name) for name in STEP_FIELDS}
+        self._base_seeds: dict[int, int] = {}  # level seed -> base seed, for the rule's recent answers
         self._cache: OrderedDict[tuple, Level] = OrderedDict()
         self.cache_size = int(cache_size)
 
@@ -338,7 +352,7 @@ class LevelGenerator:
             if not self.jumper._stale:  # Procgen's own bytes: only `done` changes (see _started)
                 data = _started(raw)
         else:
-            procgen_seed = level_seed % 2**31
+            procgen_seed = self.base_seed(level_seed)
             state = self.jumper.vanilla(procgen_seed)
             spec.intervene(state, theta, level_seed, self.distribution_mode)
             measured = spec.measure(state)
@@ -349,16 +363,33 @@ class LevelGenerator:
         self._remember(key, level)
         return level
 
-    def make_from_reset(self, raw: bytes, task: Any) -> Level:
+    def base_seed(self, level_seed: int) -> int:
+        """The Procgen seed whose vanilla level do(θ) edits into level seed ``level_seed``
+        (:attr:`GameSpec.base_seed`; the level seed itself for most games). Only for games
+        realized by state editing."""
+        level_seed = int(level_seed)
+        if self.spec.base_seed is None:
+            return level_seed % 2**31
+        base = self._base_seeds.get(level_seed)
+        if base is None:  # the vector env asks once when it sends a reset there, once when it adopts it
+            if len(self._base_seeds) >= _BASE_SEED_MEMO:
+                self._base_seeds.clear()
+            base = self._base_seeds[level_seed] = int(self.spec.base_seed(level_seed, self.distribution_mode))
+        return base
+
+    def make_from_reset(self, raw: bytes, task: Any, level_seed: int | None = None) -> Level:
         """θ-level built from a state Procgen has just reset naturally (the end of an episode),
-        without a seed jump: the level seed is the Procgen seed that reset drew.
+        without a seed jump.
 
         Only for games realized by state editing (``intervene``). ``raw`` is a slot's state right
-        after its episode ended (Procgen resets inside that step). Procgen's reset renews every
-        level field except the stale ones a jump also fixes (:data:`STALE_FIELDS`) and the step
-        fields (:data:`STEP_FIELDS`); those and the bookkeeping header fields are set to what
-        the generator's jumps hold, so the bytes equal ``make(task, level_seed)`` exactly (a
-        replay of the pair through the generator gives the same level).
+        after its episode ended (Procgen resets inside that step) to the vanilla level of
+        ``base_seed(level_seed)``, the seed the env fixed for that reset in advance; without a
+        ``base_seed`` rule the level seed is the Procgen seed the reset drew and may be left out.
+        Procgen's reset renews every level field except the stale ones a jump also fixes
+        (:data:`STALE_FIELDS`) and the step fields (:data:`STEP_FIELDS`); those and the
+        bookkeeping header fields are set to what the generator's jumps hold, so the bytes equal
+        ``make(task, level_seed)`` exactly (a replay of the pair through the generator gives the
+        same level).
         """
         spec = self.spec
         if spec.intervene is None:
@@ -373,20 +404,33 @@ class LevelGenerator:
         if state.header.cur_time != 0:
             raise ProcgenStateError(f"make_from_reset: the state is {state.header.cur_time} steps into its episode, not just reset")
         procgen_seed = int(state.header.current_level_seed)
-        header = dataclasses.replace(
-            self._reference_header, rand_gen=state.header.rand_gen, current_level_seed=procgen_seed, prev_level_seed=procgen_seed
-        )
+        if level_seed is None:
+            if spec.base_seed is not None:
+                raise ProcgenStateError(
+                    f"make_from_reset: {spec.name} edits the vanilla level of base_seed(level seed); "
+                    "pass the level seed whose base the reset was sent to"
+                )
+            level_seed = procgen_seed
+        level_seed = int(level_seed)
+        if self.base_seed(level_seed) != procgen_seed:
+            raise ProcgenStateError(
+                f"make_from_reset: the reset is vanilla level {procgen_seed}, but level seed {level_seed} "
+                f"is built on vanilla level {self.base_seed(level_seed)}"
+            )
+        header = type(self._reference_header)(*self._reference_header_values)
+        header.rand_gen = state.header.rand_gen
+        header.current_level_seed = header.prev_level_seed = procgen_seed
         state.header = header
         for name, value in self._reference_step.items():
             setattr(state.base, name, value)
         for part, name, value in self.jumper._stale:
             setattr(getattr(state, part), name, value)
-        spec.intervene(state, theta, procgen_seed, self.distribution_mode)
+        spec.intervene(state, theta, level_seed, self.distribution_mode)
         measured = spec.measure(state)
         state.header.done = 1
         data = codec.checked_state_bytes(state, game=spec.game, distribution_mode=self.mode_id)
-        level = Level(data, theta, np.asarray(measured, dtype=np.float64), procgen_seed, procgen_seed)
-        self._remember((tuple(theta.tolist()), procgen_seed), level)  # a replay of it needs no jump
+        level = Level(data, theta, np.asarray(measured, dtype=np.float64), level_seed, procgen_seed)
+        self._remember((tuple(theta.tolist()), level_seed), level)  # a replay of it needs no jump
         return level
 
     def _remember(self, key: tuple, level: Level) -> None:

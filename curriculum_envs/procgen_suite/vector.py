@@ -25,9 +25,11 @@ bytes for the same (θ, level seed):
   and explicit resets; a few of these are built ahead (``prefetch``) while Procgen's threads step
   the slots;
 * for a fresh level of a state-editing game (Leaper), a vanilla level Procgen itself reset a
-  finished slot to, edited in place (``adopt_resets``, no seed jump); its level seed is the
-  seed Procgen drew. Every loaded level fixes that seed in advance (a one-seed range drawn from
-  this env's seeded generator), so the seeds differ between slots and repeat with ``reset(seed=)``.
+  finished slot to, edited in place (``adopt_resets``, no seed jump). Every loaded level fixes
+  that reset in advance: a level seed is drawn from this env's seeded generator and the reset
+  goes to its base seed (``LevelGenerator.base_seed``: the seed itself for most games, a
+  lane-free vanilla level for Leaper), so the seeds differ between slots and repeat with
+  ``reset(seed=)``.
   The edit runs while Procgen's threads step: a finished slot gets a level already built (from
   an earlier slot's reset, or by seed jumps on a full reset) and its own fresh reset is kept as
   a spare, edited into the next queued level during the next step. Only when more episodes end
@@ -162,8 +164,9 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         prefetch: how many levels to build ahead while Procgen steps (default ⌈N/16⌉).
         adopt_resets: for games realized by state editing, build a fresh level (one the
             teacher does not pin) from a vanilla level Procgen itself reset a finished slot to,
-            instead of jumping the generator to a new seed: the level seed is the seed Procgen
-            drew, and the bytes equal ``LevelGenerator.make(θ, that seed)`` exactly (see
+            instead of jumping the generator to a new seed: the reset was sent to the base of a
+            level seed drawn in advance, and the bytes equal ``LevelGenerator.make(θ, that
+            level seed)`` exactly (see
             :meth:`~curriculum_envs.procgen_suite.levels.LevelGenerator.make_from_reset`). It
             saves the jump, the dominant cost of a level start, and the edit runs while
             Procgen steps (the module docstring says how).
@@ -244,7 +247,7 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         self.adopt_resets = bool(adopt_resets) and self.spec_game.intervene is not None
         # vanilla levels Procgen reset finished slots to while those slots got a level built
         # earlier: each becomes a queued fresh level while Procgen steps (see _top_up)
-        self._spare_resets: deque[bytes] = deque()
+        self._spare_resets: deque[tuple[bytes, int]] = deque()  # (state, its level seed)
         # where no reset is adopted, every natural reset is overwritten by set_state: point them
         # all at the easiest task's level, the cheapest for Procgen to build (see _with_next_seed)
         self._discarded_reset_seed = None if self.adopt_resets else self.generator.make(self.task_space.low, 0).procgen_seed
@@ -258,6 +261,11 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         self._measured = np.zeros((n, self.task_space.dim))
         self._running = np.zeros(n, dtype=bool)  # an episode the teacher waits for is in the slot
         self._needs_reset = np.ones(n, dtype=bool)
+        # the level seed each slot's next natural reset is built on (its Procgen seed is that
+        # seed's base, fixed in advance by _with_next_seed)
+        self._reset_level_seeds = np.full(n, -1, dtype=np.int64)
+        # (level seed, its base seed) for the next natural resets, drawn while Procgen steps
+        self._reset_seed_queue: deque[tuple[int, int]] = deque()
         self._actions = np.zeros(n, dtype=np.int32)
         self._info_buffers = getattr(self.env, "_info", None)
         self._every = np.ones(n, dtype=bool)
@@ -297,14 +305,23 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         """
         while len(self._queue) < self.prefetch:
             self._queue.append(self._draw_level())
+        if self._discarded_reset_seed is None:
+            while len(self._reset_seed_queue) < self.prefetch:
+                self._reset_seed_queue.append(self._draw_reset_seed())
         if not self._spare_resets:
             return
         for k, draw in enumerate(self._queue):
             if draw.level is None:
-                level = self.generator.make_from_reset(self._spare_resets.popleft(), draw.task)
+                raw, level_seed = self._spare_resets.popleft()
+                level = self.generator.make_from_reset(raw, draw.task, level_seed)
                 self._queue[k] = dataclasses.replace(draw, level=level)
                 if not self._spare_resets:
                     return
+
+    def _draw_reset_seed(self) -> tuple[int, int]:
+        """A level seed for a slot's next natural reset, and the Procgen seed it goes to."""
+        level_seed = int(self._level_rng.integers(LEVEL_SEED_BOUND))
+        return level_seed, self.generator.base_seed(level_seed)  # < 2**31 - 1: base + 1 fits
 
     def _prime_queue(self) -> None:
         """Build the queued fresh levels now (seed jumps): the spare resets then keep them built."""
@@ -335,15 +352,16 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         level = drawn.level
         if level is None:
             level = (
-                self.generator.make_from_reset(self._slot_state(index), drawn.task)
+                self.generator.make_from_reset(self._slot_state(index), drawn.task, int(self._reset_level_seeds[index]))
                 if just_reset
                 else self._build(drawn.task, None)
             )
         else:
             self.levels_built_ahead += 1
             if just_reset and self.adopt_resets and len(self._spare_resets) < self.prefetch:
-                self._spare_resets.append(self._slot_state(index))  # edited into a queued level in _top_up
-        data = self._with_next_seed(level.state)
+                # edited into a queued level in _top_up
+                self._spare_resets.append((self._slot_state(index), int(self._reset_level_seeds[index])))
+        data = self._with_next_seed(level.state, index)
         self.env.call_c_func("set_state", int(index), data, len(data))
         if self._hook is not None:
             self._hook.start(index, level.measured_task, data)
@@ -354,15 +372,18 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         self._needs_reset[index] = False
         self.levels_loaded += 1
 
-    def _with_next_seed(self, data: bytes) -> bytes:
-        """The level's bytes with the seed of the slot's next natural reset fixed in advance.
+    def _with_next_seed(self, data: bytes, index: int) -> bytes:
+        """The level's bytes for slot ``index`` with the seed of its next natural reset fixed in
+        advance.
 
         Procgen's reset draws ``current_level_seed = level_seed_low + x % (level_seed_high −
         level_seed_low)``; the generator's states carry its ``num_levels=1`` range, so every slot
-        would reset to one seed. Each loaded level gets the range [s, s + 1) with s from this
-        env's seeded generator instead: the vanilla levels Procgen resets the slots to are
-        distinct, and the same ``reset(seed=)`` gives the same ones. Only Procgen's choice of the
-        next level reads these two fields.
+        would reset to one seed. Each loaded level gets the range [b, b + 1) instead, where b is
+        the base (``LevelGenerator.base_seed``) of a level seed drawn from this env's seeded
+        generator and kept as the slot's ``_reset_level_seeds`` entry: the vanilla levels Procgen
+        resets the slots to are distinct, each is the base of the level seed it becomes, and the
+        same ``reset(seed=)`` gives the same ones. Only Procgen's choice of the next level reads
+        these two fields.
 
         Where resets are not adopted (seed-conditioned games such as Maze, or ``adopt_resets=
         False``) the level Procgen resets a slot to is never seen: the next ``set_state``
@@ -377,7 +398,8 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         low_at, high_at, _ = self._seed_offsets
         next_seed = self._discarded_reset_seed
         if next_seed is None:
-            next_seed = int(self._level_rng.integers(LEVEL_SEED_BOUND))  # < 2**31 - 1, so next_seed + 1 fits
+            level_seed, next_seed = self._reset_seed_queue.popleft() if self._reset_seed_queue else self._draw_reset_seed()
+            self._reset_level_seeds[index] = level_seed
         patched = bytearray(data)
         _INT.pack_into(patched, low_at, next_seed)
         _INT.pack_into(patched, high_at, next_seed + 1)
@@ -418,6 +440,7 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
             base = int(seed if isinstance(seed, (int, np.integer)) else seed[0])
             self.teacher.reseed(base)
             self._level_rng = np.random.default_rng(base)
+            self._reset_seed_queue.clear()
             self._episodes.restart_numbering()
             self._drop_queue()  # drawn after every running episode's level
         # running episodes newest first: their ids follow the order their levels were drawn

@@ -2,10 +2,16 @@
 
 Vanilla Leaper draws one difficulty d and makes d road and d water lanes (easy; in hard one of
 them gets an extra lane with probability 1/4 each), so most cells of Θ never occur. do(θ) is
-realized by editing the vanilla level of the same seed (strategies (b) + (c) of the notes):
+realized by editing a vanilla level (strategies (b) + (c) of the notes):
 
-1. jump to Procgen seed s; its layout is kept: start row, the extra spaces of hard mode
-   (``bottom_road_y`` and the gap between road and water), the agent, the background;
+1. the base: level seed s is built on the first Procgen seed of its own stream whose vanilla
+   level has **no lanes** (:func:`base_seed_leaper`; ≈ 1 in 4 seeds in easy, 1 in 10 in hard,
+   found without a jump by reading Procgen's ``std::mt19937`` draws, as Maze's size is). Most of
+   a vanilla reset is the pre-warm of its lanes (360 rounds of spawning and moving cars and logs:
+   ≈ 0.8 ms of Procgen's CPU with three lanes of each kind, ≈ 0.2 ms with none), and the edit
+   redraws lanes anyway, so no level start pays for lanes it throws away. The base's layout is
+   kept: start row, the extra spaces of hard mode (``bottom_road_y`` and the gap between road
+   and water), the agent, the background;
 2. road lanes: the first min(θ_1, vanilla) lanes keep their speed and cars; lanes above that
    are new, with a speed drawn as vanilla does (uniform magnitude in the mode's range, random
    sign) and cars placed by replaying vanilla's pre-warm (spawn with probability |v|/6 at the
@@ -15,8 +21,9 @@ realized by editing the vanilla level of the same seed (strategies (b) + (c) of 
 4. the grid rows, ``bottom_water_y``, ``goal_y`` and the finish line follow the new counts.
 
 New content comes from one counter-based stream per new lane, keyed by (s, kind, lane index), so (θ, s)
-always gives the same level and the levels of one seed are nested across θ.
-(θ_1, θ_2) at the vanilla counts of seed s gives the vanilla level unchanged. As the paper says
+always gives the same level and the levels of one seed are nested across θ. The edit itself
+works on any vanilla level (a base with lanes keeps its first min(θ, vanilla) lanes): the base
+rule only decides which vanilla level a level seed starts from. As the paper says
 (App. D.2), the intervention also changes the placement of cars and logs on new lanes: the
 realization is right in distribution, not draw for draw. After the edit Procgen keeps drawing
 from its own stream, which now serves the new lane counts.
@@ -29,11 +36,11 @@ import math
 import numpy as np
 
 from curriculum_envs.procgen_suite.codec import SPACE, Entity, ProcgenState
-from curriculum_envs.procgen_suite.games._common import teacher_defaults
+from curriculum_envs.procgen_suite.games._common import condition_candidates, teacher_defaults
 from curriculum_envs.procgen_suite.levels import GameSpec
 from curriculum_envs.spaces import Axis, TaskSpace
 
-__all__ = ["LEAPER", "LEAPER_TASK_SPACES", "measure_leaper", "intervene_leaper", "LOG", "ROAD", "WATER", "CAR", "FINISH_LINE"]
+__all__ = ["LEAPER", "LEAPER_TASK_SPACES", "measure_leaper", "intervene_leaper", "base_seed_leaper", "vanilla_lane_counts", "LOG", "ROAD", "WATER", "CAR", "FINISH_LINE"]
 
 LOG, ROAD, WATER, CAR, FINISH_LINE = 1, 2, 3, 4, 5
 _CAR_RX, _CAR_RY, _CAR_SPAWN_R = 0.5, 0.25, 0.25  # Entity(x, y, v, 0, 2·MONSTER_RADIUS, MONSTER_RADIUS)
@@ -68,6 +75,38 @@ def measure_leaper(state: ProcgenState) -> np.ndarray:
     road = int(np.all(rows == ROAD, axis=1).sum())
     water = int(np.all(rows == WATER, axis=1).sum())
     return np.array([road, water], dtype=np.float64)
+
+
+_MT = np.random.MT19937(0)  # re-seeded per call: numpy's legacy seeding is std::mt19937(seed)
+_SEED_LIMIT = 2**31 - 1  # a base seed s must leave room for the one-seed reset range [s, s + 1)
+
+
+def vanilla_lane_counts(procgen_seed: int, mode: str) -> tuple[int, int]:
+    """(road, water) lanes of vanilla level ``procgen_seed``, from Procgen's ``std::mt19937``
+    seeded with it, without a jump.
+
+    ``BasicAbstractGame::game_reset`` draws ``bg_pct_x``, ``background_index`` and the agent's x
+    and y (outputs 0-3); Leaper's reset then draws, in hard mode only, the start row's extra
+    space (4), then the difficulty ``randn(max_diff + 1)`` (easy: output 4, max_diff 3; hard:
+    output 5, max_diff 4) and, in hard mode, the extra-lane option ``randn(4)`` (output 6: 2 adds
+    a road lane, 3 a water lane). A test checks this against jumped states.
+    """
+    _MT._legacy_seeding(int(procgen_seed))
+    draws = _MT.random_raw(7)
+    if mode == "easy":
+        difficulty = int(draws[4] % 4)
+        return difficulty, difficulty
+    difficulty, option = int(draws[5] % 5), int(draws[6] % 4)
+    return difficulty + (option == 2), difficulty + (option == 3)
+
+
+def base_seed_leaper(level_seed: int, mode: str) -> int:
+    """The Procgen seed level seed ``level_seed`` is built on: the first seed of its stream
+    whose vanilla level has no lanes (the module docstring says why)."""
+    for candidate in condition_candidates(level_seed, "leaper"):
+        if candidate < _SEED_LIMIT and vanilla_lane_counts(candidate, mode) == (0, 0):
+            return candidate
+    raise AssertionError("unreachable: the stream is endless")  # pragma: no cover
 
 
 def _new_entity(x: float, y: float, vx: float, rx: float, ry: float, kind: int, theme: int, life: int) -> Entity:
@@ -154,8 +193,10 @@ def intervene_leaper(state: ProcgenState, theta: np.ndarray, level_seed: int, mo
         road_speeds.append(float(np.float32(sign * (min_car + (max_car - min_car) * u[1]))))
     water_speeds, water_draws = old_water[:water], {}
     # vanilla alternates directions upwards from a random first one
-    first_sign = math.copysign(1.0, old_water[0]) if old_water else (1.0 if _lane_draws(level_seed, WATER, 99, 1)[0] < 0.5 else -1.0)
+    first_sign = math.copysign(1.0, old_water[0]) if old_water else None
     for lane in range(len(water_speeds), water):
+        if first_sign is None:
+            first_sign = 1.0 if _lane_draws(level_seed, WATER, 99, 1)[0] < 0.5 else -1.0
         u = water_draws[lane] = _lane_draws(level_seed, LOG, lane, draws)
         sign = first_sign if lane % 2 == 0 else -first_sign
         water_speeds.append(float(np.float32(sign * (min_log + (max_log - min_log) * u[1]))))
@@ -201,5 +242,6 @@ LEAPER = GameSpec(
     max_episode_steps=_MAX_EPISODE_STEPS,
     measure=measure_leaper,
     intervene=intervene_leaper,
+    base_seed=base_seed_leaper,
     description="cross the road and the river; θ = (road lanes, water lanes)",
 )
