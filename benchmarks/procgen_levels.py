@@ -124,6 +124,10 @@ def _natural_reset_states(generator: LevelGenerator, level_seeds: Sequence[int],
     return resets
 
 
+WARM_UP_STEPS = 200
+"""Untimed curriculum steps before the timed blocks: steady-state throughput is what is compared."""
+
+
 def time_vector_env(
     name: str, mode: str, steps: int, num_envs: int = 64, block: int = 50, seed: int = 0, teacher: str = "curate"
 ) -> dict[str, float]:
@@ -201,6 +205,9 @@ def time_vector_env(
                     raise AssertionError(f"the replay left the curriculum's trajectory at step {j} of a block")
         return c, time.perf_counter() - t0
 
+    warm = np.random.default_rng(seed + 1)  # untimed steps first: the teacher's first updates and caches
+    for _ in range(WARM_UP_STEPS):
+        curriculum.step(warm.integers(0, 15, size=num_envs).astype(np.int32))
     run_curriculum_and_replay(rounds, check=True), run_bare(rounds)  # warm-up; checks the replay
     episodes0, loads0, ahead0 = curriculum.episodes_finished, curriculum.levels_loaded, curriculum.levels_built_ahead
     t_curriculum, t_bare, t_replay, ratios = 0.0, 0.0, 0.0, []

@@ -18,6 +18,21 @@ def test_importing_the_package_loads_no_heavy_dependency():
     assert done.stdout.strip() == "[]", done.stdout
 
 
+def test_a_curate_teacher_loads_its_root_finder_when_made_not_at_its_first_update():
+    """Importing scipy.optimize costs ≈ 0.35 s: paid when the teacher is built, never as a stall
+    in the middle of training (it once showed up as one slow block in the Procgen benchmark)."""
+    code = (
+        "import sys\nfrom curriculum_envs import TaskSpace, Axis\nfrom curriculum_envs.teachers import make_teacher\n"
+        "space = TaskSpace([Axis('x', 0, 3, kind='int')], solved_threshold=1.0)\n"
+        "print('scipy.optimize' in sys.modules)\n"
+        "make_teacher('curate', space, seed=0)\n"
+        "print('scipy.optimize' in sys.modules)\n"
+    )
+    done = _run(code)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["False", "True"], done.stdout
+
+
 def _run(code: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
 

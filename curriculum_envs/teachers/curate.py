@@ -27,7 +27,7 @@ import numpy as np
 from curriculum_envs.errors import CheckpointError
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers.base import Episode, Teacher, register_teacher
-from curriculum_envs.teachers.reps import reps_update
+from curriculum_envs.teachers.reps import reps_update, root_finder
 
 __all__ = [
     "competence_reward",
@@ -586,6 +586,7 @@ class Curate(Teacher):
         solved_memory: int = 1024,
     ) -> None:
         super().__init__(space, seed=seed)
+        root_finder()  # scipy's import (≈ 0.35 s) now, not as a stall at the first update
         self.config = CurateConfig(
             solved_threshold=self.train_threshold if solved_threshold is None else solved_threshold,
             initial_rounds=initial_rounds,

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -126,15 +126,23 @@ def reps_weights(rewards: ArrayLike, epsilon: float, eta_min: float) -> tuple[np
         while slope(high) <= 0.0:
             step *= 2.0
             high += step
-        from scipy.optimize import brentq  # here, not at the top: importing it costs ≈ 0.35 s
-
-        log_eta = brentq(slope, log_lower, high, xtol=1e-13, rtol=4 * np.finfo(float).eps)
+        log_eta = root_finder()(slope, log_lower, high, xtol=1e-13, rtol=4 * np.finfo(float).eps)
     eta_unit = math.exp(log_eta)
     with np.errstate(over="ignore", under="ignore"):
         weights = np.exp(unit / eta_unit)
     weights = weights / weights.sum()
     eta = min(eta_unit * 2.0 * half_range, sys.float_info.max)
     return weights, float(max(eta, eta_min))
+
+
+def root_finder() -> Callable[..., float]:
+    """scipy's Brent root finder, imported on first use rather than with the package (importing
+    scipy.optimize costs ≈ 0.35 s). :class:`~curriculum_envs.teachers.curate.Curate` asks for it
+    when it is made, so that cost is paid there and not as a stall in the middle of training, at
+    the first update."""
+    from scipy.optimize import brentq
+
+    return brentq
 
 
 def weights_kl(weights: ArrayLike) -> float:
