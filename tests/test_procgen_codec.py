@@ -131,6 +131,23 @@ def test_validated_generator_texts_are_remembered_but_every_other_check_still_ru
         assert broken not in codec._VALID_MT_TEXTS
 
 
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda s: setattr(s.entities[0], "vx", 1e6), r"entities\[0\]\.vx"),
+        (lambda s: setattr(s.entities[0], "image_theme", 5), "image_theme"),
+        (lambda s: setattr((getattr(s.tail, "spawners", None) or s.entities)[0], "x", float("nan")), r"(spawners|entities)\[0\]\.x"),
+    ],
+)
+def test_checked_bytes_range_check_the_entities_encode_packed(states, edit, message):
+    """checked_state_bytes checks the entity bytes its strict encode packed (not packed twice):
+    a value that packs fine but is out of range is still refused, in entities and spawners."""
+    for game in ("leaper", "starpilot"):
+        state = _edited(states[(game, "hard")][-1], edit)
+        with pytest.raises(ProcgenStateError, match=message):
+            codec.checked_state_bytes(state, game=game)
+
+
 def test_validator_checks_expected_game_and_mode(states):
     state = decode(states[("maze", "easy")][0])
     with pytest.raises(ProcgenStateError, match="the env runs 'leaper'"):

@@ -505,9 +505,12 @@ def decode(raw: bytes | bytearray | memoryview) -> ProcgenState:
 
 
 # -------------------------------------------------------------------------------- encoding
-def _write(ops: list[tuple], obj: Any, extra: Mapping[str, Any], parts: list[bytes], strict: bool = False) -> None:
+def _write(
+    ops: list[tuple], obj: Any, extra: Mapping[str, Any], parts: list[bytes], strict: bool = False, packed: dict | None = None
+) -> None:
     # strict: int fields go to struct as they are, so a float or an out-of-range value raises
-    # instead of being truncated by int()
+    # instead of being truncated by int(); packed: receives each entity vector's packed items
+    # by field name (the validator range-checks those very bytes)
     for op in ops:
         if op[0] == "run":
             _, st, names, kinds = op
@@ -533,7 +536,10 @@ def _write(ops: list[tuple], obj: Any, extra: Mapping[str, Any], parts: list[byt
         elif kind == "ents":
             parts.append(_INT.pack(len(value)))
             pack = _ENTITY_STRUCT.pack
-            parts.extend(pack(*e.astuple()) for e in value)
+            blob = b"".join([pack(*e.astuple()) for e in value])
+            parts.append(blob)
+            if packed is not None:
+                packed[name] = blob
         elif kind == "grid":
             data = np.ascontiguousarray(value.data, dtype="<i4")
             parts.append(struct.pack("<iii", int(value.w), int(value.h), data.shape[0]))
@@ -544,11 +550,15 @@ def encode(state: ProcgenState, *, strict: bool = False) -> bytes:
     """Encode a state to the bytes Procgen's ``set_state`` reads (no validation: see
     :func:`checked_state_bytes`). ``strict``: int fields must already be 32-bit ints (no
     truncation by ``int()``), which :func:`checked_state_bytes` relies on."""
+    return _encode(state, strict, None)
+
+
+def _encode(state: ProcgenState, strict: bool, packed: dict | None) -> bytes:
     parts: list[bytes] = []
     try:
-        _write(_HEADER_OPS, state.header, {}, parts, strict)
-        _write(_BASE_OPS, state.base, {"@entities": state.entities, "@grid": state.grid}, parts, strict)
-        _write(_TAIL_OPS[state.header.game_name], state.tail, {}, parts, strict)
+        _write(_HEADER_OPS, state.header, {}, parts, strict, packed)
+        _write(_BASE_OPS, state.base, {"@entities": state.entities, "@grid": state.grid}, parts, strict, packed)
+        _write(_TAIL_OPS[state.header.game_name], state.tail, {}, parts, strict, packed)
     except (struct.error, TypeError, ValueError, OverflowError, AttributeError, KeyError) as exc:
         raise ProcgenStateError(f"{getattr(state.header, 'game_name', '?')} state: cannot encode: {exc}") from None
     parts.append(_UINT.pack(END_OF_BUFFER))
@@ -735,18 +745,20 @@ def _float_bounds(size: int) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
-def _check_entities(game: str, where: str, entities: Sequence[Entity], size: int) -> None:
+def _check_entities(game: str, where: str, entities: Sequence[Entity], size: int, blob: bytes | None = None) -> None:
     """All entities at once: pack them as Procgen will read them (the struct rejects non-int or
     out-of-range int fields and floats beyond float32), then range-check the packed values with
-    numpy; on a failure, the per-entity check names the field."""
+    numpy; on a failure, the per-entity check names the field. ``blob``: the entities as a
+    strict encode has just packed them (:func:`checked_state_bytes`), not packed again."""
     if not entities:
         return
-    pack = _ENTITY_STRUCT.pack
-    try:
-        blob = b"".join([pack(*e.astuple()) for e in entities])
-        ok = True
-    except (struct.error, TypeError, ValueError, OverflowError, AttributeError):
-        ok = False
+    ok = True
+    if blob is None:
+        pack = _ENTITY_STRUCT.pack
+        try:
+            blob = b"".join([pack(*e.astuple()) for e in entities])
+        except (struct.error, TypeError, ValueError, OverflowError, AttributeError):
+            ok = False
     if ok:
         n = len(entities)
         ints = np.frombuffer(blob, dtype="<i4").reshape(n, len(_ENTITY_FIELDS))
@@ -777,9 +789,13 @@ def validate(state: ProcgenState, *, game: str | None = None, distribution_mode:
     return _validate(state, game, distribution_mode, check_ints=True)
 
 
-def _validate(state: ProcgenState, game: str | None, distribution_mode: int | None, *, check_ints: bool) -> ProcgenState:
+def _validate(
+    state: ProcgenState, game: str | None, distribution_mode: int | None, *, check_ints: bool, packed: Mapping[str, bytes] | None = None
+) -> ProcgenState:
     """:func:`validate`; ``check_ints=False`` when a strict encode has just proven every int
-    field a 32-bit int (:func:`checked_state_bytes`), the one check that encode repeats."""
+    field a 32-bit int (:func:`checked_state_bytes`), the one check that encode repeats, and
+    ``packed`` the entity vectors that encode packed (checked as they will be read)."""
+    packed = packed or {}
     if not isinstance(state, ProcgenState):
         raise ProcgenStateError(f"expected a ProcgenState, got {type(state).__name__}")
     header, base, tail = state.header, state.base, state.tail
@@ -872,18 +888,18 @@ def _validate(state: ProcgenState, game: str | None, distribution_mode: int | No
     # --- entities
     if not isinstance(state.entities, list) or not all(isinstance(e, Entity) for e in state.entities):
         raise ProcgenStateError(f"{g} state: entities must be a list of Entity")
-    _check_entities(g, "entities", state.entities, max(w, h))
+    _check_entities(g, "entities", state.entities, max(w, h), packed.get("@entities"))
     types = {e.type for e in state.entities}
     if PLAYER not in types:
         raise ProcgenStateError(f"{g} state: entities: no PLAYER entity (type 0); Procgen aborts the process without one")
     for type_id, label in _REQUIRED_TYPES.get(g, ()):
         if type_id not in types:
             raise ProcgenStateError(f"{g} state: entities: no {label} entity (type {type_id}); Procgen aborts the process without one")
-    _check_tail(state, g)
+    _check_tail(state, g, packed)
     return state
 
 
-def _check_tail(state: ProcgenState, g: str) -> None:
+def _check_tail(state: ProcgenState, g: str, packed: Mapping[str, bytes]) -> None:
     tail, base = state.tail, state.base
     if g in _WALL_THEMES and not 0 <= tail.wall_theme < _WALL_THEMES[g]:
         raise ProcgenStateError(f"{g} state: wall_theme = {tail.wall_theme}; {g} has {_WALL_THEMES[g]} wall themes")
@@ -902,7 +918,7 @@ def _check_tail(state: ProcgenState, g: str) -> None:
             raise ProcgenStateError(
                 f"{g} state: spawners: spawn_time {times[-1]} is before cur_time {state.header.cur_time}; it would stall every later spawner"
             )
-        _check_entities(g, "spawners", tail.spawners, max(base.main_width, base.main_height))
+        _check_entities(g, "spawners", tail.spawners, max(base.main_width, base.main_height), packed.get("spawners"))
     elif g == "chaser":
         if tail.free_cells and not (0 <= min(tail.free_cells) and max(tail.free_cells) < base.grid_size):
             raise ProcgenStateError(f"{g} state: free_cells holds a cell index outside the {base.grid_size}-cell grid")
@@ -945,10 +961,11 @@ def checked_state_bytes(state: ProcgenState, *, game: str | None = None, distrib
     """
     if not isinstance(state, ProcgenState):
         raise ProcgenStateError(f"expected a ProcgenState, got {type(state).__name__}")
+    packed: dict[str, bytes] = {}
     try:
-        data = encode(state, strict=True)
+        data = _encode(state, True, packed)
     except ProcgenStateError:
         validate(state, game=game, distribution_mode=distribution_mode)  # names the field
         raise
-    _validate(state, game, distribution_mode, check_ints=False)
+    _validate(state, game, distribution_mode, check_ints=False, packed=packed)
     return data

@@ -117,29 +117,29 @@ def _new_entity(x: float, y: float, vx: float, rx: float, ry: float, kind: int, 
     )  # fmt: skip
 
 
-def _prewarm_lane(draws: np.ndarray, *, kind: int, y: float, speed: float, width: int, iterations: int) -> list[Entity]:
-    """Vanilla's pre-warm for one lane: spawn at the edge with prob. |v|/6 (cars) or |v|/2 (logs)
-    unless the newcomer overlaps the previous one, then move every entity by v; ``iterations``
-    rounds. ``draws`` holds 2·iterations uniforms (spawn decisions, then car themes). Returns
-    the entities inside the world at the end, oldest first."""
-    rx, ry, spawn_r, prob = (
-        (_CAR_RX, _CAR_RY, _CAR_SPAWN_R, abs(speed) / 6.0) if kind == CAR else (_LOG_R, _LOG_R, _LOG_R, abs(speed) / 2.0)
-    )
-    x0 = -spawn_r if speed > 0 else width + spawn_r
-    spawns = np.flatnonzero(draws[:iterations] < prob)
-    if kind == CAR:
-        themes = (draws[iterations:][spawns] * _CAR_THEMES).astype(np.int64)
-    else:
-        themes = np.zeros(spawns.size, dtype=np.int64)
-    entities, last = [], None
-    for k, theme in zip(spawns.tolist(), themes.tolist()):
-        if last is not None and abs(speed) * (k - last) < 2 * rx:  # has_collision with the previous one
+def _prewarm_lanes(draws: np.ndarray, lanes: list[tuple[int, float, float]], *, width: int, iterations: int) -> list[Entity]:
+    """Vanilla's pre-warm for new lanes ``(kind, y, speed)``: each of ``iterations`` rounds
+    spawns at the lane's edge with prob. |v|/6 (cars) or |v|/2 (logs) unless the newcomer
+    overlaps the previous one, then moves every entity by v. Row i of ``draws`` holds lane i's
+    2·iterations uniforms (spawn decisions, then car themes); the spawn rounds of all lanes are
+    found in one numpy pass. Returns the entities inside the world at the end, lane by lane,
+    oldest first."""
+    probs = np.array([abs(speed) / (6.0 if kind == CAR else 2.0) for kind, _, speed in lanes])
+    lane_of, rounds = np.nonzero(draws[:, :iterations] < probs[:, None])  # row-major: lane, then round
+    theme_draws = draws[lane_of, iterations + rounds]
+    entities: list[Entity] = []
+    last_lane, last = -1, 0
+    for lane, k, u in zip(lane_of.tolist(), rounds.tolist(), theme_draws.tolist()):
+        kind, y, speed = lanes[lane]
+        rx, ry, spawn_r = (_CAR_RX, _CAR_RY, _CAR_SPAWN_R) if kind == CAR else (_LOG_R, _LOG_R, _LOG_R)
+        if lane == last_lane and abs(speed) * (k - last) < 2 * rx:  # has_collision with the previous one
             continue
-        last = k
-        x = x0 + speed * (iterations - k)
+        last_lane, last = lane, k
+        x = (-spawn_r if speed > 0 else width + spawn_r) + speed * (iterations - k)
         if x + rx < 0 or x - rx > width:
             continue  # out of bounds: Procgen erases it on the first step anyway
-        entities.append(_new_entity(x, y, speed, rx, ry, kind, int(theme), iterations - k))
+        theme = int(u * _CAR_THEMES) if kind == CAR else 0
+        entities.append(_new_entity(x, y, speed, rx, ry, kind, theme, iterations - k))
     return entities
 
 
@@ -147,18 +147,28 @@ _MASK64 = (1 << 64) - 1
 _GOLDEN = 0x9E3779B97F4A7C15
 
 
-def _lane_draws(level_seed: int, kind: int, lane: int, n: int) -> np.ndarray:
-    """``n`` uniforms in [0, 1) for one new lane: its content depends on the level seed and the
-    lane alone (levels of one seed are nested across θ).
+_COUNTERS: dict[int, np.ndarray] = {}  # n -> the stream offsets 1·G … n·G (mod 2**64)
 
-    A counter-based SplitMix64 stream keyed by (level seed, kind, lane), vectorized with numpy:
-    seeding a numpy Generator per lane cost more than the rest of the edit.
+
+def _lane_draws(level_seed: int, lanes: list[tuple[int, int]], n: int) -> np.ndarray:
+    """``n`` uniforms in [0, 1) for each new lane ``(kind, lane index)``, one row each: a lane's
+    content depends on the level seed and the lane alone (levels of one seed are nested across θ).
+
+    A counter-based SplitMix64 stream keyed by (level seed, kind, lane): element i of a row
+    depends on its key and i alone. All rows come from one numpy pass (seeding a numpy Generator
+    per lane cost more than the rest of the edit).
     """
-    key = 0
-    for word in (level_seed & _MASK64, level_seed >> 64, kind, lane):
-        key = ((key ^ word) * 0xBF58476D1CE4E5B9 + _GOLDEN) & _MASK64
-        key ^= key >> 31
-    z = np.uint64(key) + np.arange(1, n + 1, dtype=np.uint64) * np.uint64(_GOLDEN)
+    keys = []
+    for kind, lane in lanes:
+        key = 0
+        for word in (level_seed & _MASK64, level_seed >> 64, kind, lane):
+            key = ((key ^ word) * 0xBF58476D1CE4E5B9 + _GOLDEN) & _MASK64
+            key ^= key >> 31
+        keys.append(key)
+    counters = _COUNTERS.get(n)
+    if counters is None:
+        counters = _COUNTERS[n] = np.arange(1, n + 1, dtype=np.uint64) * np.uint64(_GOLDEN)
+    z = np.array(keys, dtype=np.uint64)[:, None] + counters
     z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
     z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
     z ^= z >> np.uint64(31)
@@ -186,18 +196,20 @@ def intervene_leaper(state: ProcgenState, theta: np.ndarray, level_seed: int, mo
 
     # lane speeds: keep vanilla's lanes, draw the new ones as vanilla does
     draws = 2 + 2 * iterations  # sign, speed, then the pre-warm's spawn decisions and themes
-    road_speeds, road_draws = old_road[:road], {}
-    for lane in range(len(road_speeds), road):
-        u = road_draws[lane] = _lane_draws(level_seed, CAR, lane, draws)
+    road_speeds, water_speeds = old_road[:road], old_water[:water]
+    new_roads = [(CAR, lane) for lane in range(len(road_speeds), road)]
+    new_waters = [(LOG, lane) for lane in range(len(water_speeds), water)]
+    # vanilla alternates water directions upwards from a random first one (stream (WATER, 99))
+    sign_stream = [(WATER, 99)] if new_waters and not old_water else []
+    rows = _lane_draws(level_seed, new_roads + new_waters + sign_stream, draws) if new_roads or new_waters else None
+    for row in range(len(new_roads)):
+        u = rows[row]
         sign = 1.0 if u[0] < 0.5 else -1.0
         road_speeds.append(float(np.float32(sign * (min_car + (max_car - min_car) * u[1]))))
-    water_speeds, water_draws = old_water[:water], {}
-    # vanilla alternates directions upwards from a random first one
-    first_sign = math.copysign(1.0, old_water[0]) if old_water else None
-    for lane in range(len(water_speeds), water):
-        if first_sign is None:
-            first_sign = 1.0 if _lane_draws(level_seed, WATER, 99, 1)[0] < 0.5 else -1.0
-        u = water_draws[lane] = _lane_draws(level_seed, LOG, lane, draws)
+    if new_waters:
+        first_sign = math.copysign(1.0, old_water[0]) if old_water else (1.0 if rows[-1][0] < 0.5 else -1.0)
+    for row, (_, lane) in enumerate(new_waters, start=len(new_roads)):
+        u = rows[row]
         sign = first_sign if lane % 2 == 0 else -first_sign
         water_speeds.append(float(np.float32(sign * (min_log + (max_log - min_log) * u[1]))))
 
@@ -216,10 +228,10 @@ def intervene_leaper(state: ProcgenState, theta: np.ndarray, level_seed: int, mo
             finish.append(entity)
             continue
         kept.append(entity)
-    for lane, u in road_draws.items():
-        kept += _prewarm_lane(u[2:], kind=CAR, y=road_y + lane + 0.5, speed=road_speeds[lane], width=width, iterations=iterations)
-    for lane, u in water_draws.items():
-        kept += _prewarm_lane(u[2:], kind=LOG, y=water_y + lane + 0.5, speed=water_speeds[lane], width=width, iterations=iterations)
+    new_lanes = [(CAR, road_y + lane + 0.5, road_speeds[lane]) for _, lane in new_roads]
+    new_lanes += [(LOG, water_y + lane + 0.5, water_speeds[lane]) for _, lane in new_waters]
+    if new_lanes:
+        kept += _prewarm_lanes(rows[: len(new_lanes), 2:], new_lanes, width=width, iterations=iterations)
     state.entities = kept + finish
 
     # grid rows and the layout fields
