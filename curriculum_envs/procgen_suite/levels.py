@@ -18,7 +18,8 @@ How θ acts on the level depends on the game (:mod:`curriculum_envs.procgen_suit
 
 * **seed conditioning** (``seed_candidates``): the level seed s names a deterministic stream of
   Procgen seeds; the level is the first of them whose measured θ equals the request (Maze).
-* **state editing** (``intervene``): the level of Procgen seed s, edited in place (Leaper).
+* **state editing** (``intervene``): the vanilla level of Procgen seed s, edited in place, or of
+  the seed's base (``base_seed``: Leaper builds on a lane-free vanilla level, cheaper to reset).
 
 Every state is validated (:func:`~curriculum_envs.procgen_suite.codec.validate`) before it is
 returned, so nothing built here can make Procgen abort in ``set_state``.
