@@ -55,7 +55,7 @@ def test_average_ranks_match_scipy_rankdata_with_ties():
     assert average_ranks(np.array([3.0, 1.0, 1.0])).tolist() == [3.0, 1.5, 1.5]
     assert average_ranks(np.array([])).shape == (0,)
     rng = np.random.default_rng(0)
-    for size in (1, 2, 7, 50, 400):
+    for size in (1, 2, 7, 50, 400, 4000):  # 4000: a full Procgen buffer (the sort is unstable)
         values = rng.integers(0, 6, size).astype(float) * 0.5  # many ties
         np.testing.assert_array_equal(average_ranks(values), rankdata(values, method="average"))
         values = rng.normal(size=size)
