@@ -40,7 +40,10 @@ from curriculum_envs.procgen_suite.games._common import condition_candidates, te
 from curriculum_envs.procgen_suite.levels import GameSpec
 from curriculum_envs.spaces import Axis, TaskSpace
 
-__all__ = ["LEAPER", "LEAPER_TASK_SPACES", "measure_leaper", "intervene_leaper", "base_seed_leaper", "vanilla_lane_counts", "LOG", "ROAD", "WATER", "CAR", "FINISH_LINE"]
+__all__ = [
+    "LEAPER", "LEAPER_TASK_SPACES", "measure_leaper", "intervene_leaper", "base_seed_leaper", "vanilla_lane_counts",
+    "LOG", "ROAD", "WATER", "CAR", "FINISH_LINE",
+]  # fmt: skip
 
 LOG, ROAD, WATER, CAR, FINISH_LINE = 1, 2, 3, 4, 5
 _CAR_RX, _CAR_RY, _CAR_SPAWN_R = 0.5, 0.25, 0.25  # Entity(x, y, v, 0, 2·MONSTER_RADIUS, MONSTER_RADIUS)
