@@ -223,3 +223,26 @@ def test_multiroom_defaults():
     teacher = make_teacher("accel", MULTIROOM_TASK_SPACE)
     assert (teacher.config.replay_prob, teacher.accel_config.edit_prob, teacher.accel_config.num_edits) == (0.8, 1.0, 3)
     assert teacher.accel_config.new_levels == "easiest" and teacher.sample_level()[0].tolist() == [1.0]
+
+
+def test_children_keep_their_own_seeds_when_the_env_offers_one():
+    """An offered fresh seed only names a brand-new level: ACCEL's children were given their
+    seeds when they were made, and keep them."""
+    space = TaskSpace([Axis("x", 0, 5, kind="int")], solved_threshold=1.0)
+    accel = ACCEL(space, seed=0, replay_batch=2, edit_prob=1.0, num_bases=1, buffer_size=4, min_fill=0.5, replay_prob=1.0)
+    for k in range(2):
+        task, seed = accel.sample_level()
+        accel.observe(Episode(task, 0.0, 10, seed, k))
+    for k in range(2, 4):  # replays: the batch of two triggers an edit
+        task, seed = accel.sample_level()
+        accel.observe(Episode(task, 0.0, 10, seed, k))
+    assert len(accel.accel.children) == 2
+    expected = [int(child[1]) for child in accel.accel.children]
+    handed = []
+    for _ in range(2):
+        accel.offer_fresh_seed(424242)
+        handed.append(accel.sample_level()[1])
+    assert handed == expected and 424242 not in handed
+    accel.offer_fresh_seed(424242)
+    _, seed = accel.sample_level()  # replay_prob 1 and a warm buffer: a replay keeps its seed
+    assert accel.is_replay_level(seed) and seed != 424242

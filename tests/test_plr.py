@@ -363,3 +363,26 @@ def test_abandon_forgets_the_handout_of_that_level_not_another_of_the_same_task(
     assert [h.level_seed for h in teacher.state.outstanding] == [seed_a]
     teacher.abandon(task_a)  # without a seed: the oldest handout of the task
     assert teacher.state.outstanding == []
+
+
+def test_an_offered_fresh_seed_names_the_next_new_level_only():
+    """offer_fresh_seed: the env's ready seed becomes the next *new* level's seed; a replay
+    keeps its own, and the offer holds for one sample_level call."""
+    space = TaskSpace([Axis("x", 0, 3, kind="int")], solved_threshold=1.0)
+    plr = RobustPLR(space, seed=0, buffer_size=2, min_fill=1.0, replay_prob=1.0)
+    plr.offer_fresh_seed(777)
+    task, seed = plr.sample_level()
+    assert seed == 777 and not plr.is_replay_level(seed)
+    plr.observe(Episode(task, 1.0, 10, seed, 0))
+    _, unoffered = plr.sample_level()  # the offer was used up: a seed drawn by the teacher
+    assert unoffered != 777
+    plr.observe(Episode(_, 0.5, 10, unoffered, 1))
+    assert plr.is_warm
+    plr.offer_fresh_seed(888)
+    task, seed = plr.sample_level()  # replay_prob 1: a buffer level, with its own seed
+    assert plr.is_replay_level(seed) and seed in (777, unoffered)
+    assert plr._offered_seed is None  # not left for a later new level
+    twin = RobustPLR(space, seed=0)
+    twin.offer_fresh_seed(5)
+    assert twin.sample_level()[1] == 5
+    assert make_teacher("curate", space, seed=0).offer_fresh_seed(5) is None  # the default ignores it

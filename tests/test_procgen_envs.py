@@ -347,6 +347,29 @@ def test_fresh_levels_from_slot_resets_are_the_generators_levels():
     envs.close()
 
 
+def test_robust_plrs_new_levels_take_the_resets_seeds_and_need_no_seed_jump():
+    """Robust PLR pins a seed on every new level; the env offers it the seed a slot's natural
+    reset already went to (Teacher.offer_fresh_seed), so its new Leaper levels are edits of
+    those resets too: no seed jump after the reset, and each is the generator's level."""
+    envs = ProcgenCurriculumVectorEnv("Leaper", 8, "robust_plr", seed=5)
+    single = ParametricProcgenEnv("Leaper")
+    envs.reset(seed=5)
+    jumps = envs.generator.jumps
+    finished, checked = 0, 0
+    for obs, _, term, trunc, infos in _run(envs, 400, seed=5):
+        for i in np.flatnonzero(term | trunc):
+            finished += 1
+            if checked < 4:
+                first, _ = single.reset(options={"task": infos["task"][i].tolist(), "level_seed": int(infos["level_seed"][i])})
+                assert np.array_equal(first, obs[i]), "a PLR level built from a reset differs from the generator's"
+                checked += 1
+    assert finished >= 20 and checked == 4
+    assert envs.teacher.describe()["new_levels"] >= finished
+    assert envs.generator.jumps == jumps, "PLR's new levels should be edits of the slots' resets"
+    single.close()
+    envs.close()
+
+
 def test_fresh_levels_are_edited_while_procgen_steps():
     """A finished slot gets a level already built from an earlier slot's reset (its own reset
     becomes the spare for the next one), so the edit is off the step's critical path; the levels

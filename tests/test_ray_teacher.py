@@ -225,6 +225,19 @@ def test_actor_body_runs_without_ray():
     assert host.call("episodes_observed") == 1
 
 
+def test_an_offered_fresh_seed_reaches_the_hosted_teacher(cluster):
+    """offer_fresh_seed on the client goes with its next sample_level: a hosted Robust PLR
+    names its new level with it, as a local one does."""
+    teacher = host_teacher("robust_plr", ECHO_SPACE, seed=0, timeout=WAIT)
+    teacher.offer_fresh_seed(4242)
+    task, seed = teacher.sample_level()
+    assert seed == 4242 and not teacher.is_replay_level(seed)
+    assert teacher.sample_level()[1] != 4242  # one call only
+    host = TeacherActor("robust_plr", ECHO_SPACE, seed=0)
+    assert host.sample_level(offered_seed=99)[1] == 99
+    ray.kill(teacher.handle)
+
+
 def test_example_connects_to_the_running_cluster(cluster):
     """examples/ray_shared_teacher.py pointed at this cluster by address, as at a remote one."""
     result = subprocess.run(

@@ -109,8 +109,11 @@ class TeacherActor:
     def sample_batch(self, n: int) -> list[list[float]]:
         return np.asarray(self.teacher.sample_batch(n), dtype=np.float64).tolist()
 
-    def sample_level(self) -> tuple[list[float], int | None, bool]:
-        """(task, level seed or None, whether that level is a replay)."""
+    def sample_level(self, offered_seed: int | None = None) -> tuple[list[float], int | None, bool]:
+        """(task, level seed or None, whether that level is a replay); ``offered_seed``: the
+        client env's :meth:`Teacher.offer_fresh_seed` for this call."""
+        if offered_seed is not None:
+            self.teacher.offer_fresh_seed(offered_seed)
         task, level_seed = self.teacher.sample_level()
         replay = bool(self.teacher.is_replay_level(level_seed))
         return np.asarray(task, dtype=np.float64).tolist(), level_seed, replay
@@ -199,6 +202,7 @@ class RemoteTeacher(Teacher):
         self.forward_reseed = forward_reseed
         self._pending: list[Any] = []
         self._last_level: tuple[int | None, bool] = (None, False)
+        self._offered_seed: int | None = None  # offer_fresh_seed, sent with the next sample_level
 
     @classmethod
     def from_name(cls, name: str, namespace: str | None = None, **kwargs: Any) -> RemoteTeacher:
@@ -238,8 +242,13 @@ class RemoteTeacher(Teacher):
             return np.zeros((0, self.space.dim))
         return np.asarray(self._get(self.handle.sample_batch.remote(n)), dtype=np.float64)
 
+    def offer_fresh_seed(self, level_seed: int) -> None:
+        """Sent with the next :meth:`sample_level` call (no round trip of its own)."""
+        self._offered_seed = int(level_seed)
+
     def sample_level(self) -> tuple[np.ndarray, int | None]:
-        task, level_seed, replay = self._get(self.handle.sample_level.remote())
+        offered, self._offered_seed = self._offered_seed, None
+        task, level_seed, replay = self._get(self.handle.sample_level.remote(offered))
         self._last_level = (level_seed, replay)
         return np.asarray(task, dtype=np.float64), level_seed
 

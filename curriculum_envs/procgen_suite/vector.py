@@ -23,7 +23,9 @@ bytes for the same (θ, level seed):
 * a :class:`~curriculum_envs.procgen_suite.levels.LevelGenerator` (its own ``num=1`` Procgen
   env: seed jump + do(θ)) for levels the teacher pins (replays), seed-conditioned games (Maze)
   and explicit resets; a few of these are built ahead (``prefetch``) while Procgen's threads step
-  the slots;
+  the slots (a teacher that pins fresh seeds on new levels, Robust PLR and ACCEL, is first
+  offered the seed of a reset that is ready, :meth:`Teacher.offer_fresh_seed`, so its new
+  levels take the next route too);
 * for a fresh level of a state-editing game (Leaper), a vanilla level Procgen itself reset a
   finished slot to, edited in place (``adopt_resets``, no seed jump). Every loaded level fixes
   that reset in advance: a level seed is drawn from this env's seeded generator and the reset
@@ -277,13 +279,34 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         self.levels_built_ahead = 0  # loads whose level was ready before the slot's episode ended
 
     # ----------------------------------------------------------- teacher side
-    def _draw_level(self) -> _Draw:
-        """The teacher's next (θ, level seed); built now unless the slot's own reset will serve."""
+    def _draw_level(self, own_reset: int | None = None) -> _Draw:
+        """The teacher's next (θ, level seed); built now unless a reset will serve it.
+
+        Where a vanilla reset is ready to be edited (``own_reset``: the index of the slot about
+        to load this draw, which Procgen has just reset; else the oldest spare reset), its level
+        seed is offered to the teacher first (:meth:`Teacher.offer_fresh_seed`). A teacher that
+        pins a fresh seed on every new level (Robust PLR, ACCEL) takes it, and that level is an
+        edit of the reset too, with no seed jump; a teacher that gives no seed leaves it to the
+        reset as before.
+        """
+        offered, spare = None, False
+        if self.adopt_resets:
+            if own_reset is not None:
+                offered = int(self._reset_level_seeds[own_reset])
+            elif self._spare_resets:
+                offered, spare = self._spare_resets[0][1], True
+            if offered is not None:
+                self.teacher.offer_fresh_seed(offered)
         task, level_seed = self.teacher.sample_level()
         replay = bool(self.teacher.is_replay_level(level_seed))  # asked right after sample_level
         task = self.task_space.validate(task)
-        if level_seed is None and self.adopt_resets:  # built at load time (from the slot's reset if it has one)
+        if level_seed is None and self.adopt_resets:  # built from a reset: a spare (_top_up) or the slot's own
             return _Draw(task, None, replay, None)
+        if offered is not None and level_seed == offered:  # the teacher took the reset's seed
+            if not spare:
+                return _Draw(task, level_seed, replay, None)  # built from the slot's own reset in _load
+            raw, _ = self._spare_resets.popleft()
+            return _Draw(task, level_seed, replay, self.generator.make_from_reset(raw, task, level_seed))
         return _Draw(task, level_seed, replay, self._build(task, level_seed))
 
     def _build(self, task: np.ndarray, level_seed: int | None) -> Level:
@@ -291,8 +314,13 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
             level_seed = int(self._level_rng.integers(LEVEL_SEED_BOUND))
         return self.generator.make(task, level_seed)
 
-    def _next_level(self) -> _Draw:
-        return self._queue.popleft() if self._queue else self._draw_level()
+    def _load_next(self, index: int, *, just_reset: bool) -> None:
+        """Load the teacher's next level into slot ``index``: the oldest queued draw (built while
+        Procgen stepped), or one drawn now, which the slot's own fresh reset may serve."""
+        if self._queue:
+            self._load(index, self._queue.popleft(), just_reset=just_reset, queued=True)
+        else:
+            self._load(index, self._draw_level(index if just_reset else None), just_reset=just_reset, queued=False)
 
     def _top_up(self) -> None:
         """Called while Procgen's threads step the slots: draw the next levels and build them.
@@ -328,7 +356,7 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         self._top_up()
         for k, draw in enumerate(self._queue):
             if draw.level is None:
-                self._queue[k] = dataclasses.replace(draw, level=self._build(draw.task, None))
+                self._queue[k] = dataclasses.replace(draw, level=self._build(draw.task, draw.level_seed))
 
     def _drop_queue(self) -> None:
         """Hand the queued draws back to the teacher, newest first (a teacher that re-offers
@@ -342,25 +370,28 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         n = self.env.call_c_func("get_state", int(index), self._buffer, MAX_STATE_SIZE)
         return bytes(self.env._ffi.buffer(self._buffer, n))
 
-    def _load(self, index: int, drawn: _Draw, *, just_reset: bool = False) -> None:
+    def _load(self, index: int, drawn: _Draw, *, just_reset: bool = False, queued: bool = False) -> None:
         """Put a level into slot ``index`` (one single-index set_state) and start its record.
 
         ``just_reset``: the slot has just ended an episode, so Procgen already reset it to a fresh
-        vanilla level; a draw without a level is then built from that state (no seed jump), a
-        draw with one leaves that state as a spare for the next queued level.
+        vanilla level; a draw without a level (or pinned to that reset's seed) is then built from
+        that state (no seed jump), a draw with one leaves that state as a spare for the next
+        queued level. ``queued``: the draw comes from the queue (counted as built ahead if it
+        has its level).
         """
-        level = drawn.level
-        if level is None:
-            level = (
-                self.generator.make_from_reset(self._slot_state(index), drawn.task, int(self._reset_level_seeds[index]))
-                if just_reset
-                else self._build(drawn.task, None)
-            )
-        else:
+        level, own_reset_used = drawn.level, False
+        if queued and level is not None:
             self.levels_built_ahead += 1
-            if just_reset and self.adopt_resets and len(self._spare_resets) < self.prefetch:
-                # edited into a queued level in _top_up
-                self._spare_resets.append((self._slot_state(index), int(self._reset_level_seeds[index])))
+        if level is None:
+            reset_seed = int(self._reset_level_seeds[index])
+            own_reset_used = just_reset and drawn.level_seed in (None, reset_seed)
+            if own_reset_used:  # the slot's own fresh reset serves
+                level = self.generator.make_from_reset(self._slot_state(index), drawn.task, reset_seed)
+            else:
+                level = self._build(drawn.task, drawn.level_seed)
+        if just_reset and not own_reset_used and self.adopt_resets and len(self._spare_resets) < self.prefetch:
+            # edited into a queued level in _top_up
+            self._spare_resets.append((self._slot_state(index), int(self._reset_level_seeds[index])))
         data = self._with_next_seed(level.state, index)
         self.env.call_c_func("set_state", int(index), data, len(data))
         if self._hook is not None:
@@ -448,8 +479,8 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
             self.teacher.abandon(self._episodes.task[i].copy(), self._episodes.seed_of(i))
             self._running[i] = False
         for i in indices:
-            natural = self._needs_reset[i] and self._episodes.episode_id[i] >= 0 and not self._ended_by_hook[i]
-            self._load(i, self._next_level(), just_reset=bool(natural))
+            natural = bool(self._needs_reset[i] and self._episodes.episode_id[i] >= 0 and not self._ended_by_hook[i])
+            self._load_next(int(i), just_reset=natural)
         if self.adopt_resets and mask is None:
             self._prime_queue()
         _, ob, _ = self.env.observe()
@@ -519,7 +550,8 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
             self.episodes_finished += 1
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             for i in finished:  # a slot the hook ended is still in its level: no reset to adopt
-                self._load(int(i), self._next_level(), just_reset=ended_by_hook is None or not ended_by_hook[i])
+                natural = ended_by_hook is None or not ended_by_hook[i]
+                self._load_next(int(i), just_reset=natural)
             obs[finished] = self.env._ob["rgb"][finished]  # the swapped-in first frames
         else:
             self._needs_reset[finished] = True

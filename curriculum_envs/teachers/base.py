@@ -157,6 +157,17 @@ class Teacher(ABC):
         """
         return self.sample(), None
 
+    def offer_fresh_seed(self, level_seed: int) -> None:
+        """The env's suggestion for the seed of the *next* level, in case it is a new one.
+
+        Called right before :meth:`sample_level` by envs that have a level seed ready to start
+        cheaply (the Procgen vector env: a slot's natural reset already went to that seed's base
+        level). A teacher that pins a fresh seed on every new level (Robust PLR, ACCEL) may take
+        it instead of drawing one, and the env then builds the level from that reset, no seed
+        jump. The offer holds for the next :meth:`sample_level` call only. Default: ignored
+        (teachers that give ``None`` already leave the seed to the env).
+        """
+
     def is_replay_level(self, level_seed: int | None) -> bool:
         """True when the level just handed out by :meth:`sample_level` is a replay.
 

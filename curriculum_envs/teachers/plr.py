@@ -399,6 +399,7 @@ class RobustPLR(Teacher):
         self._baseline_tasks = np.zeros((self.config.baseline_window, space.dim))  # normalized, a ring
         self._baseline_returns = np.zeros(self.config.baseline_window)
         self._baseline_count = 0  # episodes ever added; the ring holds the last baseline_window
+        self._offered_seed: int | None = None  # the env's seed for the next new level (offer_fresh_seed)
 
     # ------------------------------------------------------- return baseline
     def return_baseline(self, task: np.ndarray) -> float | None:
@@ -478,9 +479,17 @@ class RobustPLR(Teacher):
     def sample(self) -> np.ndarray:
         return self.sample_level()[0]
 
+    def offer_fresh_seed(self, level_seed: int) -> None:
+        """A new level handed out by the next :meth:`sample_level` gets this seed instead of one
+        drawn here (any unseen seed serves PLR; the env can start this one without a seed jump)."""
+        self._offered_seed = int(level_seed)
+
     def sample_level(self) -> tuple[np.ndarray, int | None]:
         """Step 1-2: replay a buffer level or draw a new one; always returns a level seed."""
-        kind, task, level_seed = self._next_level()
+        try:
+            kind, task, level_seed = self._next_level()
+        finally:
+            self._offered_seed = None  # an offer holds for one call
         state = self.state
         state.samples += 1
         if kind == "replay":
@@ -563,7 +572,8 @@ class RobustPLR(Teacher):
         """(kind, task, level seed) of the next handout; subclasses change where new ones come from."""
         if self._replay_decision():
             return self._replay()
-        return "new", [float(v) for v in self._new_task()], self._fresh_seed()
+        task = [float(v) for v in self._new_task()]
+        return "new", task, self._fresh_seed() if self._offered_seed is None else self._offered_seed
 
     def _replay_decision(self) -> bool:
         """Step 1: replay with probability ``replay_prob`` once the buffer is warm."""
