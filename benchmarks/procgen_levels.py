@@ -292,6 +292,30 @@ def time_level_cost(name: str, mode: str, steps: int = 200, num_envs: int = 64, 
     return result
 
 
+LEVEL_START_GOAL_MS = 1.0
+RATIO_GOAL = 0.9
+
+
+def goal_lines(starts: dict[str, dict[str, float]], vectors: dict[str, dict[str, float]]) -> list[str]:
+    """One line per game: each issue-4 goal met or missed, and for a missed ratio which factor
+    misses it (*levels* below the goal means Procgen's own cost of the teacher's levels does,
+    whatever the layer costs)."""
+    lines = []
+    for name, start in starts.items():
+        median = start["wall_median"]
+        parts = [f"level start {median:.2f} ms ({'met' if median < LEVEL_START_GOAL_MS else 'missed'})"]
+        vector = vectors.get(name)
+        if vector is not None:
+            ratio = vector["ratio"]
+            verdict = "met" if ratio >= RATIO_GOAL else "missed"
+            if ratio < RATIO_GOAL:
+                culprit = "levels" if vector["levels_ratio"] < RATIO_GOAL else "layer"
+                verdict += f": *{culprit}* {vector[culprit + '_ratio']:.2f} < {RATIO_GOAL}"
+            parts.append(f"vector env {ratio:.2f}× ({verdict})")
+        lines.append(f"{name:<10} " + "; ".join(parts))
+    return lines
+
+
 def machine() -> str:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     return f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load average {load:.1f}, Python {platform.python_version()}"
@@ -314,8 +338,9 @@ def main(argv: Sequence[str] | None = None, *, only_start: bool = False) -> int:
     print(f"machine: {machine()}")
     print(f"\nlevel start ({args.mode}, {args.starts} starts per game, θ uniform over Θ, fresh seeds; ms)")
     print(f"{'game':<10} {'median':>7} {'p99':>7} {'cpu med':>8} {'cpu p99':>8} {'jumps':>6} | {'from reset':>10} {'p99':>7} | {'fresh env build':>15} {'build+close':>12} {'p99':>7} | {'speed-up':>8}")
+    starts, vectors = {}, {}
     for name in args.games:
-        r = time_level_starts(name, args.mode, args.starts)
+        r = starts[name] = time_level_starts(name, args.mode, args.starts)
         print(
             f"{name:<10} {r['wall_median']:7.3f} {r['wall_p99']:7.3f} {r['cpu_median']:8.3f} {r['cpu_p99']:8.3f} "
             f"{r['jumps_per_start']:6.2f} | {r['from_reset_median']:10.3f} {r['from_reset_p99']:7.3f} | "
@@ -323,6 +348,8 @@ def main(argv: Sequence[str] | None = None, *, only_start: bool = False) -> int:
             f"{r['fresh_total_p99']:7.3f} | {r['fresh_total_median'] / r['wall_median']:7.1f}×"
         )
     if only_start:
+        print(f"\ngoal (level start median < {LEVEL_START_GOAL_MS:g} ms):")
+        print("\n".join(goal_lines(starts, {})))
         return 0
     print(f"\nvector env ({args.mode}, {args.envs} slots, {args.teacher}, random actions, {args.steps} steps per side; steps/s)")
     print(
@@ -330,7 +357,7 @@ def main(argv: Sequence[str] | None = None, *, only_start: bool = False) -> int:
         f"{'episodes/step':>14} {'built ahead':>12}"
     )
     for name in args.games:
-        r = time_vector_env(name, args.mode, args.steps, args.envs, teacher=args.teacher)
+        r = vectors[name] = time_vector_env(name, args.mode, args.steps, args.envs, teacher=args.teacher)
         print(
             f"{name:<10} {r['curriculum_steps_per_s']:10.1f} {r['bare_steps_per_s']:8.1f} {r['ratio']:6.2f} {r['ratio_median_pair']:12.2f} | "
             f"{r['curriculum_steps_per_s'] / r['layer_ratio']:7.1f} {r['layer_ratio']:6.2f} {r['levels_ratio']:7.2f} | "
@@ -348,7 +375,8 @@ def main(argv: Sequence[str] | None = None, *, only_start: bool = False) -> int:
             f"{name:<10} {r['default_ms']:8.3f} | {r['θ_e_ms']:7.3f} {r['θ_e_vs_default']:6.2f} | "
             f"{r['middle_ms']:7.3f} {r['middle_vs_default']:6.2f} | {r['θ_t_ms']:7.3f} {r['θ_t_vs_default']:6.2f} | {ends:9.3f}"
         )
-    print("\ngoals: level start median < 1 ms; vector env ratio >= 0.9")
+    print(f"\ngoals: level start median < {LEVEL_START_GOAL_MS:g} ms; vector env ratio >= {RATIO_GOAL:g}")
+    print("\n".join(goal_lines(starts, vectors)))
     return 0
 
 

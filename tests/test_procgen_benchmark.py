@@ -51,3 +51,18 @@ def test_level_cost_benchmark_times_each_theta_level_beside_procgens_own():
         assert result[f"{label}_ends_per_step"] == 0, "a Maze agent that stands still never reaches the cheese"
     for label in ("θ_e", "middle", "θ_t"):
         assert math.isclose(result[f"{label}_vs_default"], result["default_ms"] / result[f"{label}_ms"], rel_tol=1e-9)
+
+
+def test_goal_lines_name_what_misses_a_goal():
+    bench = _load()
+    starts = {"Leaper": {"wall_median": 0.8}, "Maze": {"wall_median": 1.2}, "BigFish": {"wall_median": 0.5}}
+    vectors = {
+        "Leaper": {"ratio": 0.93, "layer_ratio": 0.85, "levels_ratio": 1.09},
+        "Maze": {"ratio": 0.72, "layer_ratio": 0.90, "levels_ratio": 0.80},
+        "BigFish": {"ratio": 0.70, "layer_ratio": 0.70, "levels_ratio": 1.0},
+    }
+    leaper, maze, bigfish = bench.goal_lines(starts, vectors)
+    assert leaper == "Leaper     level start 0.80 ms (met); vector env 0.93× (met)"
+    assert maze == "Maze       level start 1.20 ms (missed); vector env 0.72× (missed: *levels* 0.80 < 0.9)"
+    assert bigfish.endswith("vector env 0.70× (missed: *layer* 0.70 < 0.9)")
+    assert bench.goal_lines({"Maze": {"wall_median": 0.4}}, {}) == ["Maze       level start 0.40 ms (met)"]
