@@ -9,7 +9,9 @@ jumps it to the vanilla level, edits the decoded state and loads the result back
 Observation: the 64×64×3 uint8 frame; actions ``Discrete(15)``. ``info`` on reset and on every
 step: ``task``, ``level_seed`` (the ParametricEnv contract), ``measured_task`` (θ read back from
 the level's state) and ``prev_level_complete`` (Procgen's success flag, set on the step that
-completes the level). Procgen ends an episode at the game's timeout itself: that end is
+completes the level); on reset also ``procgen_seed``, the vanilla level the θ-level was built
+from (not the level seed itself where the game chooses it: Maze's candidate of that size,
+Leaper's lane-free base). Procgen ends an episode at the game's timeout itself: that end is
 ``truncated``, every other end ``terminated``. After an episode ends Procgen has already moved
 on to an unrelated level: call ``reset`` (the observation of the done step is that level's
 first frame; Procgen never shows an episode's last frame).
