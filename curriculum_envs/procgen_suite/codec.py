@@ -611,8 +611,10 @@ _MT_SPACES = b" " * 624
 _VALID_MT_TEXTS: set[str] = set()
 """Texts that passed :func:`_check_randgen`'s text test. Most states a process validates share
 their ``level_seed_rand_gen`` and ``asset_rand_gen`` with many others (every level of one
-generator does), so each distinct text is checked once; a pure memo, cleared when it grows."""
-_VALID_MT_TEXTS_LIMIT = 1024
+generator does), so each distinct text is checked once; a pure memo, cleared when it grows.
+Each level's own ``rand_gen`` text is new, so the memo stays small: after a clear the shared
+texts are back after one check each, and it never holds more than ≈ 0.5 MB of unique ones."""
+_VALID_MT_TEXTS_LIMIT = 64
 
 
 def _check_randgen(game: str, name: str, gen: Any, *, must_be_seeded: bool) -> None:
