@@ -193,3 +193,23 @@ def test_finished_infos_carry_the_finished_episodes_replay_flag():
                 assert "episode_replay" not in infos[i]
     assert replays > 0
     env.close()
+
+
+def test_ppo_cnn_policy_trains_on_a_procgen_curriculum_env(monkeypatch, tmp_path):
+    """Procgen has no last frame to give: SB3's own VecTransposeImage (which PPO adds for
+    channels-last images) must not meet a ``terminal_observation`` of None at an episode end."""
+    pytest.importorskip("procgen")
+    monkeypatch.setenv("SB3_LOGDIR", str(tmp_path))
+    env = make_sb3_vec_env("CurriculumMaze-v0", num_envs=8, teacher="ic", seed=0)  # IC starts at 3×3 mazes
+    seen = EpisodeCounter()
+    model = PPO("CnnPolicy", env, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.learn(512, callback=seen)
+    assert len(seen.finished) >= 8  # random play ends the smallest mazes within a few dozen steps
+    for info in seen.finished:
+        assert "terminal_observation" not in info
+        assert info["episode"]["r"] == info["episode_return"] and info["episode"]["l"] == info["episode_length"]
+        # the finished episode's own θ, and the new episode's (each read back from its level)
+        np.testing.assert_array_equal(info["episode_measured_task"], info["episode_task"])
+        np.testing.assert_array_equal(info["measured_task"], info["task"])
+    assert env.teacher.episodes_observed == len(seen.finished)
+    env.close()

@@ -20,6 +20,11 @@ returned observation belongs to) and, on the step an episode ends, ``episode_tas
 ``TimeLimit.truncated`` and ``episode`` (``{"r", "l", "t"}`` as SB3's ``Monitor`` writes it, so
 SB3 logs ``ep_rew_mean`` without a ``VecMonitor``). The sub-env's own last-step info is merged in;
 its reset info is in ``reset_infos[i]``.
+
+The Procgen curriculum envs (``CurriculumLeaper-v0``, ...) have no last frame to give: Procgen
+resets a slot inside the step that ends its episode. Their done infos then carry no
+``terminal_observation`` key (SB3's ``VecTransposeImage`` and ``VecNormalize`` would try to
+transform a ``None``), and SB3's PPO does not bootstrap their time-outs (it needs that frame).
 """
 
 from __future__ import annotations
@@ -62,11 +67,23 @@ CURRICULUM_INFO_KEYS = (
     "episode_return",
     "episode_replay",
     "finished_episode_id",
+    "measured_task",  # the Procgen curriculum envs' own keys, with the same two meanings
+    "episode_measured_task",
+    "episode_level_seed",
+    "episode_length",
 )
 """Info keys written by the curriculum wrappers; on a finished step they are kept beside the
 sub-env's last-step info (the others of the new episode's reset info go to ``reset_infos``)."""
 
-_FINISHED_KEYS = ("episode_task", "episode_return", "episode_replay", "finished_episode_id")
+_FINISHED_KEYS = (
+    "episode_task",
+    "episode_return",
+    "episode_replay",
+    "finished_episode_id",
+    "episode_measured_task",
+    "episode_level_seed",
+    "episode_length",
+)
 
 
 def _unbatch(infos: Mapping[str, Any], index: int) -> dict[str, Any]:
@@ -206,7 +223,9 @@ class CurriculumSB3VecEnv(VecEnv):
             info = _unbatch(final_info, i)
             info.update({key: current[key] for key in CURRICULUM_INFO_KEYS if key in current})
             self.reset_infos[i] = {k: v for k, v in current.items() if k not in _FINISHED_KEYS}
-            info["terminal_observation"] = final_obs[i] if final_obs is not None else None
+            if final_obs is not None:  # Procgen never shows an episode's last frame: then no key at all,
+                # since SB3's wrappers (VecTransposeImage, VecNormalize) test only for the key's presence
+                info["terminal_observation"] = final_obs[i]
             info["TimeLimit.truncated"] = bool(truncations[i] and not terminations[i])
             info["episode"] = {
                 "r": float(self._returns[i]),
