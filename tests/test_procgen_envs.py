@@ -562,23 +562,42 @@ def test_terminal_reward_pays_only_the_completion_bonus_on_the_done_step():
 
 def test_terminal_mode_of_the_vector_env_and_its_wrapper_agree():
     space = LEAPER.task_space("easy")
-    envs = ProcgenCurriculumVectorEnv("Leaper", 4, RecordingTeacher(space, fixed=[0, 1]), seed=0, terminal_reward=True)
-    wrapped = TerminalRewardVector(ProcgenCurriculumVectorEnv("Leaper", 4, RecordingTeacher(space, fixed=[0, 1]), seed=0))
-    envs.reset(seed=0)
-    wrapped.reset(seed=0)
-    completed = 0
-    for step in range(300):
-        actions = np.full(4, UP) if step % 3 else np.random.default_rng(step).integers(0, 15, 4)
-        _, r1, t1, u1, i1 = envs.step(actions)
-        _, r2, t2, u2, i2 = wrapped.step(actions)
-        np.testing.assert_array_equal(r1, r2)
-        done = t1 | u1
-        np.testing.assert_array_equal(r1, np.where(done & i1["prev_level_complete"], 10.0, 0.0))
+    envs = ProcgenCurriculumVectorEnv("Leaper", 2, RecordingTeacher(space, fixed=[0, 0]), seed=0, terminal_reward=True)
+    # the wrapper over plain Parametric envs (no teacher), on the same task and level seeds
+    plain = TerminalRewardVector(gym.vector.SyncVectorEnv([lambda: gym.make("ParametricLeaper-v0")] * 2))
+    _, infos = envs.reset(seed=0)
+    plain.reset(options={"task": [0, 0], "level_seed": int(infos["level_seed"][0])})
+    completed, first_episode = 0, True
+    for _ in range(60):
+        _, r1, t1, u1, i1 = envs.step(np.full(2, UP))
+        _, r2, t2, u2, i2 = plain.step(np.full(2, UP))
+        for rewards, done, info in ((r1, t1 | u1, i1), (r2, t2 | u2, i2)):
+            np.testing.assert_array_equal(rewards, np.where(done & info["prev_level_complete"], 10.0, 0.0))
+        if first_episode:  # slot 0 starts the same level in both (later levels differ)
+            assert (r1[0], t1[0] | u1[0]) == (r2[0], t2[0] | u2[0])
+            first_episode = not (t1[0] | u1[0])
         completed += int((r1 == 10).sum())
+    assert not first_episode
     assert completed >= 4
     assert all(e.episode_return in (0.0, 10.0) for e in envs.teacher.observed)
     envs.close()
-    wrapped.close()
+    plain.close()
+
+
+def test_terminal_wrappers_refuse_a_curriculum_env_and_name_the_fix():
+    """Under the wrapper the agent would see terminal rewards while the teacher learned from dense
+    returns: the two would optimise different objectives without a word."""
+    vector = gym.make_vec("CurriculumLeaper-v0", num_envs=2, teacher="dr", seed=0)
+    with pytest.raises(ValueError, match=r"terminal_reward=True"):
+        TerminalRewardVector(vector)
+    vector.close()
+    single = gym.make("CurriculumBigFish-v0", teacher="dr")
+    with pytest.raises(ValueError, match=r"CurriculumBigFish-v0 \(domain_randomization\).*Terminal-v0"):
+        TerminalReward(single)
+    single.close()
+    terminal = gym.make("CurriculumBigFishTerminal-v0", teacher="dr")  # the rule under the teacher: fine
+    terminal.reset(seed=0)
+    terminal.close()
 
 
 # ------------------------------------------------------------------------ determinism

@@ -37,11 +37,38 @@ def terminal_rewards(done: np.ndarray, level_complete: np.ndarray, bonus: float 
     return np.where(np.logical_and(done, level_complete), float(bonus), 0.0)
 
 
+def _embedded_teacher(env: Any) -> Any:
+    """The teacher of a curriculum env anywhere in a wrapper chain (None when there is none)."""
+    while env is not None:
+        teacher = vars(env).get("teacher") if hasattr(env, "__dict__") else None
+        if teacher is not None:
+            return teacher
+        env = getattr(env, "env", None)
+    return None
+
+
+def _refuse_curriculum(env: Any, wrapper: str) -> None:
+    """A teacher under this wrapper would learn from the dense returns the agent never sees."""
+    teacher = _embedded_teacher(env)
+    if teacher is None:
+        return
+    name = getattr(getattr(env, "spec", None), "id", None) or type(getattr(env, "unwrapped", env)).__name__
+    raise ValueError(
+        f"{wrapper} would hide the dense reward from the agent only: the teacher inside {name} "
+        f"({getattr(teacher, 'name', teacher)}) would still learn from dense returns. Use the "
+        "'...Terminal-v0' curriculum ids (gymnasium.make('CurriculumBigFishTerminal-v0', ...)), "
+        "ProcgenCurriculumVectorEnv(..., terminal_reward=True), or wrap the Parametric env "
+        "(TerminalReward(gymnasium.make('ParametricBigFish-v0')))"
+    )
+
+
 class TerminalReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Replace a single Procgen env's reward by the completion bonus on the done step.
 
     The env must report ``info["prev_level_complete"]`` on every step
-    (:class:`~curriculum_envs.procgen_suite.single.ParametricProcgenEnv` does).
+    (:class:`~curriculum_envs.procgen_suite.single.ParametricProcgenEnv` does). A curriculum env
+    is refused: its teacher would go on learning from the dense returns (the ``-T`` curriculum
+    ids put this wrapper under the teacher instead).
 
     Example:
         >>> import gymnasium as gym, curriculum_envs.procgen_suite as suite
@@ -54,6 +81,7 @@ class TerminalReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """
 
     def __init__(self, env: gym.Env, completion_bonus: float = COMPLETION_BONUS) -> None:
+        _refuse_curriculum(env, "TerminalReward")
         gym.utils.RecordConstructorArgs.__init__(self, completion_bonus=completion_bonus)
         gym.Wrapper.__init__(self, env)
         self.completion_bonus = float(completion_bonus)
@@ -70,12 +98,13 @@ class TerminalReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
 class TerminalRewardVector(gym.vector.VectorWrapper):
     """Terminal-reward mode for a vector env reporting ``info["prev_level_complete"]``.
 
-    Note that a teacher embedded in the wrapped env still sees its dense returns; use
-    ``ProcgenCurriculumVectorEnv(..., terminal_reward=True)`` when the curriculum must learn
-    from terminal returns.
+    A curriculum vector env is refused (its teacher would still see dense returns): use
+    ``ProcgenCurriculumVectorEnv(..., terminal_reward=True)`` or a ``-T`` id, which apply the
+    rule before the teacher sees the returns.
     """
 
     def __init__(self, env: gym.vector.VectorEnv, completion_bonus: float = COMPLETION_BONUS) -> None:
+        _refuse_curriculum(env, "TerminalRewardVector")
         super().__init__(env)
         self.completion_bonus = float(completion_bonus)
 
