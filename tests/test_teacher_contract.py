@@ -187,6 +187,30 @@ def test_the_space_message_says_what_differs():
     state = _fed("dr", OTHER_SPACES["other threshold"]).state_dict()
     with pytest.raises(CheckpointError, match=r"saved solved_threshold 0.5, this teacher's 0.7"):
         make_teacher("dr", ROOMS).load_state_dict(state)
+    # equal bounds and kinds (two Procgen games' axes can be): the name and descriptions say it
+    mazes = TaskSpace([Axis("size", 0, 3, kind="int", description="maze cells")], name="Mazes")
+    caves = TaskSpace([Axis("size", 0, 3, kind="int", description="cave width")], name="Caves")
+    with pytest.raises(
+        CheckpointError,
+        match=r"\(saved name 'Mazes', this teacher's 'Caves'; saved axis descriptions \['maze cells'\], this teacher's \['cave width'\]\)$",
+    ):
+        make_teacher("dr", caves).load_state_dict(make_teacher("dr", mazes).state_dict())
+
+
+def test_a_ready_teacher_of_another_space_is_refused_where_it_is_embedded():
+    """Without the check a curriculum that starts easy fails only when it first reaches a task
+    outside the env's bounds, possibly hours into a run."""
+    from curriculum_envs.curriculum import CurriculumVectorEnv
+    from toy_envs import TaskEchoEnv
+
+    hard = make_teacher("ic", OTHER_SPACES["wider bounds"], seed=0)
+    with pytest.raises(ValueError, match=r"the teacher's axes \['rooms int \[1, 6\] step 1'\], the env's \['rooms int \[1, 4\] step 1'\].*make_teacher\('incremental', env.task_space\)"):
+        make_teacher(hard, ROOMS)
+    with pytest.raises(ValueError, match="another task space"):
+        CurriculumVectorEnv([lambda: TaskEchoEnv()] * 2, teacher=hard)
+    # the same axes and target, other name or threshold: its tasks are the env's, so it is taken
+    same_axes = make_teacher("dr", OTHER_SPACES["other threshold"], seed=0)
+    assert make_teacher(same_axes, ROOMS) is same_axes
 
 
 @pytest.mark.parametrize("name", CANONICAL)

@@ -359,14 +359,25 @@ def _episode_length(teacher: str, value: Any) -> int:
     raise ValueError(f"{teacher}.observe: episode length must be a whole number of steps ≥ 0, got {value!r}")
 
 
-def _space_difference(saved: Any, mine: Mapping[str, Any]) -> str:
-    """What differs between a saved space declaration and this teacher's, in a few words."""
+def _space_difference(saved: Any, mine: Mapping[str, Any], first: str = "saved", second: str = "this teacher's") -> str:
+    """What differs between two space declarations (a saved one and this teacher's), in a few words."""
     if not isinstance(saved, Mapping):
         return f"the state has no space declaration, got {saved!r}"
-    keys = [key for key in sorted({*saved, *mine}) if saved.get(key) != mine.get(key)]
-    if "axes" in keys:
-        return f"saved axes {_axes_summary(saved)}, this teacher's {_axes_summary(mine)}"
-    return "; ".join(f"saved {key} {saved.get(key)!r}, this teacher's {mine.get(key)!r}" for key in keys)
+    keys = sorted((key for key in {*saved, *mine} if saved.get(key) != mine.get(key)), key=lambda k: (k != "name", k))
+    parts = []
+    for key in keys:
+        if key == "axes" and _axes_summary(saved) != _axes_summary(mine):
+            parts.append(f"{first} axes {_axes_summary(saved)}, {second} {_axes_summary(mine)}")
+        elif key == "axes":  # the same bounds and kinds: what differs is said in the descriptions
+            parts.append(f"{first} axis descriptions {_axes_field(saved, 'description')}, {second} {_axes_field(mine, 'description')}")
+        else:
+            parts.append(f"{first} {key} {saved.get(key)!r}, {second} {mine.get(key)!r}")
+    return "; ".join(parts)
+
+
+def _axes_field(declaration: Mapping[str, Any], field: str) -> Any:
+    axes = declaration.get("axes")
+    return [a.get(field) if isinstance(a, Mapping) else a for a in axes] if isinstance(axes, list) else axes
 
 
 def _axes_summary(declaration: Mapping[str, Any]) -> Any:
@@ -411,6 +422,7 @@ def make_teacher(name: str | Teacher, space: TaskSpace, **kwargs: Any) -> Teache
     if isinstance(name, Teacher):
         if kwargs:
             raise TypeError(f"teacher_kwargs {sorted(kwargs)} given with a ready teacher instance")
+        _check_same_tasks(name, space)
         return name
     if not isinstance(name, str):
         raise TypeError(f"teacher must be a name or a Teacher instance, got {name!r}")
@@ -422,6 +434,26 @@ def make_teacher(name: str | Teacher, space: TaskSpace, **kwargs: Any) -> Teache
     options = {**space.teacher_defaults.get(cls.name, {}), **kwargs}
     _check_settings(cls, options)
     return cls(space, **options)
+
+
+def _check_same_tasks(teacher: Teacher, space: TaskSpace) -> None:
+    """A ready teacher must hand out tasks of this space: the same axes (names, kinds, bounds,
+    steps) and target. Otherwise it fails only when it first reaches a task outside the env's
+    bounds, which for a curriculum that starts easy can be hours into a run."""
+    own = getattr(teacher, "space", None)
+    if not isinstance(own, TaskSpace):
+        return
+    theirs, mine = own.to_dict(), space.to_dict()
+    if _axes_summary(theirs) == _axes_summary(mine) and theirs.get("target") == mine.get("target"):
+        return
+    keep = ("name", "axes", "target")
+    difference = _space_difference(
+        {k: theirs[k] for k in keep if k in theirs}, {k: mine[k] for k in keep if k in mine}, "the teacher's", "the env's"
+    )
+    raise ValueError(
+        f"teacher {teacher.name!r} was built for another task space than this env's ({difference}); "
+        f"build it with the env's space, make_teacher({teacher.name!r}, env.task_space), or pass teacher={teacher.name!r} by name"
+    )
 
 
 def _check_settings(cls: type[Teacher], options: Mapping[str, Any]) -> None:
