@@ -73,11 +73,13 @@ def make_curriculum_env(
     _check_base_id(base_id)
     stacklevel = _gymnasium_vectorizer_stacklevel()
     if stacklevel is not None:
+        native = "procgen_suite" in str(gym.spec(base_id).entry_point)
         warnings.warn(
             f"building {base_id}'s curriculum env inside gymnasium's sync/async vectorization: every "
             "sub-env gets its own independent teacher. For one teacher serving all sub-envs, call "
             "gymnasium.make_vec(id, num_envs=N, teacher=...) without vectorization_mode "
-            "(add asynchronous=True for worker processes).",
+            + ("(one native Procgen env then steps all N slots in Procgen's own threads)." if native else
+               "(add asynchronous=True for worker processes)."),
             IndependentCurriculaWarning,
             stacklevel=stacklevel,
         )

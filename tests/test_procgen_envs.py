@@ -158,6 +158,41 @@ def test_bad_arguments_raise_clear_errors():
     with pytest.raises(ValueError, match="action -1 is outside Procgen's 15 actions"):
         envs.step(np.array([0, -1]))
     envs.step(np.array([0, 14]))
+    envs.step(np.array([1.0, 2.0]))  # whole numbers of a float dtype are actions too
+    with pytest.raises(ValueError, match=r"action 1.7 is not a whole number"):
+        envs.step(np.array([1.7, 0.2]))  # Procgen would silently play 1 and 0
+    with pytest.raises(TypeError, match="Procgen actions are integers"):
+        envs.step(np.array(["up", "up"]))
+    with pytest.raises(ValueError, match="reset seed must be a non-negative integer"):
+        envs.reset(seed=-1)
+    envs.close()
+    for step in (lambda: envs.step(np.zeros(2, dtype=np.int64)), lambda: envs.reset()):
+        with pytest.raises(RuntimeError, match=r"ProcgenCurriculumVectorEnv\(Maze-easy.*is closed"):
+            step()
+    with pytest.raises(TypeError, match=r"Procgen options are True or False, got \{'use_backgrounds': 'yes'\}"):
+        ProcgenCurriculumVectorEnv("Maze", 2, "dr", use_backgrounds="yes")
+    with pytest.raises(ValueError, match=r"CurriculumMaze-v0: asynchronous=True does not apply.*Procgen's own C\+\+ threads"):
+        gym.make_vec("CurriculumMaze-v0", num_envs=2, teacher="dr", asynchronous=True)
+
+    single = gym.make("ParametricMaze-v0")
+    single.reset(seed=0)
+    with pytest.raises(ValueError, match="step got 2 actions for 1 slot;"):
+        single.step(np.array([1, 2]))
+    with pytest.raises(ValueError, match="action 2.7 is not a whole number"):
+        single.step(2.7)
+    single.step(np.int64(3))
+    single.close()
+    with pytest.raises(RuntimeError, match=r"ParametricProcgenEnv\(Maze\) is closed"):
+        single.unwrapped.step(0)
+    with pytest.raises(RuntimeError, match="is closed"):
+        single.unwrapped.reset()
+
+
+def test_gymnasiums_own_vectorization_of_a_procgen_id_warns_with_the_native_fix():
+    from curriculum_envs.registry import IndependentCurriculaWarning
+
+    with pytest.warns(IndependentCurriculaWarning, match="one native Procgen env then steps all N slots"):
+        envs = gym.make_vec("CurriculumMaze-v0", num_envs=2, teacher="dr", vectorization_mode="sync")
     envs.close()
 
 

@@ -39,7 +39,7 @@ import numpy as np
 from curriculum_envs.parametric import ParametricEnv
 from curriculum_envs.procgen_suite.hooks import StepOutcome
 from curriculum_envs.procgen_suite.levels import GameSpec, LevelGenerator
-from curriculum_envs.procgen_suite.vector import ACTION_SPACE, OBSERVATION_SPACE, check_procgen_options, resolve_spec
+from curriculum_envs.procgen_suite.vector import ACTION_SPACE, OBSERVATION_SPACE, check_actions, check_procgen_options, resolve_spec
 
 __all__ = ["ParametricProcgenEnv"]
 
@@ -78,6 +78,7 @@ class ParametricProcgenEnv(ParametricEnv):
         self._action = np.zeros(1, dtype=np.int32)
         self._length = 0
         self._needs_reset = True
+        self._closed = False
         self._hook = None if self.game_spec.step_hook is None else self.game_spec.step_hook(1, distribution_mode, **options)
 
     def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
@@ -86,6 +87,7 @@ class ParametricProcgenEnv(ParametricEnv):
         Without a level seed one is drawn from the env's generator (seeded by ``seed``) and
         reported in ``info["level_seed"]``, so every episode can be replayed.
         """
+        self._check_open()
         theta, level_seed = self.begin_task(seed, options)
         if level_seed is None:
             level_seed = int(self.np_random.integers(_LEVEL_SEED_BOUND))
@@ -104,11 +106,10 @@ class ParametricProcgenEnv(ParametricEnv):
         return self._paint(ob["rgb"][0]), self._hook_info(info)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        self._check_open()
         if self._needs_reset:
             raise RuntimeError("call reset() before step(): the episode has ended (or never started)")
-        if not 0 <= int(action) < ACTION_SPACE.n:  # Procgen reads −1 as "force a reset"
-            raise ValueError(f"action {action!r} is outside Procgen's {ACTION_SPACE.n} actions; expected 0 to {ACTION_SPACE.n - 1}")
-        self._action[0] = int(action)
+        self._action[:] = check_actions(action, 1)
         self.procgen.act(self._action)
         rew, ob, first = self.procgen.observe()
         self._length += 1
@@ -145,7 +146,14 @@ class ParametricProcgenEnv(ParametricEnv):
         frame = self.procgen.get_info()[0]["rgb"]
         return frame if self._hook is None else self._paint(frame)
 
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError(f"{type(self).__name__}({self.game_spec.name}) is closed; make a new env")
+
     def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
         if self._hook is not None:
             self._hook.close()
         self.generator.close()

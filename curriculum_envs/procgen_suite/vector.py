@@ -146,7 +146,33 @@ def check_procgen_options(options: Mapping[str, Any]) -> dict[str, Any]:
             f"unknown Procgen options {unknown}; supported: {sorted(_PROCGEN_OPTIONS)} "
             "(levels are chosen by the task and level seed, not num_levels / start_level)"
         )
+    not_bool = {k: v for k, v in options.items() if not isinstance(v, (bool, np.bool_))}
+    if not_bool:
+        raise TypeError(f"Procgen options are True or False, got {not_bool}")
     return {k: bool(v) for k, v in options.items()}
+
+
+def check_actions(actions: Any, count: int) -> np.ndarray:
+    """``count`` Procgen actions as int32, or a clear error: whole numbers in 0 … 14.
+
+    Procgen reads −1 as "force a reset" and casts whatever it gets to an int, so a float
+    action (a policy's raw output) would be silently truncated: non-integral values are refused.
+    """
+    array = np.asarray(actions)
+    if array.size != count:
+        raise ValueError(f"step got {array.size} actions for {count} slot{'s' if count != 1 else ''}; expected one per slot")
+    array = array.reshape(count)
+    if not (np.issubdtype(array.dtype, np.integer) or np.issubdtype(array.dtype, np.bool_)):
+        if not np.issubdtype(array.dtype, np.floating):
+            raise TypeError(f"Procgen actions are integers 0 to {ACTION_SPACE.n - 1}, got {array.dtype} values {array.tolist()[:4]}")
+        fractional = array[~np.isfinite(array) | (array != np.round(array))]
+        if fractional.size:
+            raise ValueError(f"action {fractional[0]!r} is not a whole number; Procgen's actions are 0 to {ACTION_SPACE.n - 1}")
+    out_of_range = array[(array < 0) | (array >= ACTION_SPACE.n)]
+    if out_of_range.size:  # Procgen reads −1 as "force a reset"
+        bad = out_of_range[0]
+        raise ValueError(f"action {int(bad) if float(bad).is_integer() else bad} is outside Procgen's {ACTION_SPACE.n} actions; expected 0 to {ACTION_SPACE.n - 1}")
+    return array.astype(np.int32, copy=False)
 
 
 class ProcgenCurriculumVectorEnv(VectorEnv):
@@ -452,6 +478,7 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         numbering (prefetched levels go back to the teacher), so the same seed gives the same
         tasks and levels. Episodes cut short are not reported; their tasks are abandoned.
         """
+        self._check_open()
         options = dict(options or {})
         unknown = sorted(set(options) - {"reset_mask"})
         if unknown:
@@ -468,7 +495,10 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
                 raise ValueError(f"reset_mask has {mask.shape[0]} entries for {self.num_envs} slots")
             indices = np.flatnonzero(mask)
         if seed is not None:  # the same order as CurriculumVectorEnv: reseed, then hand tasks back
-            base = int(seed if isinstance(seed, (int, np.integer)) else seed[0])
+            base = seed if isinstance(seed, (int, np.integer)) else seed[0]
+            if isinstance(base, bool) or not isinstance(base, (int, np.integer)) or base < 0:
+                raise ValueError(f"reset seed must be a non-negative integer (or a list whose first entry is one), got {seed!r}")
+            base = int(base)
             self.teacher.reseed(base)
             self._level_rng = np.random.default_rng(base)
             self._reset_seed_queue.clear()
@@ -491,6 +521,7 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
 
     # ------------------------------------------------------------------- step
     def step(self, actions: Any):
+        self._check_open()
         if self._needs_reset.any():
             waiting = np.flatnonzero(self._needs_reset).tolist()
             raise RuntimeError(
@@ -498,13 +529,7 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
                 + ("" if self.autoreset_mode != AutoresetMode.DISABLED else
                    "; with autoreset DISABLED call reset(options={'reset_mask': mask}) for finished slots")
             )
-        actions = np.asarray(actions)
-        if actions.size != self.num_envs:
-            raise ValueError(f"step got {actions.size} actions for {self.num_envs} slots; expected one per slot")
-        self._actions[:] = actions.reshape(self.num_envs)
-        if self._actions.min() < 0 or self._actions.max() >= ACTION_SPACE.n:  # Procgen reads −1 as "force a reset"
-            bad = int(self._actions[(self._actions < 0) | (self._actions >= ACTION_SPACE.n)][0])
-            raise ValueError(f"action {bad} is outside Procgen's {ACTION_SPACE.n} actions; expected 0 to {ACTION_SPACE.n - 1}")
+        self._actions[:] = check_actions(actions, self.num_envs)
         self.env.act(self._actions)  # Procgen's threads step every slot ...
         self._top_up()  # ... while the next levels are built here
         rew, ob, first = self.env.observe()
@@ -612,6 +637,10 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         self._hook.paint(stacked, np.arange(len(frames)))
         return tuple(stacked)
 
+    def _check_open(self) -> None:
+        if self.closed:
+            raise RuntimeError(f"{self!r} is closed; make a new env")
+
     def close_extras(self, **kwargs: Any) -> None:
         self._queue.clear()
         self._spare_resets.clear()
@@ -637,6 +666,13 @@ def make_procgen_curriculum_vector_env(
     """Vector entry point of ``Curriculum<Game>-v0``: one native env, one teacher for all slots.
 
     Accepts the same arguments as :class:`ProcgenCurriculumVectorEnv` (``distribution_mode``,
-    ``autoreset_mode``, ``seed``, ``terminal_reward``, Procgen options, ...).
+    ``autoreset_mode``, ``seed``, ``terminal_reward``, Procgen options, ...). ``asynchronous=True``
+    (worker processes, for the other domains' ids) is refused: Procgen's own threads step the slots.
     """
+    if kwargs.pop("asynchronous", False):
+        raise ValueError(
+            f"{base_id.replace('Parametric', 'Curriculum', 1)}: asynchronous=True does not apply to the Procgen curriculum envs: one native "
+            f"Procgen env runs all {num_envs} slots in Procgen's own C++ threads (num_threads=, default 4) "
+            "inside this process; drop asynchronous="
+        )
     return ProcgenCurriculumVectorEnv(base_id, num_envs, teacher, teacher_kwargs=teacher_kwargs, **kwargs)
