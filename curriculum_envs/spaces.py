@@ -11,7 +11,7 @@ A task space is data, not code: it round-trips through :meth:`TaskSpace.to_dict`
 Example:
     >>> space = TaskSpace([Axis("rooms", 1, 4, kind="int", description="number of rooms")],
     ...                   solved_threshold=0.7)
-    >>> space.easiest, space.target
+    >>> space.easiest, space.target_task
     (array([1.]), array([4.]))
     >>> space.validate({"rooms": 3})
     array([3.])
