@@ -215,6 +215,9 @@ def test_constructor_validates_arguments():
     for bad in ({"samples_per_round": 1}, {"epsilon": 0.0}, {"off_curriculum": 1.5}, {"rounds": 2.5}, {"eta_min": -1}):
         with pytest.raises(ValueError):
             Curate(rooms_space(), **bad)
+    # a negative R_S (an env with negative returns): the error says why and where the fix is
+    with pytest.raises(ValueError, match=r"R_S must be > 0, got -200.0: the competence reward R_j / R_S.*shift its rewards"):
+        Curate(TaskSpace([Axis("g", 2.0, 15.0)], solved_threshold=-200.0))
 
 
 def test_initial_update_in_evaluator_mode_moves_towards_theta_e():

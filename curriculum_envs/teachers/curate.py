@@ -344,6 +344,13 @@ class CurateConfig:
     solved_memory: int
 
     def __post_init__(self) -> None:
+        threshold = self.solved_threshold
+        if isinstance(threshold, (int, float, np.integer, np.floating)) and not isinstance(threshold, bool) and np.isfinite(threshold) and threshold <= 0:
+            raise ValueError(
+                f"curate: solved_threshold R_S must be > 0, got {threshold!r}: the competence reward R_j / R_S "
+                "(Eq. 5) needs a positive R_S. For an env with negative returns, shift its rewards and R_S "
+                "(README, 'Your own env, no env class needed')"
+            )
         checked = {
             "solved_threshold": _check_float(self.solved_threshold, "solved_threshold R_S", strict=True),
             "initial_rounds": _check_int(self.initial_rounds, "initial_rounds N_r", 1),
