@@ -17,6 +17,8 @@ The reset contract, shared by every domain:
 
 from __future__ import annotations
 
+import difflib
+
 from collections.abc import Callable, Mapping
 from typing import Any, SupportsFloat
 
@@ -114,6 +116,21 @@ ApplyFn = Callable[[gym.Env, dict[str, float | int]], None]
 RebuildFn = Callable[[dict[str, float | int]], gym.Env]
 
 
+def _refuse_misspelt_options(options: Mapping[str, Any] | None) -> None:
+    """A wrapper passes reset options other than ``task`` / ``level_seed`` on to the wrapped env,
+    which by Gymnasium's convention ignores keys it does not know: a misspelt ``"tsk"`` would then
+    play θ_t without a word. Keys that read like ours are refused; any other key goes through."""
+    for key in options or {}:
+        if key in (TASK_KEY, LEVEL_SEED_KEY) or not isinstance(key, str):
+            continue
+        close = difflib.get_close_matches(key, (TASK_KEY, LEVEL_SEED_KEY), n=1, cutoff=0.75)
+        if close:
+            raise InvalidTaskError(
+                f"reset option {key!r} looks like a misspelt {close[0]!r}; ParametricWrapper reads "
+                f"{TASK_KEY!r} and {LEVEL_SEED_KEY!r} and passes other options to the wrapped env"
+            )
+
+
 class ParametricWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs, ParametricEnv):
     """Declare a task space on any Gymnasium env, without writing an env class.
 
@@ -162,6 +179,7 @@ class ParametricWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs, Parametric
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         theta, level_seed = parse_reset_options(self.task_space, options)
+        _refuse_misspelt_options(options)
         task = self.task_space.as_mapping(theta)
         if self._rebuild is not None:
             if self._built_for is None or not np.array_equal(self._built_for, theta):

@@ -75,7 +75,7 @@ def make_curriculum_env(
     if stacklevel is not None:
         native = "procgen_suite" in str(gym.spec(base_id).entry_point)
         warnings.warn(
-            f"building {base_id}'s curriculum env inside gymnasium's sync/async vectorization: every "
+            f"building {base_id.replace('Parametric', 'Curriculum', 1)} inside gymnasium's sync/async vectorization: every "
             "sub-env gets its own independent teacher. For one teacher serving all sub-envs, call "
             "gymnasium.make_vec(id, num_envs=N, teacher=...) without vectorization_mode "
             + ("(one native Procgen env then steps all N slots in Procgen's own threads)." if native else

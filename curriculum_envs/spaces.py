@@ -155,6 +155,17 @@ class Axis:
         )
 
 
+def _holds_a_bool(values: Any) -> bool:
+    """Whether a task's values are (or hold) booleans: numpy would read True as 1.0."""
+    if isinstance(values, np.ndarray):
+        return values.dtype == np.bool_
+    if isinstance(values, (bool, np.bool_)):
+        return True
+    if isinstance(values, (list, tuple)):
+        return any(isinstance(v, (bool, np.bool_)) for v in values)
+    return False
+
+
 @dataclass(frozen=True)
 class TaskSpace:
     """The task-parameter space Θ of a domain: disentangled axes, each ordered by difficulty.
@@ -274,10 +285,8 @@ class TaskSpace:
             unknown = sorted(set(map(str, task)) - set(self.names))
             missing = [n for n in self.names if n not in task]
             if unknown or missing:
-                raise InvalidTaskError(
-                    f"{what} {dict(task)!r}: unknown axes {unknown}, missing axes {missing}; "
-                    f"expected exactly {list(self.names)}"
-                )
+                problems = ([f"unknown axes {unknown}"] if unknown else []) + ([f"missing axes {missing}"] if missing else [])
+                raise InvalidTaskError(f"{what} {dict(task)!r}: {', '.join(problems)}; expected exactly {list(self.names)}")
             values = [task[n] for n in self.names]
         elif task is None or isinstance(task, (str, bytes)):
             raise InvalidTaskError(
@@ -285,6 +294,8 @@ class TaskSpace:
             )
         else:
             values = task
+        if _holds_a_bool(values):  # True would silently become 1.0
+            raise InvalidTaskError(f"{what} {task!r} holds a boolean; expected numbers for axes {list(self.names)}")
         try:
             array = np.asarray(values, dtype=np.float64)
         except (TypeError, ValueError) as exc:

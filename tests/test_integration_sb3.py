@@ -170,6 +170,8 @@ def test_other_autoreset_modes_are_refused_with_the_fix():
     venv.close()
     with pytest.raises(TypeError, match="VectorEnv"):
         CurriculumSB3VecEnv(gym.make("CartPole-v1"))
+    with pytest.raises(TypeError, match=r"'CartPole-v1' is not one of this package's ids.*CurriculumSB3VecEnv"):
+        make_sb3_vec_env("CartPole-v1", num_envs=2)
 
 
 def test_finished_infos_carry_the_finished_episodes_replay_flag():

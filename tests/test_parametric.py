@@ -81,6 +81,24 @@ def test_errors():
     bad = ParametricWrapper(gym.make("CartPole-v1"), POLE, rebuild=lambda task: gym.make("Pendulum-v1"))
     with pytest.raises(ValueError, match="different spaces"):
         bad.reset()
+    # a misspelt key would go to CartPole, which ignores it, and θ_t would be played silently
+    for typo, meant in (("tsk", "task"), ("Task", "task"), ("level_sed", "level_seed")):
+        with pytest.raises(InvalidTaskError, match=f"reset option '{typo}' looks like a misspelt '{meant}'"):
+            env.reset(options={typo: [0.5]})
+
+
+def test_other_reset_options_reach_the_wrapped_env():
+    seen = []
+
+    class Recording(gym.Wrapper):
+        def reset(self, *, seed=None, options=None):
+            seen.append(options)
+            return self.env.reset(seed=seed)
+
+    env = ParametricWrapper(Recording(gym.make("CartPole-v1")), POLE, apply=set_pole)
+    env.reset(options={"task": [0.5], "level_seed": 2, "difficulty_bonus": 1})
+    env.reset(options={"task": [0.5]})
+    assert seen == [{"difficulty_bonus": 1}, None]
 
 
 @pytest.mark.filterwarnings("ignore:.*infinity:UserWarning")

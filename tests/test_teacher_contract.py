@@ -208,6 +208,8 @@ def test_a_ready_teacher_of_another_space_is_refused_where_it_is_embedded():
         make_teacher(hard, ROOMS)
     with pytest.raises(ValueError, match="another task space"):
         CurriculumVectorEnv([lambda: TaskEchoEnv()] * 2, teacher=hard)
+    with pytest.raises(TypeError, match="make_teacher needs the TaskSpace the teacher chooses tasks in.*got NoneType"):
+        make_teacher("dr", None)
     # the same axes and target, other name or threshold: its tasks are the env's, so it is taken
     same_axes = make_teacher("dr", OTHER_SPACES["other threshold"], seed=0)
     assert make_teacher(same_axes, ROOMS) is same_axes

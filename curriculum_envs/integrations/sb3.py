@@ -317,7 +317,19 @@ def make_sb3_vec_env(env_id: str, num_envs: int = 1, **kwargs: Any) -> Curriculu
     if "autoreset_mode" in kwargs and AutoresetMode(kwargs["autoreset_mode"]) != AutoresetMode.SAME_STEP:
         raise ValueError(f"SB3 needs autoreset_mode SAME_STEP, got {kwargs['autoreset_mode']!r}")
     kwargs["autoreset_mode"] = AutoresetMode.SAME_STEP
-    return CurriculumSB3VecEnv(gym.make_vec(env_id, num_envs=num_envs, **kwargs))
+    try:
+        venv = gym.make_vec(env_id, num_envs=num_envs, **kwargs)
+    except TypeError as exc:
+        from curriculum_envs.registry import curriculum_ids
+
+        if str(env_id).split(":")[-1] in curriculum_ids():
+            raise
+        raise TypeError(
+            f"make_sb3_vec_env makes a curriculum vector env, and {env_id!r} is not one of this package's "
+            f"ids ({exc}); for another env use SB3's own make_vec_env, or wrap a CurriculumVectorEnv of "
+            "your ParametricWrapper envs in CurriculumSB3VecEnv"
+        ) from None
+    return CurriculumSB3VecEnv(venv)
 
 
 class MiniGridExtractor(BaseFeaturesExtractor):

@@ -419,6 +419,11 @@ def make_teacher(name: str | Teacher, space: TaskSpace, **kwargs: Any) -> Teache
     Keyword defaults declared by the space (``space.teacher_defaults[name]``) apply first and
     ``kwargs`` override them.
     """
+    if not isinstance(space, TaskSpace):
+        raise TypeError(
+            f"make_teacher needs the TaskSpace the teacher chooses tasks in (env.task_space, or "
+            f"curriculum_envs.task_space_of(env)), got {type(space).__name__} {space!r}"
+        )
     if isinstance(name, Teacher):
         if kwargs:
             raise TypeError(f"teacher_kwargs {sorted(kwargs)} given with a ready teacher instance")
