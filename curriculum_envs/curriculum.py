@@ -27,6 +27,8 @@ has learned nothing yet replays a fresh teacher's tasks exactly.
 
 from __future__ import annotations
 
+import math
+
 from collections import OrderedDict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
@@ -114,17 +116,21 @@ class _Attribution:
 
     def report_scores(self, teacher: Teacher, episode_ids: Iterable[int], scores: Iterable[float]) -> int:
         """Forward learner scores of finished episodes to the teacher; returns how many matched."""
-        ids, values = list(episode_ids), list(scores)
+        ids, values = np.asarray(episode_ids).reshape(-1).tolist(), np.asarray(scores).reshape(-1).tolist()
         if len(ids) != len(values):
             raise ValueError(
                 f"report_scores got {len(ids)} episode ids and {len(values)} scores; expected one score per episode id"
             )
+        checked = []
+        for episode_id, score in zip(ids, values):  # all checked before any reaches the teacher
+            if isinstance(score, bool) or not isinstance(score, (int, float)) or not math.isfinite(score):
+                raise ValueError(f"score of episode {episode_id} must be a finite number, got {score!r}; no score was applied")
+            if isinstance(episode_id, bool) or not isinstance(episode_id, int) and not (isinstance(episode_id, float) and episode_id.is_integer()):
+                raise ValueError(f"episode ids are integers (info['finished_episode_id']), got {episode_id!r}; no score was applied")
+            checked.append((int(episode_id), float(score)))
         matched = 0
-        for episode_id, score in zip(ids, values):
-            score = float(score)
-            if not np.isfinite(score):
-                raise ValueError(f"score of episode {episode_id} must be finite, got {score!r}")
-            episode = self.recent.pop(int(episode_id), None)
+        for episode_id, score in checked:
+            episode = self.recent.pop(episode_id, None)
             if episode is not None:
                 teacher.observe_score(episode, score)
                 matched += 1

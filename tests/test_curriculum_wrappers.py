@@ -278,11 +278,13 @@ def test_replay_flags_and_learner_scores_reach_the_teacher(asynchronous):
     envs.close()
     assert any(teacher.is_replay_level(e.level_seed) for e in teacher.observed)
     assert len(set(finished_ids)) == len(finished_ids) == len(teacher.observed)
+    # a bad score anywhere in the call: nothing is applied (the scores below still all match)
+    with pytest.raises(ValueError, match="must be a finite number, got nan; no score was applied"):
+        envs.report_scores(finished_ids[:2], [0.1, float("nan")])
+    assert teacher.scores == []
     matched = envs.report_scores(finished_ids + [10**9], [0.5] * len(finished_ids) + [1.0])
     assert matched == len(finished_ids)  # the unknown id is ignored
     assert [i for i, _ in teacher.scores] == finished_ids
-    with pytest.raises(ValueError, match="must be finite"):
-        envs.report_scores([finished_ids[0]], [float("nan")])
 
 
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])

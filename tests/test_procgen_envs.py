@@ -294,11 +294,13 @@ def test_replayed_levels_are_flagged_scored_and_identical():
     replays = [e for e in teacher.observed if e.level_seed == 7]
     assert len(replays) >= 2, "the pinned level should have been played several times"
     assert len(set(finished_ids)) == len(finished_ids) == len(teacher.observed)
+    # a bad score anywhere in the call: nothing is applied (the scores below still all match)
+    with pytest.raises(ValueError, match="must be a finite number, got nan; no score was applied"):
+        envs.report_scores(finished_ids[:2], [0.1, float("nan")])
+    assert teacher.scores == []
     matched = envs.report_scores(finished_ids + [10**9], [0.5] * len(finished_ids) + [1.0])
     assert matched == len(finished_ids)
     assert [i for i, _ in teacher.scores] == finished_ids
-    with pytest.raises(ValueError, match="must be finite"):
-        envs.report_scores([finished_ids[0]], [float("nan")])
 
 
 @pytest.mark.parametrize("game", ["Leaper", "Maze"])

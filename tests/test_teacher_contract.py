@@ -250,3 +250,15 @@ def test_own_state_round_trips(name):
     assert _snapshot(restored) == _snapshot(saved)
     continued = [saved.sample_level()[0].tolist() for _ in range(5)]
     assert continued == [restored.sample_level()[0].tolist() for _ in range(5)]
+
+
+@pytest.mark.parametrize("name", CANONICAL)
+@pytest.mark.parametrize("key, value", [("episodes_observed", -3), ("frames_observed", 2.5), ("episodes_observed", True)])
+def test_a_state_with_impossible_counters_is_refused(name, key, value):
+    state = json.loads(json.dumps(_fed(name, ROOMS, seed=1).state_dict()))
+    state[key] = value
+    teacher = _fed(name, ROOMS)
+    before = _snapshot(teacher)
+    with pytest.raises(CheckpointError, match=f"{key} must be a whole number ≥ 0, got {value!r}"):
+        teacher.load_state_dict(state)
+    assert _snapshot(teacher) == before

@@ -334,9 +334,12 @@ class Teacher(ABC):
         self.check_state_origin(state)
         try:
             rng = restore_rng(state["rng"])
-            episodes, frames = int(state["episodes_observed"]), int(state["frames_observed"])
+            episodes, frames = state["episodes_observed"], state["frames_observed"]
         except (KeyError, TypeError, ValueError) as exc:
             raise CheckpointError(f"{self.name}: corrupt teacher state ({exc!r})") from None
+        for key, value in (("episodes_observed", episodes), ("frames_observed", frames)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise CheckpointError(f"{self.name}: corrupt teacher state: {key} must be a whole number ≥ 0, got {value!r}")
         self.rng, self.episodes_observed, self.frames_observed = rng, episodes, frames
 
 
