@@ -598,3 +598,17 @@ def test_level_built_from_a_natural_reset_equals_the_jumped_one(generators, name
             assert level.state == gen.make(theta, level.level_seed).state
     finally:
         env.close()
+
+
+def test_render_suite_names_games_in_any_case_and_refuses_unknown_ones(tmp_path, capsys):
+    from curriculum_envs.procgen_suite import render_suite
+
+    assert [s.name for s in render_suite.chosen_specs("maze, BigFish,bigfish")] == ["Maze", "BigFish"]
+    assert len(render_suite.chosen_specs("")) == 16  # Leaper and Maze too
+    with pytest.raises(ValueError, match=r"unknown games \['Foo'\]; the games are Leaper, Maze"):
+        render_suite.chosen_specs("Leaper,Foo")
+    with pytest.raises(SystemExit) as exit_info:  # the script: an error, not a silent exit 0
+        render_suite.main(["--games", "Foo", "--out-dir", str(tmp_path)])
+    assert exit_info.value.code == 2 and "unknown games ['Foo']" in capsys.readouterr().err
+    assert render_suite.main(["--games", "maze", "--out-dir", str(tmp_path)]) == 0
+    assert (tmp_path / "maze.png").stat().st_size > 10_000

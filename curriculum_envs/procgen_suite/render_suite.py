@@ -1,4 +1,4 @@
-"""One picture per part-2 game: the first frame of θ_e, the middle task and θ_t on one level seed.
+"""One picture per game: the first frame of θ_e, the middle task and θ_t on one level seed.
 
 * :func:`task_triplet` — (θ_e, middle, θ_t) of a task space; the middle rounds (low + high) / 2.
 * :func:`render_triplet` — the three 512×512 first frames (Procgen's own renders), checked:
@@ -6,12 +6,13 @@
 * :func:`draw_map` — the whole level as a schematic under each frame: the tile grid (one colour
   per tile id) with every entity as its collision box (colour = entity type); for StarPilot, whose level
   is a schedule, the spawner timeline (spawn time × height, colour = type) and the finish line.
-* :func:`main` — writes ``docs/procgen/<game>.png`` for every game of ``games.PART2_SPECS``.
+* :func:`main` — writes ``docs/procgen/<game>.png`` for every game of ``games.GAME_SPECS`` (the
+  16 games; Leaper's Fig. 10 grid over all of Θ is ``curate-render-levels``).
 
 Usage::
 
-    python -m curriculum_envs.procgen_suite.render_suite                  # all part-2 games, seed 0
-    python -m curriculum_envs.procgen_suite.render_suite --games Miner,Climber --seed 3 --mode hard
+    python -m curriculum_envs.procgen_suite.render_suite                  # all 16 games, seed 0
+    python -m curriculum_envs.procgen_suite.render_suite --games miner,Climber --seed 3 --mode hard
 
 Games whose camera follows the agent (CaveFlyer, Climber, Jumper …) show the part of the level
 around the start in the frame; the map row below shows all of it. The level seed of a game can
@@ -101,26 +102,38 @@ def draw_map(ax, state) -> None:
     ax.set_yticks([])
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    from curriculum_envs.procgen_suite.games import PART2_SPECS
+def chosen_specs(games: str) -> list:
+    """The GameSpecs a ``--games`` value names (any case), all 16 when it is empty; an unknown
+    name raises ValueError listing the games."""
+    from curriculum_envs.procgen_suite.games import GAME_SPECS
 
+    by_name = {name.lower(): spec for name, spec in GAME_SPECS.items()}
+    wanted = [g.strip() for g in games.split(",") if g.strip()]
+    unknown = [g for g in wanted if g.lower() not in by_name]
+    if unknown:
+        raise ValueError(f"unknown games {unknown}; the games are {', '.join(GAME_SPECS)}")
+    return list({by_name[g.lower()].name: by_name[g.lower()] for g in wanted}.values()) if wanted else list(GAME_SPECS.values())
+
+
+def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--games", default="", help="comma-separated names (default: every part-2 game)")
+    parser.add_argument("--games", default="", help="comma-separated names, any case (default: all 16 games)")
     parser.add_argument("--mode", default=None, choices=["easy", "hard"], help="default: easy, or the game's MODES entry")
     parser.add_argument("--seed", type=int, default=0, help="level seed (default 0)")
     parser.add_argument("--out-dir", default=os.path.join("docs", "procgen"))
     args = parser.parse_args(argv)
+    try:
+        specs = chosen_specs(args.games)
+    except ValueError as exc:
+        parser.error(str(exc))
 
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    wanted = {g.strip() for g in args.games.split(",") if g.strip()}
     os.makedirs(args.out_dir, exist_ok=True)
-    for spec in PART2_SPECS:
-        if wanted and spec.name not in wanted:
-            continue
+    for spec in specs:
         seed = SEEDS.get(spec.name, args.seed) if args.seed == 0 else args.seed
         mode = args.mode or MODES.get(spec.name, "easy")
         frames, states, tasks = render_triplet(spec.name, mode, seed)
