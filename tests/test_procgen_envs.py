@@ -683,6 +683,16 @@ def test_fig10_leaper_grid_renders_to_a_png(tmp_path):
     assert image.std() > 20, "the figure should not be blank"
 
 
+def test_render_levels_max_is_the_largest_value_drawn_not_a_count_above_low():
+    """StarPilot's axes start at 1: --max 3 draws the values 1 … 3 (the help's "largest value")."""
+    from curriculum_envs.procgen_suite.render_levels import render_level_grid
+
+    frames, thetas = render_level_grid("StarPilot", hires=False, max_value=3)
+    assert frames.shape[:2] == (3, 3) and thetas == list(itertools.product(range(1, 4), range(1, 4)))
+    frames, thetas = render_level_grid("StarPilot", hires=False, max_value=0)  # below low: low alone
+    assert thetas == [(1, 1)]
+
+
 # --------------------------------------------------------------------------- doctests
 @pytest.mark.parametrize("module", ["levels", "vector", "single", "terminal", "registry", "hooks", "games.fruitbot_terminal"])
 def test_docstring_examples_run(module):

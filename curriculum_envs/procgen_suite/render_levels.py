@@ -32,15 +32,16 @@ __all__ = ["render_level_grid", "main"]
 def render_level_grid(
     game: str = "Leaper", *, distribution_mode: str = "easy", level_seed: int = 0, max_value: int = 3, hires: bool = True
 ) -> tuple[np.ndarray, list[tuple[int, ...]]]:
-    """First frames of every θ with entries in {low … min(high, max_value)} on ``level_seed``.
+    """First frames of every θ whose first two entries run over {low … min(high, max_value)}
+    (at least ``low``) on ``level_seed``; any further axes stay at θ_t.
 
-    Returns (frames of shape (rows, cols, H, W, 3), the θ of each frame in row-major order).
-    A one-axis game gives a single row.
+    Returns (frames of shape (rows, cols, H, W, 3), the θ of each frame in row-major order, first
+    two entries only). A one-axis game gives a single row.
     """
     env = ParametricProcgenEnv(game, distribution_mode, render_mode="rgb_array" if hires else None)
     try:
         space = env.task_space
-        values = [range(int(a.low), int(min(a.high, a.low + max_value)) + 1) for a in space.axes[:2]]
+        values = [range(int(a.low), int(max(a.low, min(a.high, max_value))) + 1) for a in space.axes[:2]]
         thetas = list(itertools.product(*values))
         frames = []
         for theta in thetas:
@@ -60,7 +61,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--game", default="Leaper", help=f"suite game: {', '.join(GAME_SPECS)} (default Leaper)")
     parser.add_argument("--mode", default="easy", choices=["easy", "hard"], help="distribution mode")
     parser.add_argument("--seed", type=int, default=0, help="level seed (default 0)")
-    parser.add_argument("--max", type=int, default=3, dest="max_value", help="largest value per axis (default 3)")
+    parser.add_argument("--max", type=int, default=3, dest="max_value", help="largest value drawn on each of the first two axes (default 3)")
     parser.add_argument("--small", action="store_true", help="use the 64×64 observations")
     parser.add_argument("--out", default="procgen_levels.png", help="output PNG path")
     args = parser.parse_args(argv)
@@ -94,7 +95,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         ax.imshow(frames[k // cols, k % cols])
         ax.set_title(", ".join(f"{label}{v}" for label, v in zip(labels, theta)), fontsize=10)
         ax.axis("off")
-    fig.suptitle(f"{game} ({args.mode}), level seed {args.seed}", fontsize=12)
+    space = resolve_spec(game).task_space(args.mode)
+    clipped = [f"{a.name} ≤ {a.high:g}" for a in space.axes[:2] if args.max_value > a.high]
+    if clipped:
+        print(f"--max {args.max_value} is beyond Θ: drawn up to {', '.join(clipped)}")
+    fixed = ", ".join(f"{a.name}={v:g}" for a, v in zip(space.axes[2:], space.target_task[2:]))
+    fig.suptitle(f"{game} ({args.mode}), level seed {args.seed}" + (f"; at θ_t: {fixed}" if fixed else ""), fontsize=12)
     fig.tight_layout()
     fig.savefig(args.out, dpi=80)
     plt.close(fig)
