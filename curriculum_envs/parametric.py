@@ -34,11 +34,16 @@ TASK_KEY = "task"
 LEVEL_SEED_KEY = "level_seed"
 
 
+LEVEL_SEED_LIMIT = 2**63
+"""Level seeds are integers in [0, 2**63): the curriculum wrappers keep them in int64 arrays,
+and a larger one would name the same level as a smaller one (Procgen's seed streams hash 64 bits)."""
+
+
 def _check_level_seed(level_seed: Any) -> int | None:
     if level_seed is None:
         return None
-    if isinstance(level_seed, bool) or not isinstance(level_seed, (int, np.integer)) or level_seed < 0:
-        raise InvalidTaskError(f"level_seed must be a non-negative integer or None, got {level_seed!r}")
+    if isinstance(level_seed, bool) or not isinstance(level_seed, (int, np.integer)) or not 0 <= level_seed < LEVEL_SEED_LIMIT:
+        raise InvalidTaskError(f"level_seed must be a non-negative integer below 2**63 or None, got {level_seed!r}")
     return int(level_seed)
 
 

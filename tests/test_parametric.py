@@ -72,8 +72,10 @@ def test_errors():
     env = ParametricWrapper(gym.make("CartPole-v1"), POLE, apply=set_pole)
     with pytest.raises(InvalidTaskError, match=r"'pole_length' got 3.*\[0.25, 1.5\]"):
         env.reset(options={"task": [3.0]})
-    with pytest.raises(InvalidTaskError, match="level_seed must be a non-negative integer"):
+    with pytest.raises(InvalidTaskError, match="level_seed must be a non-negative integer below 2\\*\\*63"):
         env.reset(options={"task": [1.0], "level_seed": -4})
+    with pytest.raises(InvalidTaskError, match="got 18446744073709551617"):  # 2**64 + 1 would alias seed 1
+        env.reset(options={"task": [1.0], "level_seed": 2**64 + 1})
     with pytest.raises(TypeError, match="exactly one of apply= or rebuild="):
         ParametricWrapper(gym.make("CartPole-v1"), POLE)
     with pytest.raises(TypeError, match="declares no task space"):

@@ -211,8 +211,9 @@ def test_bad_requests_raise_clear_errors(generators):
     gen = generators[("Leaper", "easy")]
     with pytest.raises(ValueError, match="road_lanes"):
         gen.make([4, 0], 0)
-    with pytest.raises(ProcgenStateError, match="non-negative"):
-        gen.make([0, 0], -1)
+    for seed in (-1, 2**64 + 1):  # 2**64 + 1 would name the level of seed 1
+        with pytest.raises(ProcgenStateError, match=rf"level_seed must be in \[0, 2\*\*63\), got {seed}"):
+            gen.make([0, 0], seed)
     with pytest.raises(ValueError, match="no task space"):
         LEAPER.task_space("extreme")
     with pytest.raises(ValueError, match="exactly one"):

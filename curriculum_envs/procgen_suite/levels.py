@@ -339,8 +339,8 @@ class LevelGenerator:
         """Start task θ on level seed ``level_seed``: returns validated bytes and the measured θ."""
         theta = self.task_space.validate(task)
         level_seed = int(level_seed)
-        if level_seed < 0:
-            raise ProcgenStateError(f"level_seed must be non-negative, got {level_seed}")
+        if not 0 <= level_seed < 2**63:  # beyond, a seed would alias a smaller one (64-bit streams)
+            raise ProcgenStateError(f"level_seed must be in [0, 2**63), got {level_seed}")
         key = (tuple(theta.tolist()), level_seed)
         cached = self._cache.get(key)
         if cached is not None:
