@@ -168,10 +168,9 @@ def check_actions(actions: Any, count: int) -> np.ndarray:
         fractional = array[~np.isfinite(array) | (array != np.round(array))]
         if fractional.size:
             raise ValueError(f"action {fractional[0]!r} is not a whole number; Procgen's actions are 0 to {ACTION_SPACE.n - 1}")
-    out_of_range = array[(array < 0) | (array >= ACTION_SPACE.n)]
-    if out_of_range.size:  # Procgen reads −1 as "force a reset"
-        bad = out_of_range[0]
-        raise ValueError(f"action {int(bad) if float(bad).is_integer() else bad} is outside Procgen's {ACTION_SPACE.n} actions; expected 0 to {ACTION_SPACE.n - 1}")
+    if array.min() < 0 or array.max() >= ACTION_SPACE.n:  # Procgen reads −1 as "force a reset"
+        bad = array[(array < 0) | (array >= ACTION_SPACE.n)][0]
+        raise ValueError(f"action {int(bad)} is outside Procgen's {ACTION_SPACE.n} actions; expected 0 to {ACTION_SPACE.n - 1}")
     return array.astype(np.int32, copy=False)
 
 
