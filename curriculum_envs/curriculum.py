@@ -6,7 +6,8 @@
 
 Both report ``info["task"]`` (the task the returned observation belongs to) and, on the step an
 episode ends, ``info["episode_task"]`` / ``info["episode_return"]`` (the finished episode's task
-and return, the pair the teacher learned from) and ``info["episode_replay"]`` (whether it replayed
+and return, the pair the teacher learned from), ``info["episode_length"]`` (its steps) and
+``info["episode_replay"]`` (whether it replayed
 a stored level; in ``SAME_STEP`` mode ``info["replay"]`` already belongs to the next episode). A
 finished episode's return is always attributed to the task it was played on, in every autoreset
 mode.
@@ -367,6 +368,8 @@ class CurriculumVectorEnv(VectorEnv):
             infos["_episode_task"] = done
             infos["episode_return"] = np.where(done, episodes.episode_return, 0.0)
             infos["_episode_return"] = done.copy()
+            infos["episode_length"] = np.where(done, episodes.length, 0)
+            infos["_episode_length"] = done.copy()
             # the finished episode's own replay flag: in SAME_STEP, info["replay"] is the next one's
             infos["episode_replay"] = done & episodes.replay
             infos["_episode_replay"] = done.copy()
@@ -510,6 +513,7 @@ class CurriculumEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if terminated or truncated:
             info["episode_task"] = self._episode.task[0].copy()
             info["episode_return"] = float(self._episode.episode_return[0])
+            info["episode_length"] = int(self._episode.length[0])
             info["episode_replay"] = bool(self._episode.replay[0])
             if self._reporting:
                 self.teacher.observe(self._episode.finish(0))

@@ -66,14 +66,16 @@ def test_every_episode_is_attributed_to_the_task_it_played(mode, asynchronous):
     reported = []
     for infos, done in drive(envs, 60):
         for i in np.flatnonzero(done):
-            reported.append((infos["episode_task"][i].copy(), infos["episode_return"][i]))
+            reported.append((infos["episode_task"][i].copy(), infos["episode_return"][i], infos["episode_length"][i]))
+        assert (infos.get("episode_length", np.zeros(4))[~done] == 0).all()
     envs.close()
     assert len(teacher.observed) == len(reported) >= 30
-    for episode, (task, ret) in zip(teacher.observed, reported):
+    for episode, (task, ret, length) in zip(teacher.observed, reported):
         # the return is 10·θ of the task really played: attribution is right
         assert episode.episode_return == pytest.approx(echo_return(episode.task))
         np.testing.assert_array_equal(episode.task, task)
         assert ret == pytest.approx(episode.episode_return)
+        assert length == episode.length > 0
         assert episode.level_seed is not None
     tasks = {float(e.task[0]) for e in teacher.observed}
     assert len(tasks) >= 4  # many different tasks were really handed out
@@ -215,6 +217,7 @@ def test_single_env_reports_to_teacher_and_explicit_task_is_evaluation():
             *_, term, trunc, info = env.step(0)
             done = term or trunc
         assert info["episode_return"] == pytest.approx(echo_return(info["episode_task"]))
+        assert info["episode_length"] == teacher.observed[-1].length > 0
     assert len(teacher.observed) == 5
     env.reset(options={"task": [5]})
     done = False
