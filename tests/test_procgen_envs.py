@@ -143,6 +143,8 @@ def test_bad_arguments_raise_clear_errors():
         ProcgenCurriculumVectorEnv("Maze", 2, "dr", autoreset_mode=AutoresetMode.NEXT_STEP)
     with pytest.raises(ValueError, match="unknown Procgen curriculum game"):
         ProcgenCurriculumVectorEnv("Pong", 2, "dr")
+    with pytest.raises(ValueError, match=r"num_envs=10000000 would need about 9766 GiB for Procgen's slots"):
+        gym.make_vec("CurriculumMaze-v0", num_envs=10**7, teacher="dr")  # no longer killed by the kernel
     single = gym.make("ParametricMaze-v0")
     with pytest.raises(InvalidTaskError, match=r"unknown reset options \['taks'\]"):
         single.reset(options={"taks": [2]})  # a typo must not silently play θ_t

@@ -85,6 +85,7 @@ Example:
 from __future__ import annotations
 
 import dataclasses
+import os
 import struct
 from collections import deque
 from dataclasses import dataclass
@@ -150,6 +151,24 @@ def check_procgen_options(options: Mapping[str, Any]) -> dict[str, Any]:
     if not_bool:
         raise TypeError(f"Procgen options are True or False, got {not_bool}")
     return {k: bool(v) for k, v in options.items()}
+
+
+_SLOT_MEMORY = 2**20
+"""What one Procgen slot may take, an upper bound (measured: 0.17 MB for Leaper, 0.75 MB for Maze)."""
+
+
+def _check_memory_for(num_envs: int) -> None:
+    """Refuse a slot count whose Procgen env cannot fit in this machine's memory: Procgen would
+    allocate until the kernel kills the process, with no Python error at all."""
+    try:
+        physical = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):  # not a POSIX system: nothing to compare with
+        return
+    if num_envs * _SLOT_MEMORY > physical:
+        raise ValueError(
+            f"num_envs={num_envs} would need about {num_envs * _SLOT_MEMORY / 2**30:.0f} GiB for Procgen's slots "
+            f"(up to 1 MiB each); this machine has {physical / 2**30:.0f} GiB"
+        )
 
 
 def check_actions(actions: Any, count: int) -> np.ndarray:
@@ -227,6 +246,7 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        _check_memory_for(int(num_envs))
         self.autoreset_mode = AutoresetMode(autoreset_mode)
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
             raise ValueError(
