@@ -30,7 +30,10 @@ from __future__ import annotations
 
 import agents_torchrl.torch_stack  # noqa: F401  (first: names the torchrl extra if it is missing)
 
+import contextlib
+import logging
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -52,11 +55,34 @@ __all__ = [
     "UpdateStats",
     "discounted_return_scale",
     "masked_mean",
+    "quiet_storage_info",
     "standardize",
 ]
 
 GRADIENT_MASK_KEY = "gradient_mask"
 """Batch entry (bool, ``[env, time]``): False where a step must give no policy gradient."""
+
+
+def _below_warning(record: logging.LogRecord) -> bool:
+    return record.levelno >= logging.WARNING
+
+
+@contextlib.contextmanager
+def quiet_storage_info() -> Iterator[None]:
+    """Drop TorchRL's INFO / DEBUG log records while the block runs; warnings and errors pass.
+
+    The first ``extend`` of a :class:`~torchrl.data.LazyTensorStorage` logs a coloured
+    ``[torchrl][INFO] Initialized LazyTensorStorage with torch.Size([32, 32]) shape`` line to
+    stdout, which lands in the middle of the trainer's progress bar and of the README's example
+    output. A filter on TorchRL's logger for the duration of the block (not a level change that
+    would outlive it, nor anything that touches the user's own buffers elsewhere) silences it.
+    """
+    torchrl_logger = logging.getLogger("torchrl")
+    torchrl_logger.addFilter(_below_warning)
+    try:
+        yield
+    finally:
+        torchrl_logger.removeFilter(_below_warning)
 
 
 @dataclass
@@ -274,7 +300,8 @@ class PPOUpdater:
             gradient_fraction = float(batch.get(GRADIENT_MASK_KEY).float().mean())
         items = self.split_items(batch)
         self.buffer.empty()
-        self.buffer.extend(items)
+        with quiet_storage_info():  # the storage is allocated (and says so at INFO) on the first extend
+            self.buffer.extend(items)
         sums: dict[str, float] = {}
         steps = 0
         for _ in range(self.config.epochs):

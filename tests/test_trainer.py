@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -470,3 +471,35 @@ def test_demo_config_is_a_short_curate_multiroom_run():
     assert cfg.time_limit == 180.0 and resolved["ppo"]["num_envs"] * resolved["ppo"]["rollout_length"] == 2048
     # CURATE updates every 4 PPO updates, so a few-minute run moves the curriculum several times
     assert cfg.teacher_kwargs["sync_frames"] == 4 * 2048 and cfg.frames >= 16 * 2048
+
+
+# ------------------------------------------------------------------ TorchRL's log lines
+class _Records(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__(logging.DEBUG)
+        self.records: list[logging.LogRecord] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.records.append(record)
+
+
+def test_ppo_update_silences_torchrls_storage_info_line_but_not_its_warnings():
+    from torchrl.data import LazyTensorStorage, ReplayBuffer
+
+    from agents_torchrl.ppo import quiet_storage_info
+
+    torchrl_logger = logging.getLogger("torchrl")
+    handler = _Records()
+    torchrl_logger.addHandler(handler)
+    try:
+        ReplayBuffer(storage=LazyTensorStorage(4)).extend(TensorDict({"x": torch.zeros(4)}, [4]))
+        assert any("Initialized LazyTensorStorage" in r.getMessage() for r in handler.records)  # unfiltered: logged
+        handler.records.clear()
+        with quiet_storage_info():
+            ReplayBuffer(storage=LazyTensorStorage(4)).extend(TensorDict({"x": torch.zeros(4)}, [4]))
+            torchrl_logger.warning("a warning still shows")
+        assert [r.getMessage() for r in handler.records] == ["a warning still shows"]
+        assert not torchrl_logger.filters  # nothing left behind
+    finally:
+        torchrl_logger.removeHandler(handler)
+
