@@ -41,6 +41,7 @@ import base64
 import csv
 import json
 import math
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -440,11 +441,54 @@ class Trainer:
             return True
         return self.config.max_updates is not None and self.update_count >= self.config.max_updates
 
+    def planned_updates(self) -> int:
+        """PPO updates this invocation runs unless θ_t is solved or ``time_limit`` stops it first.
+
+        PPO trains on whole batches of ``num_envs × rollout_length`` frames, so f_max is reached
+        by rounding the frames still to play up to whole updates (``max_updates`` may cap them).
+        """
+        if self.solved:
+            return 0
+        updates = -(-max(self.config.frames - self.frames, 0) // self.ppo.frames_per_batch)  # ceil
+        if self.config.max_updates is not None:
+            updates = min(updates, max(self.config.max_updates - self.update_count, 0))
+        return updates
+
+    def budget_note(self) -> str | None:
+        """A line saying that f_max is rounded up to whole PPO updates, or None when it is not.
+
+        Without it, ``--frames 100`` silently trained 8192 frames (one MultiRoom batch) and the
+        progress bar claimed 100/100. None when f_max is a whole number of batches away, or when
+        ``max_updates`` stops the run before f_max.
+        """
+        remaining = self.config.frames - self.frames
+        updates = self.planned_updates()
+        batch = self.ppo.frames_per_batch
+        if remaining <= 0 or remaining % batch == 0 or updates * batch < remaining:
+            return None
+        shape = f"{self.ppo.num_envs} envs × {self.ppo.rollout_length} steps"
+        plural = "s" if updates != 1 else ""
+        if self.frames == 0:
+            return (f"f_max {self.config.frames} frames is rounded up to {updates} PPO update{plural} of {batch} "
+                    f"frames ({shape}): {updates * batch} frames in all")
+        return (f"f_max {self.config.frames} frames with {self.frames} done: the remaining {remaining} are rounded up "
+                f"to {updates} more PPO update{plural} of {batch} frames ({shape}), ending at "
+                f"{self.frames + updates * batch} frames")
+
     def run(self) -> dict[str, Any]:
-        """Train until R_S on θ_t, f_max frames, or ``max_updates``; returns ``result.json``'s content."""
+        """Train until R_S on θ_t, f_max frames, or ``max_updates``; returns ``result.json``'s content.
+
+        Says first when f_max is rounded up to whole PPO updates (:meth:`budget_note`); the
+        progress bar counts the frames really collected, out of the frames the planned updates
+        collect.
+        """
         cfg = self.config
         self._run_started = time.perf_counter()
-        bar = tqdm(total=cfg.frames, initial=min(self.frames, cfg.frames), unit="frame", unit_scale=True,
+        note = self.budget_note()
+        if note is not None:
+            print(f"{Path(cfg.out).name}: {note}", file=sys.stderr, flush=True)
+        planned = self.frames + self.planned_updates() * self.ppo.frames_per_batch
+        bar = tqdm(total=planned, initial=self.frames, unit="frame", unit_scale=True,
                    disable=not cfg.progress, dynamic_ncols=True, desc=Path(cfg.out).name)
         try:
             if not self._done():
@@ -490,7 +534,7 @@ class Trainer:
                         "scores_reported": reported,
                     }
                     self._record(row, tasks, described)
-                    bar.update(min(self.frames, cfg.frames) - bar.n)
+                    bar.update(int(batch.numel()))
                     bar.set_postfix(
                         fps=f"{row['fps']:.0f}",
                         R_train=f"{row['train_return']:.3f}",

@@ -473,7 +473,7 @@ def test_demo_config_is_a_short_curate_multiroom_run():
     assert cfg.teacher_kwargs["sync_frames"] == 4 * 2048 and cfg.frames >= 16 * 2048
 
 
-# ------------------------------------------------------------------ TorchRL's log lines
+# ------------------------------------------------------------- f_max and whole PPO updates
 class _Records(logging.Handler):
     def __init__(self) -> None:
         super().__init__(logging.DEBUG)
@@ -483,6 +483,52 @@ class _Records(logging.Handler):
         self.records.append(record)
 
 
+def test_frame_budget_is_rounded_up_to_whole_updates_and_the_bar_counts_real_frames(tmp_path, capsys):
+    """f_max = 100 with 4 envs × 32 steps runs one whole update of 128 frames: the trainer says so
+    first, and the bar reads 128/128 (it read 100/100 while 128 frames were played)."""
+    out = tmp_path / "f100"
+    torchrl_logger = logging.getLogger("torchrl")
+    handler = _Records()
+    torchrl_logger.addHandler(handler)
+    try:
+        trainer = Trainer(tiny_config(out, teacher="dr", frames=100, max_updates=None, progress=True))
+        try:
+            assert trainer.planned_updates() == 1
+            result = trainer.run()
+        finally:
+            trainer.close()
+    finally:
+        torchrl_logger.removeHandler(handler)
+    assert not [r.getMessage() for r in handler.records if r.levelno < logging.WARNING]  # no INFO in the bar
+    err = capsys.readouterr().err
+    assert (result["updates"], result["frames"]) == (1, 128)
+    assert "f100: f_max 100 frames is rounded up to 1 PPO update of 128 frames (4 envs × 32 steps)" in err
+    assert "128/128" in err and "/100 " not in err
+    resumed = Trainer(tiny_config(out, teacher="dr", frames=300, max_updates=None, progress=True), resume=True)
+    try:
+        assert resumed.planned_updates() == 2
+        result = resumed.run()
+    finally:
+        resumed.close()
+    err = capsys.readouterr().err
+    assert (result["updates"], result["frames"]) == (3, 384)
+    assert "the remaining 172 are rounded up to 2 more PPO updates of 128 frames (4 envs × 32 steps), ending at 384" in err
+    assert "384/384" in err and "/300 " not in err
+
+
+def test_no_budget_note_when_f_max_is_whole_updates_or_max_updates_stops_first(tmp_path):
+    trainer = Trainer(tiny_config(tmp_path / "whole", teacher="dr", frames=256, max_updates=None))
+    try:
+        assert trainer.budget_note() is None and trainer.planned_updates() == 2
+        trainer.config.frames, trainer.config.max_updates = 200, 1  # f_max not reached: nothing rounded
+        assert trainer.budget_note() is None and trainer.planned_updates() == 1
+        trainer.config.max_updates = None
+        assert "rounded up to 2 PPO updates of 128 frames" in trainer.budget_note()
+    finally:
+        trainer.close()
+
+
+# ------------------------------------------------------------------ TorchRL's log lines
 def test_ppo_update_silences_torchrls_storage_info_line_but_not_its_warnings():
     from torchrl.data import LazyTensorStorage, ReplayBuffer
 
