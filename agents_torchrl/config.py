@@ -96,6 +96,8 @@ class TrainConfig:
     def validate(self) -> None:
         self.frames = as_int(self.frames, "frames")  # accepts 1e8
         self.seed = as_int(self.seed, "seed")
+        if self.seed < 0:  # numpy's and gymnasium's seeding refuse it later, without naming the key
+            raise ValueError(f"seed must be a non-negative integer, got {self.seed}")
         if not isinstance(self.env, str):
             raise ValueError(f"env must be a gym id string, got {self.env!r}")
         if isinstance(self.out, os.PathLike):

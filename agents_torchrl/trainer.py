@@ -56,6 +56,8 @@ from curriculum_envs.errors import CheckpointError
 from curriculum_envs.teachers import Teacher
 
 from agents_torchrl.checkpoint import (
+    CHECKPOINT_DIR,
+    TRAINER_FILE,
     atomic_write_json,
     checkpoint_exists,
     config_hash,
@@ -133,6 +135,41 @@ def _rng_from_json(text: str) -> torch.Tensor:
     return torch.frombuffer(bytearray(base64.b64decode(text)), dtype=torch.uint8).clone()
 
 
+class _CounterReader:
+    """Typed reads of ``trainer.json``'s counters, each error naming the file, the key and the type.
+
+    The file is JSON a person may edit (or a crash may leave half-written by another tool), and
+    a plain ``int(counters["updates"])`` reported ``invalid literal for int() with base 10: 'x'``
+    without saying where; a negative count only failed later, deep inside numpy's seeding.
+    """
+
+    def __init__(self, counters: dict[str, Any], path: Path) -> None:
+        self.counters, self.path = counters, path
+
+    def _bad(self, key: str, expected: str) -> CheckpointError:
+        return CheckpointError(f"checkpoint file {self.path}: {key!r} must be {expected}, got {self.counters[key]!r}")
+
+    def count(self, key: str, *, optional: bool = False) -> Any:
+        value = self.counters.get(key, None if optional else 0)
+        if value is None and optional:
+            return None
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise self._bad(key, "a non-negative integer" + (" or null" if optional else ""))
+        return value
+
+    def number(self, key: str, default: float) -> float:
+        value = self.counters.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self._bad(key, "a number")
+        return float(value)
+
+    def flag(self, key: str) -> bool:
+        value = self.counters.get(key, False)
+        if not isinstance(value, bool):
+            raise self._bad(key, "true or false")
+        return value
+
+
 def _as_list(value: Any) -> list[float] | None:
     if value is None:
         return None
@@ -165,14 +202,16 @@ class Trainer:
             )
         checkpoint = load_checkpoint(self.run_dir, expected_config_hash=self.hash, expected_config=self.resolved) if resume else None
         counters = checkpoint["trainer"] if checkpoint else {}
-        self.update_count = int(counters.get("updates", 0))
-        self.frames = int(counters.get("frames", 0))
-        self.solved = bool(counters.get("solved", False))
-        self.updates_to_solve = counters.get("updates_to_solve")
-        self.frames_to_solve = counters.get("frames_to_solve")
-        self.target_return = float(counters.get("target_return", float("nan")))
-        self.best_target_return = float(counters.get("best_target_return", float("-inf")))
-        self.wall_time = float(counters.get("wall_time", 0.0))
+        read = _CounterReader(counters, self.run_dir / CHECKPOINT_DIR / TRAINER_FILE)
+        self.update_count = read.count("updates")
+        self.frames = read.count("frames")
+        self.solved = read.flag("solved")
+        self.updates_to_solve = read.count("updates_to_solve", optional=True)
+        self.frames_to_solve = read.count("frames_to_solve", optional=True)
+        self.target_return = read.number("target_return", float("nan"))
+        self.best_target_return = read.number("best_target_return", float("-inf"))
+        self.wall_time = read.number("wall_time", 0.0)
+        self.scores_reported = read.count("scores_reported")
 
         self._previous_threads: int | None = None
         if config.threads is not None:
@@ -245,7 +284,6 @@ class Trainer:
         # 4. PPO, and what it feeds back to a replay-based teacher.
         self.updater = PPOUpdater(self.agent, self.ppo, self.device)
         self.mask_replays, self.episode_scores = self._feedback_setup()
-        self.scores_reported = int(counters.get("scores_reported", 0))
         if checkpoint is not None:
             self._restore(checkpoint)
         # 5. TorchRL's collector over the transformed env (its first reset happens here).

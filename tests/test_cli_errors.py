@@ -235,3 +235,43 @@ def test_curate_demo_help_says_what_make_demo_runs(capsys):
     help_text = " ".join(capsys.readouterr().out.split())
     assert "curate-demo" in help_text and "simulated student" in help_text
     assert "`make demo` runs the other demo, python -m agents_torchrl.demo" in help_text
+
+
+# ------------------------------------------------------------------------ 8. values the trainer took raw
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["--set", "seed=-1"], "seed must be a non-negative integer, got -1"),
+        (["--seed", "-3"], "seed must be a non-negative integer, got -3"),
+        (["--frames", "nan"], "--frames must be a positive whole number of frames (f_max, e.g. 1e8), got nan"),
+        (["--frames", "inf"], "--frames must be a positive whole number of frames (f_max, e.g. 1e8), got inf"),
+        (["--frames", "0"], "--frames must be a positive whole number of frames (f_max, e.g. 1e8), got 0.0"),
+    ],
+)
+def test_bad_values_name_the_key_and_what_it_takes(tmp_path, capsys, argv, expected):
+    assert train_cli("--env", "CurriculumMultiRoom-v0", *argv, "--out", str(tmp_path / "r")) == 2
+    err = one_error_line(capsys)
+    assert expected in err, err
+    assert not (tmp_path / "r").exists()  # refused before any run file was written
+
+
+@pytest.mark.parametrize(
+    "key, value, expected",
+    [
+        ("updates", "x", "'updates' must be a non-negative integer, got 'x'"),
+        ("updates", -5, "'updates' must be a non-negative integer, got -5"),
+        ("frames", 1.5, "'frames' must be a non-negative integer, got 1.5"),
+        ("solved", "no", "'solved' must be true or false, got 'no'"),
+        ("target_return", "high", "'target_return' must be a number, got 'high'"),
+        ("frames_to_solve", -1, "'frames_to_solve' must be a non-negative integer or null, got -1"),
+    ],
+)
+def test_bad_counter_in_trainer_json_names_the_file_and_key(dr_run, capsys, key, value, expected):
+    run, _ = dr_run
+    trainer_json = run / "checkpoint" / "trainer.json"
+    record = json.loads(trainer_json.read_text())
+    record[key] = value  # trainer.json records the other files' hashes, not its own: still loads
+    trainer_json.write_text(json.dumps(record))
+    assert train_cli("--resume", str(run)) == 2
+    err = one_error_line(capsys)
+    assert f"checkpoint file {trainer_json}: {expected}" in err, err
