@@ -137,11 +137,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     try:
         config = config_from_args(args)
-        if args.device and args.device.startswith("cuda"):
+        if str(config.device).startswith("cuda"):
             import torch
 
             if not torch.cuda.is_available():
-                raise ValueError(f"--device {args.device}: no CUDA device is available here")
+                raise ValueError(f"device {config.device!r}: no CUDA device is available here (torch.cuda.is_available() is False)")
         if args.resume is not None:
             # Before any env is built: names the entries that differ from the checkpoint's config.
             check_resume_config(args.resume, config.resolve())

@@ -100,6 +100,12 @@ class TrainConfig:
             raise ValueError(f"seed must be a non-negative integer, got {self.seed}")
         if not isinstance(self.env, str):
             raise ValueError(f"env must be a gym id string, got {self.env!r}")
+        if not isinstance(self.teacher, str):  # a number from --set teacher=5 reached make_teacher's TypeError
+            from curriculum_envs.teachers import teacher_names
+
+            raise ValueError(
+                f"teacher must be a teacher name (text), got {self.teacher!r}; known teachers: {', '.join(teacher_names())}"
+            )
         if isinstance(self.out, os.PathLike):
             self.out = os.fspath(self.out)
         for name in ("teacher_kwargs", "ppo", "env_kwargs"):

@@ -41,6 +41,7 @@ import base64
 import csv
 import json
 import math
+import re
 import sys
 import time
 from pathlib import Path
@@ -135,6 +136,23 @@ def _rng_from_json(text: str) -> torch.Tensor:
     return torch.frombuffer(bytearray(base64.b64decode(text)), dtype=torch.uint8).clone()
 
 
+def _torch_device(name: Any) -> torch.device:
+    """``torch.device(name)``, else a ValueError naming the value and torch's device types.
+
+    torch raises a bare RuntimeError (``Expected one of cpu, cuda, ... at start of device
+    string: bogus``) that the CLI would print as a traceback; a misspelt ``--device`` is a
+    usage error, so it becomes one line naming what was given and what is accepted.
+    """
+    try:
+        return torch.device(name)
+    except (RuntimeError, TypeError, ValueError) as exc:
+        found = re.search(r"Expected one of (.+?) device type", str(exc))
+        types = f"; torch's device types: {found.group(1)}" if found else ""
+        raise ValueError(
+            f"device {name!r} is not a torch device: expected e.g. 'cpu', 'cuda', 'cuda:1' or 'mps'{types}"
+        ) from None
+
+
 class _CounterReader:
     """Typed reads of ``trainer.json``'s counters, each error naming the file, the key and the type.
 
@@ -193,7 +211,7 @@ class Trainer:
         self.resolved = config.resolve()
         self.ppo = config.ppo_config()
         self.run_dir = Path(config.out)
-        self.device = torch.device(config.device)
+        self.device = _torch_device(config.device)
         self.hash = config_hash(self.resolved)
         if not resume and checkpoint_exists(self.run_dir):
             raise CheckpointError(

@@ -246,12 +246,17 @@ def test_curate_demo_help_says_what_make_demo_runs(capsys):
         (["--frames", "nan"], "--frames must be a positive whole number of frames (f_max, e.g. 1e8), got nan"),
         (["--frames", "inf"], "--frames must be a positive whole number of frames (f_max, e.g. 1e8), got inf"),
         (["--frames", "0"], "--frames must be a positive whole number of frames (f_max, e.g. 1e8), got 0.0"),
+        (["--set", "teacher=5"], "teacher must be a teacher name (text), got 5; known teachers: accel"),
+        (["--device", "bogus"], "device 'bogus' is not a torch device: expected e.g. 'cpu', 'cuda', 'cuda:1' or 'mps'"),
+        (["--set", "device=bogus"], "device 'bogus' is not a torch device"),
     ],
 )
 def test_bad_values_name_the_key_and_what_it_takes(tmp_path, capsys, argv, expected):
     assert train_cli("--env", "CurriculumMultiRoom-v0", *argv, "--out", str(tmp_path / "r")) == 2
     err = one_error_line(capsys)
     assert expected in err, err
+    if "device" in expected:
+        assert "cpu, cuda" in err  # torch's device types are listed
     assert not (tmp_path / "r").exists()  # refused before any run file was written
 
 
