@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import agents_torchrl.torch_stack  # noqa: F401  (first: names the torchrl extra if it is missing)
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -307,8 +307,14 @@ class PolicyEvaluator:
                 states[key] = torch.zeros((n, *spec.shape[-2:]), dtype=spec.dtype, device=self.device)
         return states
 
-    def play(self, tasks: np.ndarray | None, count: int | None = None) -> np.ndarray:
-        """One episode per row of ``tasks`` (or ``count`` default episodes); returns their returns."""
+    def play(
+        self, tasks: np.ndarray | None, count: int | None = None, *, on_episode_end: Callable[[int], Any] | None = None
+    ) -> np.ndarray:
+        """One episode per row of ``tasks`` (or ``count`` default episodes); returns their returns.
+
+        ``on_episode_end(n)`` is called as episodes finish (``n`` of them at a time), so a long
+        evaluation such as ``curate-eval``'s grid can drive a progress bar.
+        """
         if self.agent is None:
             raise RuntimeError(
                 "PolicyEvaluator has no policy yet: the trainer binds the agent before the first reset"
@@ -319,11 +325,12 @@ class PolicyEvaluator:
         with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
             for start in range(0, n, wave):
                 episode_ids = list(range(start, min(start + wave, n)))
-                returns[episode_ids] = self._play_wave(tasks, episode_ids)
+                returns[episode_ids] = self._play_wave(tasks, episode_ids, on_episode_end)
         self.episodes_played += n
         return returns
 
-    def _play_wave(self, tasks: np.ndarray | None, episode_ids: list[int]) -> np.ndarray:
+    def _play_wave(self, tasks: np.ndarray | None, episode_ids: list[int],
+                   on_episode_end: Callable[[int], Any] | None = None) -> np.ndarray:
         envs = self.envs[: len(episode_ids)]
         observations = []
         for env, episode in zip(envs, episode_ids):
@@ -353,12 +360,17 @@ class PolicyEvaluator:
                 observations[position] = obs
                 if not (terminated or truncated):
                     still.append(row)
+            if on_episode_end is not None and len(still) < len(active):
+                on_episode_end(len(active) - len(still))
             if not still:
                 break
             keep = torch.as_tensor(still, dtype=torch.long, device=self.device)
             states = {key: td.get(("next", key)).index_select(0, keep) for key in states}
             is_init = torch.zeros(len(still), 1, dtype=torch.bool, device=self.device)
             active = [active[row] for row in still]
+        else:  # max_episode_steps cut the rest short: they are over too
+            if on_episode_end is not None:
+                on_episode_end(len(active))
         return totals
 
     # --------------------------------------------------------------- checkpoint

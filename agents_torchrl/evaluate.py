@@ -391,6 +391,7 @@ def evaluate_run(
     *,
     seed: int = 0,
     num_envs: int | None = None,
+    progress: bool = False,
 ) -> list[TaskResult]:
     """Play the checkpoint's current stochastic policy for ``episodes`` episodes on each task.
 
@@ -401,6 +402,8 @@ def evaluate_run(
     are comparable with ``target_return`` in ``metrics.csv``. Episodes are played in the
     parametric env behind the run's env id (no teacher), each on a fresh level seed drawn from
     ``seed``, ``num_envs`` at a time (default: the run's ``eval_envs``, at most 64).
+    ``progress`` shows a bar over the episodes on stderr: a grid can take hours (BipedalWalker's
+    2-point grid is 1152 tasks of up to 2000 steps each), and without it nothing was printed.
     """
     from agents_torchrl.plots import space_from_config
 
@@ -417,8 +420,11 @@ def evaluate_run(
     if tasks.ndim < 2:  # [1, 2, 4] on a 1-D space is three tasks; on a wider space, one task
         tasks = tasks.reshape(-1, 1) if space.dim == 1 else tasks.reshape(1, -1)
     validated = np.array([space.validate(task) for task in tasks]).reshape(len(tasks), space.dim)
-    if episodes < 1:
-        raise ValueError(f"episodes must be at least 1, got {episodes}")
+    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
+        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    if num_envs is not None and (isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer))
+                                 or num_envs < 1):
+        raise ValueError(f"num_envs must be a positive integer or None (the run's eval_envs), got {num_envs!r}")
     env_kwargs = dict(config.get("env_kwargs") or {})
     eval_id = envs.evaluation_env_id(env_id)
     total = len(validated) * episodes
@@ -441,14 +447,18 @@ def evaluate_run(
         eval_id, width, observation_spec, seed=seed, device=device, env_kwargs=env_kwargs
     ).bind(agent)
     import torch
+    from tqdm.auto import tqdm
 
+    bar = tqdm(total=total, unit="episode", desc=Path(run_dir).name, disable=not progress, dynamic_ncols=True)
     try:
         # seeded actions as well as levels, so the same --seed reproduces the table; forked so
         # the caller's global torch RNG is left as it was
         with torch.random.fork_rng(devices=[] if torch.device(device).type == "cpu" else None):
             torch.manual_seed(seed)
-            returns = evaluator.play(np.repeat(validated, episodes, axis=0)).reshape(len(validated), episodes)
+            returns = evaluator.play(np.repeat(validated, episodes, axis=0), on_episode_end=bar.update)
+            returns = returns.reshape(len(validated), episodes)
     finally:
+        bar.close()
         evaluator.close()
     threshold = config.get("solved_threshold")
     threshold = space.solved_threshold if threshold is None else float(threshold)
@@ -474,16 +484,49 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--points",
-        type=int,
+        type=_positive_int,
         default=DEFAULT_POINTS_PER_AXIS,
         help="grid points per continuous axis (integer axes use every value)",
     )
-    parser.add_argument("--episodes", type=int, default=10, help="episodes per task")
+    parser.add_argument("--episodes", type=_positive_int, default=10, help="episodes per task")
     parser.add_argument("--device", default="cpu", help="torch device for the policy")
     parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation episodes")
-    parser.add_argument("--envs", type=int, default=None, help="envs stepped together (default: the run's eval_envs)")
+    parser.add_argument("--envs", type=_positive_int, default=None,
+                        help="envs stepped together (default: the run's eval_envs)")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default: RUN/eval)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
+
+
+def _positive_int(text: str) -> int:
+    """argparse type of ``--points`` / ``--episodes`` / ``--envs``: 0 or less was accepted silently
+    (``--points 0`` on an integer-only space, ``--envs 0`` replaced by a default)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer (at least 1), got {value}")
+    return value
+
+
+def workload_line(run: Path, config: Mapping[str, Any], tasks: int, episodes: int) -> str:
+    """What ``curate-eval`` is about to play, said before it starts: ``tasks × episodes`` and
+    the env's step limit, so an hours-long grid is not a silent wait."""
+    import gymnasium as gym
+
+    env_kwargs = config.get("env_kwargs") or {}
+    limit = env_kwargs.get("max_episode_steps") if isinstance(env_kwargs, Mapping) else None
+    if limit is None and not (isinstance(env_kwargs, Mapping) and "max_steps" in env_kwargs):
+        try:
+            from agents_torchrl.envs import evaluation_env_id
+
+            limit = gym.spec(evaluation_env_id(str(config.get("env")))).max_episode_steps
+        except Exception:  # noqa: BLE001 - the line is informative only; evaluate_run reports real errors
+            pass
+    steps = f" of up to {limit} steps each" if limit else ""
+    return (f"curate-eval: {run}: {tasks} task{'s' if tasks != 1 else ''} × {episodes} "
+            f"episode{'s' if episodes != 1 else ''} = {tasks * episodes} episodes{steps}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -492,8 +535,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     parser = _parser()
     args = parser.parse_args(argv)
-    if args.episodes < 1:
-        parser.error(f"--episodes must be at least 1, got {args.episodes}")
     try:
         config = read_config(args.run)
         space = space_from_config(config)
@@ -506,8 +547,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (RunDirectoryError, RunFormatError, InvalidTaskError, ValueError) as exc:
         print(f"curate-eval: error: {exc}", file=sys.stderr)
         return 1
+    print(workload_line(args.run, config, len(tasks), args.episodes), file=sys.stderr, flush=True)
     try:
-        results = evaluate_run(args.run, tasks, args.episodes, args.device, seed=args.seed, num_envs=args.envs)
+        results = evaluate_run(args.run, tasks, args.episodes, args.device, seed=args.seed, num_envs=args.envs,
+                               progress=not args.no_progress)
     except (EvaluationError, CheckpointError, RunDirectoryError, RunFormatError) as exc:
         print(f"curate-eval: error: {exc}", file=sys.stderr)
         return 1

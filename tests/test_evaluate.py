@@ -228,3 +228,63 @@ def test_curate_plot_reads_the_trainers_run_directory(trained_run: Path, tmp_pat
     run = plots.load_run(trained_run)
     assert run.space is not None and run.space.names == ("rooms",)
     assert plots.run_label(run) == "domain_randomization"
+
+
+def test_main_says_what_it_will_play_and_shows_progress(trained_run: Path, tmp_path: Path,
+                                                         capsys: pytest.CaptureFixture[str]) -> None:
+    """The workload is said before playing starts, and a bar counts the episodes played (a
+    BipedalWalker grid printed nothing for minutes)."""
+    assert evaluate.main([str(trained_run), "--tasks", "1;2;3", "--episodes", "2", "--envs", "2",
+                          "--out", str(tmp_path / "ev")]) == 0
+    err = capsys.readouterr().err
+    first = err.strip().splitlines()[0]
+    assert first == f"curate-eval: {trained_run}: 3 tasks × 2 episodes = 6 episodes", err
+    assert "6/6" in err and "episode" in err.split(first, 1)[1]  # the bar reached every episode
+    assert evaluate.main([str(trained_run), "--tasks", "1", "--episodes", "1", "--no-progress",
+                          "--out", str(tmp_path / "ev2")]) == 0
+    err = capsys.readouterr().err
+    assert err.strip() == f"curate-eval: {trained_run}: 1 task × 1 episode = 1 episodes"
+
+
+def test_workload_line_names_the_step_limit() -> None:
+    line = evaluate.workload_line(Path("runs/bip"), {"env": "CurriculumBipedalWalker-v0"}, 1152, 1)
+    assert line == "curate-eval: runs/bip: 1152 tasks × 1 episode = 1152 episodes of up to 2000 steps each"
+    capped = evaluate.workload_line(Path("r"), {"env": "CurriculumBipedalWalker-v0",
+                                                "env_kwargs": {"max_episode_steps": 50}}, 2, 3)
+    assert capped.endswith("2 tasks × 3 episodes = 6 episodes of up to 50 steps each")
+
+
+@pytest.mark.parametrize("option", ["--points", "--episodes", "--envs"])
+@pytest.mark.parametrize("value", ["0", "-2"])
+def test_counts_below_one_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str], option: str,
+                                      value: str) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        evaluate.main([str(tmp_path / "run"), option, value])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err == f"curate-eval: error: argument {option}: expected a positive integer (at least 1), got {int(value)}"
+
+
+def test_play_reports_every_finished_episode(trained_run: Path) -> None:
+    from agents_torchrl import checkpoint, envs, models
+
+    state = checkpoint.load_checkpoint(trained_run)
+    config = state["config"]
+    spec_env = envs.to_torchrl(envs.make_vector_env("ParametricMultiRoom-v0", 1, teacher=None,
+                                                    env_kwargs=config["env_kwargs"]))
+    try:
+        agent = models.build_policy("multiroom", spec_env.observation_spec, spec_env.action_spec)
+        evaluator = envs.PolicyEvaluator("ParametricMultiRoom-v0", 2, envs.unbatched_observation_spec(spec_env),
+                                         seed=0, env_kwargs=config["env_kwargs"]).bind(agent)
+    finally:
+        spec_env.close()
+    finished: list[int] = []
+    cut: list[int] = []
+    try:
+        evaluator.play(np.array([[1.0], [2.0], [3.0]]), on_episode_end=finished.append)
+        evaluator.max_episode_steps = 1  # cut short after one step: those episodes are over too
+        evaluator.play(np.array([[4.0], [4.0]]), on_episode_end=cut.append)
+    finally:
+        evaluator.close()
+    assert sum(finished) == 3 and all(n >= 1 for n in finished)
+    assert cut == [2]  # four rooms are not crossed in one step: both reported when the limit cut them
