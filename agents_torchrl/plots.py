@@ -60,6 +60,7 @@ __all__ = [
     "space_from_config",
     "run_label",
     "group_runs",
+    "group_by_choices",
     "aggregate_curves",
     "series_by_method",
     "curriculum_history",
@@ -240,11 +241,29 @@ def _parse_cell(value: str | None) -> Any:
         return value
 
 
+def _check_numeric(path: Path, column: str, cells: Sequence[Any]) -> None:
+    """Raise :class:`RunFormatError` naming the row, column and value of a text cell in a
+    numeric column (one that holds a number elsewhere, or a column plots need).
+
+    Such a column used to be dropped whole as a "text column", and the run was then reported
+    as having ``no column 'train_return'`` although the header has it.
+    """
+    text = [(i, c) for i, c in enumerate(cells) if isinstance(c, str)]
+    if not text or (len(text) == len(cells) and column not in REQUIRED_METRICS):
+        return  # all numbers, or a genuine text column (none are expected; nothing plots them)
+    i, value = text[0]
+    more = f" (and {len(text) - 1} more row(s))" if len(text) > 1 else ""
+    raise RunFormatError(
+        f"{path}: row {i + 1} (line {i + 2}), column {column!r}: {value!r} is not a number{more}"
+    )
+
+
 def read_metrics(path: str | Path) -> dict[str, np.ndarray]:
     """Read ``metrics.csv`` into float64 columns (list-valued columns become 2-D arrays).
 
     Rows are sorted by ``update``. Raises :class:`RunFormatError` naming the file when a column in
-    :data:`REQUIRED_METRICS` is absent or the file has no rows (the run has not finished an update).
+    :data:`REQUIRED_METRICS` is absent or the file has no rows (the run has not finished an update),
+    and naming the row, column and value when a numeric column holds text.
     """
     path = Path(path)
     with io.StringIO(_read_text(path), newline="") as handle:
@@ -259,6 +278,7 @@ def read_metrics(path: str | Path) -> dict[str, np.ndarray]:
     metrics: dict[str, np.ndarray] = {}
     for column in columns:
         cells = [row.get(column, math.nan) for row in rows]
+        _check_numeric(path, column, cells)
         if any(isinstance(c, list) for c in cells):
             width = max(len(c) for c in cells if isinstance(c, list))
             metrics[column] = np.array(
@@ -832,6 +852,17 @@ def make_plots(
     return written
 
 
+def group_by_choices(runs: Sequence[Run]) -> list[str]:
+    """The keys ``--group-by`` accepts for these runs: config.json / result.json entries with a
+    plain value (text, number, bool), sorted. A key no run has would label every run
+    "unknown" and draw one meaningless group, so ``curate-plot`` refuses it with this list."""
+    keys = set()
+    for run in runs:
+        for source in (run.config, run.result or {}):
+            keys.update(k for k, v in source.items() if v is None or isinstance(v, (str, int, float, bool)))
+    return sorted(keys)
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="curate-plot",
@@ -860,7 +891,8 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Console entry point ``curate-plot``; prints each PNG written, returns the exit status."""
+    """Console entry point ``curate-plot``; prints each PNG written, returns the exit status
+    (0; 1 for a run directory that cannot be read; 2 for a usage error such as an unknown --group-by key)."""
     parser = _parser()
     args = parser.parse_args(argv)
     if args.window < 1:
@@ -868,6 +900,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     keys = tuple(k.strip() for k in args.group_by.split(",") if k.strip()) or ("teacher",)
     try:
         runs = [load_run(path) for path in args.runs]
+        unknown = [key for key in keys if not any(key in run.config or key in (run.result or {}) for run in runs)]
+        if unknown:
+            print(f"curate-plot: error: --group-by {', '.join(map(repr, unknown))}: no run's config.json or "
+                  f"result.json has {'that key' if len(unknown) == 1 else 'these keys'}; choices: "
+                  f"{', '.join(group_by_choices(runs))}", file=sys.stderr)
+            return 2
         out = args.out if args.out is not None else (runs[0].path / "plots" if len(runs) == 1 else Path("plots"))
         written = make_plots(
             runs,

@@ -328,3 +328,36 @@ def test_run_without_curriculum_still_gets_learning_curves(
     captured = capsys.readouterr()
     assert "curriculum.jsonl" in captured.err and "skipping" in captured.err
     assert {Path(p).name for p in captured.out.split()} == {"returns_vs_updates.png", "returns_vs_frames.png"}
+
+
+# ------------------------------------------------------------------------- bad input
+def test_text_in_a_numeric_column_names_row_column_and_value(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = write_run(tmp_path, "p", teacher="dr", seed=0, space=SPACE_1D, train=[0.1, 0.2, 0.3, 0.4],
+                    target=[0.1] * 4)
+    metrics = run / "metrics.csv"
+    rows = list(csv.reader(metrics.open(newline="")))
+    rows[3][rows[0].index("train_return")] = "abc"  # data row 3
+    with metrics.open("w", newline="") as handle:
+        csv.writer(handle).writerows(rows)
+    assert plots.main([str(run), "--out", str(tmp_path / "plots")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err == f"curate-plot: error: {metrics}: row 3 (line 4), column 'train_return': 'abc' is not a number"
+    rows[0].append("note")  # a text column nothing plots is still dropped without complaint
+    for row in rows[1:]:
+        row.append("free text")
+    rows[3][rows[0].index("train_return")] = "0.3"
+    with metrics.open("w", newline="") as handle:
+        csv.writer(handle).writerows(rows)
+    assert "note" not in plots.read_metrics(metrics)
+
+
+def test_unknown_group_by_key_is_refused_with_the_choices(runs_1d: list[Path], tmp_path: Path,
+                                                          capsys: pytest.CaptureFixture[str]) -> None:
+    assert plots.main([*map(str, runs_1d), "--group-by", "teacher,bogus", "--out", str(tmp_path / "plots")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("curate-plot: error: --group-by 'bogus': no run's config.json or result.json has that key; "
+                          "choices: ") and "\n" not in err
+    choices = err.split("choices: ", 1)[1].split(", ")
+    assert {"teacher", "seed", "env", "solved"} <= set(choices) and "bogus" not in choices
+    assert not (tmp_path / "plots").exists()  # refused before drawing anything
+    assert plots.main([*map(str, runs_1d), "--group-by", "teacher,seed", "--out", str(tmp_path / "plots")]) == 0
