@@ -5,7 +5,7 @@
   a recurrent agent needs, and ``modules`` (one ``nn.Module`` holding every parameter, for the
   optimizer and ``state_dict``).
 * :func:`build_policy` — build the network of a preset (``multiroom``, ``procgen``,
-  ``bipedal``) for given TorchRL observation / action specs. This is the function
+  ``bipedal``, ``mlp``) for given TorchRL observation / action specs. This is the function
   ``curate-eval`` uses to rebuild an agent from a checkpoint::
 
       agent = build_policy("multiroom", env.observation_spec, env.action_spec)
@@ -39,6 +39,7 @@ import agents_torchrl.torch_stack  # noqa: F401  (first: names the torchrl extra
 import math
 from dataclasses import dataclass, field
 
+import gymnasium as gym
 import torch
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
@@ -55,6 +56,8 @@ from agents_torchrl.presets import Preset, get_preset
 __all__ = [
     "Agent",
     "build_policy",
+    "check_env_fits",
+    "describe_space",
     "model_names",
     "MultiRoomEncoder",
     "ImpalaTrunk",
@@ -322,7 +325,41 @@ def _build_bipedal(observation_spec: Composite, action_spec: TensorSpec) -> Agen
     return Agent("bipedal", policy, value, modules, recurrent=False, observation_keys=(key,))
 
 
-_BUILDERS = {"multiroom": _build_multiroom, "procgen": _build_procgen, "bipedal": _build_bipedal}
+def _build_mlp(observation_spec: Composite, action_spec: TensorSpec) -> Agent:
+    """Flat observations: the bipedal Gaussian MLPs for Box actions, a categorical twin for Discrete ones."""
+    if getattr(getattr(action_spec, "space", None), "n", None) is None:
+        agent = _build_bipedal(observation_spec, action_spec)
+        agent.preset = "mlp"
+        return agent
+    key = _single_observation_key(observation_spec, "mlp")
+    obs_dim = int(observation_spec[key].shape[-1])
+    actor_net = _FloatInput(_tanh_mlp(obs_dim, _num_actions(action_spec), (64, 64), out_gain=0.01))
+    critic_net = _FloatInput(_tanh_mlp(obs_dim, 1, (64, 64), out_gain=1.0))
+    policy = ProbabilisticActor(
+        TensorDictModule(actor_net, in_keys=[key], out_keys=["logits"]),
+        in_keys=["logits"],
+        out_keys=["action"],
+        spec=action_spec,
+        distribution_class=torch.distributions.Categorical,
+        return_log_prob=True,
+    )
+    value = TensorDictModule(critic_net, in_keys=[key], out_keys=["state_value"])
+    modules = nn.ModuleDict({"actor": actor_net, "critic": critic_net})
+    return Agent("mlp", policy, value, modules, recurrent=False, observation_keys=(key,))
+
+
+class _FloatInput(nn.Module):
+    """``net`` on float32 input (an env's Box may be float64 or integer)."""
+
+    def __init__(self, net: nn.Module) -> None:
+        super().__init__()
+        self.net = net
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        return self.net(observation.to(torch.float32))
+
+
+_BUILDERS = {"multiroom": _build_multiroom, "procgen": _build_procgen, "bipedal": _build_bipedal, "mlp": _build_mlp}
 
 
 def model_names() -> list[str]:
@@ -353,3 +390,70 @@ def build_policy(
     if agent.recurrent and not agent.primers:
         agent.primers = [get_primers_from_module(agent.policy)]
     return agent
+
+
+# ---------------------------------------------------------------------------------------------
+# which envs a network fits
+
+PRESET_REQUIREMENTS = {
+    "multiroom": "Dict observations with 'image' (H×W×C Box) and 'direction' (Discrete) entries, Discrete actions "
+                 "(MiniGrid MultiRoom)",
+    "procgen": "one image observation (H×W×C Box), Discrete actions (the Procgen games)",
+    "bipedal": "one flat vector observation (1-D Box), continuous Box actions (BipedalWalker, Pendulum)",
+    "mlp": "one flat vector observation (1-D Box), Discrete or 1-D Box actions (your own env, e.g. CartPole)",
+}
+"""What each model needs of an env's spaces, in the words error messages and the README use."""
+
+
+def describe_space(space: gym.Space) -> str:
+    """A short, readable form of a Gymnasium space (no per-element bounds): ``Box((24,), float32)``."""
+    if isinstance(space, gym.spaces.Box):
+        return f"Box({space.shape}, {space.dtype})"
+    if isinstance(space, gym.spaces.Discrete):
+        return f"Discrete({int(space.n)})"
+    if isinstance(space, gym.spaces.Dict):
+        return "Dict(" + ", ".join(f"{key!r}: {describe_space(sub)}" for key, sub in space.spaces.items()) + ")"
+    text = repr(space)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _fits(model: str, observation: gym.Space, action: gym.Space) -> bool:
+    spaces = gym.spaces
+    discrete = isinstance(action, spaces.Discrete)
+    entries = list(observation.spaces.values()) if isinstance(observation, spaces.Dict) else [observation]
+    boxes = [s for s in entries if isinstance(s, spaces.Box)]
+    if model == "multiroom":
+        return (discrete and isinstance(observation, spaces.Dict)
+                and isinstance(observation.spaces.get("image"), spaces.Box) and len(observation["image"].shape) == 3
+                and isinstance(observation.spaces.get("direction"), spaces.Discrete))
+    if model == "procgen":
+        return discrete and len(entries) == 1 and len(boxes) == 1 and len(boxes[0].shape) == 3
+    flat = len(entries) == 1 and len(boxes) == 1 and len(boxes[0].shape) == 1
+    continuous = isinstance(action, spaces.Box) and len(action.shape) == 1
+    if model == "bipedal":
+        return flat and continuous
+    if model == "mlp":
+        return flat and (continuous or discrete)
+    return True  # a model this check does not know: let its builder judge
+
+
+def check_env_fits(preset: str | Preset, observation_space: gym.Space, action_space: gym.Space, env_id: str) -> None:
+    """Raise a ValueError when ``preset``'s network cannot play an env with these (single-env)
+    Gymnasium spaces, naming the env's spaces, what the preset needs and which presets fit.
+
+    Without it a mismatch failed deep inside the env or the network: the ``bipedal`` Gaussian
+    policy on CartPole's Discrete(2) actions ended in ``AssertionError: array([...]) invalid``
+    from CartPole's ``step``.
+    """
+    preset = get_preset(preset)
+    if _fits(preset.model, observation_space, action_space):
+        return
+    fitting = [name for name in sorted(PRESET_REQUIREMENTS) if _fits(name, observation_space, action_space)]
+    advice = (f"preset(s) that fit: {', '.join(fitting)} (--preset)" if fitting
+              else "no built-in preset fits it")
+    supported = "; ".join(f"{name}: {needs}" for name, needs in sorted(PRESET_REQUIREMENTS.items()))
+    raise ValueError(
+        f"preset {preset.name!r} does not fit env {env_id!r}: the env has observations "
+        f"{describe_space(observation_space)} and actions {describe_space(action_space)}, but the {preset.name} "
+        f"network needs {PRESET_REQUIREMENTS.get(preset.model, '?')}; {advice}. Presets: {supported}"
+    )

@@ -2,7 +2,8 @@
 
 * :class:`PPOConfig` — every PPO hyperparameter the trainer reads (frozen dataclass, JSON-safe).
 * :data:`PRESETS` — ``multiroom`` (Table 2, MiniGrid column), ``procgen`` (Table 2, Procgen
-  column), ``bipedal`` (the BipedalWalker agent of the CURATE code base).
+  column), ``bipedal`` (the BipedalWalker agent of the CURATE code base), ``mlp`` (small Tanh
+  MLPs for your own env with flat observations and Discrete or Box actions; ``--preset mlp``).
 * :func:`get_preset`, :func:`preset_for_env` — look a preset up by name or by gym id.
 
 A preset bundles the network (``model``, see :mod:`agents_torchrl.models`) with its PPO
@@ -264,6 +265,25 @@ PRESETS: dict[str, Preset] = {
         ),
         env_patterns=("bipedal",),
         description="separate 64-64 Tanh MLPs, diagonal Gaussian, BipedalWalker",
+    ),
+    # Your own env with flat vector observations (not in the paper): never picked from an env id,
+    # ask for it with --preset mlp. Common small-env PPO settings (as CleanRL's ppo.py).
+    "mlp": Preset(
+        name="mlp",
+        model="mlp",
+        ppo=PPOConfig(
+            gamma=0.99,
+            gae_lambda=0.95,
+            rollout_length=128,
+            epochs=4,
+            minibatches=4,
+            clip_epsilon=0.2,
+            num_envs=8,
+            lr=2.5e-4,
+            entropy_coef=0.01,
+        ),
+        description="separate 64-64 Tanh MLPs for flat Box observations; categorical (Discrete) or "
+                    "diagonal Gaussian (Box) actions",
     ),
 }
 """The built-in presets, by name."""

@@ -76,7 +76,7 @@ from agents_torchrl.envs import (
     unbatched_observation_spec,
     with_agent_transforms,
 )
-from agents_torchrl.models import build_policy
+from agents_torchrl.models import build_policy, check_env_fits
 from agents_torchrl.ppo import GRADIENT_MASK_KEY, PPOUpdater
 from agents_torchrl.scores import EpisodeScores
 
@@ -281,8 +281,10 @@ class Trainer:
         if solved is None and self.task_space is not None:
             solved = self.task_space.solved_threshold
         self.solved_threshold: float | None = solved
+        # 2. The agent, from the env's specs, once the preset's network is known to fit them.
+        check_env_fits(self.resolved["preset"], self.vec.single_observation_space, self.vec.single_action_space,
+                       config.env)
         base = to_torchrl(self.vec, device=self.device)
-        # 2. The agent, from the env's specs.
         self.agent = build_policy(self.resolved["preset"], base.observation_spec, base.action_spec, device=self.device)
         # 3. The evaluator: installed before anything resets the env, so CURATE's initial
         #    update (run at the first task request) plays the current policy.

@@ -65,3 +65,76 @@ def test_bipedal_preset_on_curriculum_bipedal_walker(tmp_path):
     assert (result["updates"], result["frames"]) == (2, 128) and moved
     assert [int(r["update"]) for r in rows] == [1, 2]
     assert all(np.isfinite(float(r["target_return"])) for r in rows)  # evaluated after every update
+
+
+# --------------------------------------------------------- your own env: which presets fit it
+def _register_cartpole() -> str:
+    """The README's "your own env" CartPole (pole length as the task), registered as users do."""
+    import gymnasium as gym
+
+    from curriculum_envs import Axis, ParametricWrapper
+    from curriculum_envs.registry import register_domain
+
+    space = TaskSpace([Axis("pole_length", 0.25, 1.5)], solved_threshold=475.0)
+
+    def set_pole(env, task):
+        cartpole = env.unwrapped
+        cartpole.length = task["pole_length"]
+        cartpole.polemass_length = cartpole.masspole * cartpole.length
+
+    def make(**kwargs):
+        return ParametricWrapper(gym.make("CartPole-v1", **kwargs), space, apply=set_pole)
+
+    return register_domain("TrainerCartPole", make)[1]
+
+
+@pytest.mark.parametrize("preset, needs", [
+    ("bipedal", "continuous Box actions"),
+    ("multiroom", "'image' (H×W×C Box) and 'direction'"),
+    ("procgen", "one image observation"),
+])
+def test_a_preset_that_does_not_fit_the_env_is_refused_up_front(tmp_path, preset, needs):
+    env = _register_cartpole()
+    config = TrainConfig.from_dict(dict(env=env, preset=preset, teacher="dr", out=str(tmp_path / preset), frames=256,
+                                        ppo={"num_envs": 2, "rollout_length": 64}, progress=False, logger="none"))
+    with pytest.raises(ValueError) as raised:
+        Trainer(config)
+    message = str(raised.value)
+    assert message.startswith(f"preset {preset!r} does not fit env {env!r}: the env has observations "
+                              "Box((4,), float32) and actions Discrete(2)")
+    assert needs in message and "preset(s) that fit: mlp (--preset)" in message
+    assert not (tmp_path / preset).exists()  # refused before any run file
+
+
+def test_cli_names_the_fitting_preset_in_one_line(tmp_path, capsys):
+    from agents_torchrl import cli
+
+    env = _register_cartpole()
+    assert cli.main(["--env", env, "--preset", "bipedal", "--out", str(tmp_path / "r"), "--no-progress",
+                     "--logger", "none", "--max-updates", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"curate-train: error: preset 'bipedal' does not fit env {env!r}") and "\n" not in err
+
+
+def test_mlp_preset_trains_on_your_own_discrete_env(tmp_path):
+    """A real short run (2 updates of 2 envs × 64 steps) of the mlp preset on the CartPole curriculum."""
+    env = _register_cartpole()
+    result, config, rows, space, moved = run_preset(tmp_path, env, preset="mlp",
+                                                    ppo={"num_envs": 2, "rollout_length": 64, "minibatches": 2})
+    assert config["preset"] == "mlp" and config["ppo"]["entropy_coef"] == 0.01
+    assert space.names == ("pole_length",) and (result["updates"], result["frames"]) == (2, 256) and moved
+    assert all(float(r["entropy"]) > 0.5 for r in rows)  # a categorical policy over 2 actions, near uniform
+    assert all(float(r["target_return"]) >= 1.0 for r in rows)  # CartPole pays 1 per step survived
+
+
+def test_mlp_preset_builds_a_gaussian_policy_for_box_actions():
+    import torch
+    from torchrl.data import Bounded, Composite, Unbounded
+
+    from agents_torchrl.models import build_policy
+
+    agent = build_policy("mlp", Composite(observation=Unbounded((3,))), Bounded(-2.0, 2.0, (1,)))
+    from tensordict import TensorDict
+
+    td = agent.policy(TensorDict({"observation": torch.zeros(5, 3)}, [5]))
+    assert agent.preset == "mlp" and td["action"].shape == (5, 1) and {"loc", "scale"} <= set(td.keys())
