@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -96,7 +97,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         "teacher": args.teacher,
         "teacher_kwargs": args.teacher_kwargs,
         "seed": args.seed,
-        "frames": int(args.frames) if args.frames is not None else None,
+        "frames": _frames_flag(args.frames) if args.frames is not None else None,
         "out": args.out,
         "preset": args.preset,
         "eval_episodes": args.eval_episodes,
@@ -119,6 +120,14 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
     return TrainConfig.from_dict(data)
 
 
+def _frames_flag(value: float) -> int:
+    """``--frames`` as a whole number of frames: ``int(nan)`` or ``int(inf)`` would otherwise
+    fail with Python's own words (``cannot convert float NaN to integer``), naming no option."""
+    if not math.isfinite(value) or value < 1 or not value.is_integer():
+        raise ValueError(f"--frames must be a positive whole number of frames (f_max, e.g. 1e8), got {value!r}")
+    return int(value)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``curate-train`` (``agents_torchrl.cli:main``)."""
     parser = build_parser()
@@ -128,11 +137,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     try:
         config = config_from_args(args)
-        if args.device and args.device.startswith("cuda"):
+        if str(config.device).startswith("cuda"):
             import torch
 
             if not torch.cuda.is_available():
-                raise ValueError(f"--device {args.device}: no CUDA device is available here")
+                raise ValueError(f"device {config.device!r}: no CUDA device is available here (torch.cuda.is_available() is False)")
         if args.resume is not None:
             # Before any env is built: names the entries that differ from the checkpoint's config.
             check_resume_config(args.resume, config.resolve())

@@ -41,6 +41,8 @@ import base64
 import csv
 import json
 import math
+import re
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -55,6 +57,8 @@ from curriculum_envs.errors import CheckpointError
 from curriculum_envs.teachers import Teacher
 
 from agents_torchrl.checkpoint import (
+    CHECKPOINT_DIR,
+    TRAINER_FILE,
     atomic_write_json,
     checkpoint_exists,
     config_hash,
@@ -72,7 +76,7 @@ from agents_torchrl.envs import (
     unbatched_observation_spec,
     with_agent_transforms,
 )
-from agents_torchrl.models import build_policy
+from agents_torchrl.models import build_policy, check_env_fits
 from agents_torchrl.ppo import GRADIENT_MASK_KEY, PPOUpdater
 from agents_torchrl.scores import EpisodeScores
 
@@ -132,6 +136,58 @@ def _rng_from_json(text: str) -> torch.Tensor:
     return torch.frombuffer(bytearray(base64.b64decode(text)), dtype=torch.uint8).clone()
 
 
+def _torch_device(name: Any) -> torch.device:
+    """``torch.device(name)``, else a ValueError naming the value and torch's device types.
+
+    torch raises a bare RuntimeError (``Expected one of cpu, cuda, ... at start of device
+    string: bogus``) that the CLI would print as a traceback; a misspelt ``--device`` is a
+    usage error, so it becomes one line naming what was given and what is accepted.
+    """
+    try:
+        return torch.device(name)
+    except (RuntimeError, TypeError, ValueError) as exc:
+        found = re.search(r"Expected one of (.+?) device type", str(exc))
+        types = f"; torch's device types: {found.group(1)}" if found else ""
+        raise ValueError(
+            f"device {name!r} is not a torch device: expected e.g. 'cpu', 'cuda', 'cuda:1' or 'mps'{types}"
+        ) from None
+
+
+class _CounterReader:
+    """Typed reads of ``trainer.json``'s counters, each error naming the file, the key and the type.
+
+    The file is JSON a person may edit (or a crash may leave half-written by another tool), and
+    a plain ``int(counters["updates"])`` reported ``invalid literal for int() with base 10: 'x'``
+    without saying where; a negative count only failed later, deep inside numpy's seeding.
+    """
+
+    def __init__(self, counters: dict[str, Any], path: Path) -> None:
+        self.counters, self.path = counters, path
+
+    def _bad(self, key: str, expected: str) -> CheckpointError:
+        return CheckpointError(f"checkpoint file {self.path}: {key!r} must be {expected}, got {self.counters[key]!r}")
+
+    def count(self, key: str, *, optional: bool = False) -> Any:
+        value = self.counters.get(key, None if optional else 0)
+        if value is None and optional:
+            return None
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise self._bad(key, "a non-negative integer" + (" or null" if optional else ""))
+        return value
+
+    def number(self, key: str, default: float) -> float:
+        value = self.counters.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self._bad(key, "a number")
+        return float(value)
+
+    def flag(self, key: str) -> bool:
+        value = self.counters.get(key, False)
+        if not isinstance(value, bool):
+            raise self._bad(key, "true or false")
+        return value
+
+
 def _as_list(value: Any) -> list[float] | None:
     if value is None:
         return None
@@ -155,7 +211,7 @@ class Trainer:
         self.resolved = config.resolve()
         self.ppo = config.ppo_config()
         self.run_dir = Path(config.out)
-        self.device = torch.device(config.device)
+        self.device = _torch_device(config.device)
         self.hash = config_hash(self.resolved)
         if not resume and checkpoint_exists(self.run_dir):
             raise CheckpointError(
@@ -164,14 +220,16 @@ class Trainer:
             )
         checkpoint = load_checkpoint(self.run_dir, expected_config_hash=self.hash, expected_config=self.resolved) if resume else None
         counters = checkpoint["trainer"] if checkpoint else {}
-        self.update_count = int(counters.get("updates", 0))
-        self.frames = int(counters.get("frames", 0))
-        self.solved = bool(counters.get("solved", False))
-        self.updates_to_solve = counters.get("updates_to_solve")
-        self.frames_to_solve = counters.get("frames_to_solve")
-        self.target_return = float(counters.get("target_return", float("nan")))
-        self.best_target_return = float(counters.get("best_target_return", float("-inf")))
-        self.wall_time = float(counters.get("wall_time", 0.0))
+        read = _CounterReader(counters, self.run_dir / CHECKPOINT_DIR / TRAINER_FILE)
+        self.update_count = read.count("updates")
+        self.frames = read.count("frames")
+        self.solved = read.flag("solved")
+        self.updates_to_solve = read.count("updates_to_solve", optional=True)
+        self.frames_to_solve = read.count("frames_to_solve", optional=True)
+        self.target_return = read.number("target_return", float("nan"))
+        self.best_target_return = read.number("best_target_return", float("-inf"))
+        self.wall_time = read.number("wall_time", 0.0)
+        self.scores_reported = read.count("scores_reported")
 
         self._previous_threads: int | None = None
         if config.threads is not None:
@@ -223,8 +281,10 @@ class Trainer:
         if solved is None and self.task_space is not None:
             solved = self.task_space.solved_threshold
         self.solved_threshold: float | None = solved
+        # 2. The agent, from the env's specs, once the preset's network is known to fit them.
+        check_env_fits(self.resolved["preset"], self.vec.single_observation_space, self.vec.single_action_space,
+                       config.env)
         base = to_torchrl(self.vec, device=self.device)
-        # 2. The agent, from the env's specs.
         self.agent = build_policy(self.resolved["preset"], base.observation_spec, base.action_spec, device=self.device)
         # 3. The evaluator: installed before anything resets the env, so CURATE's initial
         #    update (run at the first task request) plays the current policy.
@@ -244,7 +304,6 @@ class Trainer:
         # 4. PPO, and what it feeds back to a replay-based teacher.
         self.updater = PPOUpdater(self.agent, self.ppo, self.device)
         self.mask_replays, self.episode_scores = self._feedback_setup()
-        self.scores_reported = int(counters.get("scores_reported", 0))
         if checkpoint is not None:
             self._restore(checkpoint)
         # 5. TorchRL's collector over the transformed env (its first reset happens here).
@@ -440,11 +499,54 @@ class Trainer:
             return True
         return self.config.max_updates is not None and self.update_count >= self.config.max_updates
 
+    def planned_updates(self) -> int:
+        """PPO updates this invocation runs unless θ_t is solved or ``time_limit`` stops it first.
+
+        PPO trains on whole batches of ``num_envs × rollout_length`` frames, so f_max is reached
+        by rounding the frames still to play up to whole updates (``max_updates`` may cap them).
+        """
+        if self.solved:
+            return 0
+        updates = -(-max(self.config.frames - self.frames, 0) // self.ppo.frames_per_batch)  # ceil
+        if self.config.max_updates is not None:
+            updates = min(updates, max(self.config.max_updates - self.update_count, 0))
+        return updates
+
+    def budget_note(self) -> str | None:
+        """A line saying that f_max is rounded up to whole PPO updates, or None when it is not.
+
+        Without it, ``--frames 100`` silently trained 8192 frames (one MultiRoom batch) and the
+        progress bar claimed 100/100. None when f_max is a whole number of batches away, or when
+        ``max_updates`` stops the run before f_max.
+        """
+        remaining = self.config.frames - self.frames
+        updates = self.planned_updates()
+        batch = self.ppo.frames_per_batch
+        if remaining <= 0 or remaining % batch == 0 or updates * batch < remaining:
+            return None
+        shape = f"{self.ppo.num_envs} envs × {self.ppo.rollout_length} steps"
+        plural = "s" if updates != 1 else ""
+        if self.frames == 0:
+            return (f"f_max {self.config.frames} frames is rounded up to {updates} PPO update{plural} of {batch} "
+                    f"frames ({shape}): {updates * batch} frames in all")
+        return (f"f_max {self.config.frames} frames with {self.frames} done: the remaining {remaining} are rounded up "
+                f"to {updates} more PPO update{plural} of {batch} frames ({shape}), ending at "
+                f"{self.frames + updates * batch} frames")
+
     def run(self) -> dict[str, Any]:
-        """Train until R_S on θ_t, f_max frames, or ``max_updates``; returns ``result.json``'s content."""
+        """Train until R_S on θ_t, f_max frames, or ``max_updates``; returns ``result.json``'s content.
+
+        Says first when f_max is rounded up to whole PPO updates (:meth:`budget_note`); the
+        progress bar counts the frames really collected, out of the frames the planned updates
+        collect.
+        """
         cfg = self.config
         self._run_started = time.perf_counter()
-        bar = tqdm(total=cfg.frames, initial=min(self.frames, cfg.frames), unit="frame", unit_scale=True,
+        note = self.budget_note()
+        if note is not None:
+            print(f"{Path(cfg.out).name}: {note}", file=sys.stderr, flush=True)
+        planned = self.frames + self.planned_updates() * self.ppo.frames_per_batch
+        bar = tqdm(total=planned, initial=self.frames, unit="frame", unit_scale=True,
                    disable=not cfg.progress, dynamic_ncols=True, desc=Path(cfg.out).name)
         try:
             if not self._done():
@@ -490,7 +592,7 @@ class Trainer:
                         "scores_reported": reported,
                     }
                     self._record(row, tasks, described)
-                    bar.update(min(self.frames, cfg.frames) - bar.n)
+                    bar.update(int(batch.numel()))
                     bar.set_postfix(
                         fps=f"{row['fps']:.0f}",
                         R_train=f"{row['train_return']:.3f}",
