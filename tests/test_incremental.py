@@ -247,3 +247,32 @@ def test_invalid_arguments():
         IncrementalCurriculum(MULTIROOM, window_frames=0)
     with pytest.raises(ValueError, match="off_curriculum"):
         IncrementalCurriculum(MULTIROOM, off_curriculum=1.5)
+
+
+def test_increment_overrides_the_axis_steps_as_app_c_does():
+    """App. C keeps Δ_θ = 1 on every axis; a space whose axes declare wider steps gets it back
+    with ``increment=1``, and the setting is part of what a checkpoint must match."""
+    wide = TaskSpace([Axis("gap", 0, 9, kind="int", step=3), Axis("size", 1, 3, kind="int")], solved_threshold=1.0)
+    assert set(IncrementalCurriculum(wide).stages[:, 0].tolist()) == {0.0, 3.0, 6.0, 9.0}  # the axis's step
+    unit = IncrementalCurriculum(wide, increment=1)
+    assert len(unit.stages) == 1 + 9 + 2  # one stage per unit increment of each axis
+    assert (np.abs(np.diff(unit.stages, axis=0)).sum(axis=1) == 1).all()
+    np.testing.assert_array_equal(
+        IncrementalCurriculum(wide, increment=[3, 1]).stages, IncrementalCurriculum(wide).stages
+    )
+    assert make_teacher("ic", wide, increment=1).num_stages == 12  # through teacher_kwargs too
+    with pytest.raises(CheckpointError):
+        IncrementalCurriculum(wide).load_state_dict(unit.state_dict())
+    for bad in (0, -1, [1, 2, 3], "one", float("nan")):
+        with pytest.raises(ValueError, match="increment"):
+            IncrementalCurriculum(wide, increment=bad)
+
+
+def test_a_checkpoint_saved_before_increment_was_a_setting_still_loads():
+    teacher = IncrementalCurriculum(MULTIROOM)
+    _feed(teacher, 1.0, 1)
+    state = json.loads(json.dumps(teacher.state_dict()))
+    del state["config"]["increment"]
+    fresh = IncrementalCurriculum(MULTIROOM)
+    fresh.load_state_dict(state)
+    assert fresh.state_dict() == teacher.state_dict()

@@ -163,6 +163,17 @@ def generate_incremental_curriculum(
     return best
 
 
+def _increment(space: TaskSpace, increment: float | Sequence[float]) -> np.ndarray:
+    """Δ_θ as a float array of the space's dim (a number applies to every axis), or a ValueError."""
+    try:
+        delta = np.broadcast_to(np.asarray(increment, dtype=np.float64), (space.dim,)).copy()
+    except (TypeError, ValueError):
+        raise ValueError(f"increment Δ_θ must be a number or {space.dim} numbers (one per axis {list(space.names)}), got {increment!r}") from None
+    if not (np.isfinite(delta).all() and (delta > 0).all()):
+        raise ValueError(f"increment Δ_θ must be positive and finite on every axis, got {increment!r}")
+    return delta
+
+
 @dataclass
 class IncrementalState:
     """The teacher's own state: where it is on the staircase and the open R_D window.
@@ -197,6 +208,11 @@ class IncrementalCurriculum(Teacher):
         window_frames: frames of finished episodes that form one R_D window (like CURATE's).
         off_curriculum: the fraction of episodes drawn uniformly from the stages already passed,
             to rehearse them; 0 plays the current stage only, as in the paper.
+        increment: Δ_θ, one number for every axis or one per axis (default: the axes' ``step``).
+            App. C keeps Δ_θ = 1 on every axis in its experiments (``increment=1``) and notes that
+            the best value is domain-specific; the Procgen suite's wide axes declare about a
+            tenth of their range as their step (StarPilot's finish time [1, 500] would otherwise
+            take 499 stages).
 
     Example:
         >>> from curriculum_envs.spaces import Axis
@@ -219,6 +235,7 @@ class IncrementalCurriculum(Teacher):
         solved_threshold: float | None = None,
         window_frames: int = 8192,
         off_curriculum: float = 0.0,
+        increment: float | Sequence[float] | None = None,
     ) -> None:
         super().__init__(space, seed=seed)
         if solved_threshold is not None and not math.isfinite(float(solved_threshold)):
@@ -230,19 +247,21 @@ class IncrementalCurriculum(Teacher):
         self.solved_threshold = None if solved_threshold is None else float(solved_threshold)
         self.window_frames = int(window_frames)
         self.off_curriculum = float(off_curriculum)
-        self.stages = self.curriculum_for(space)
+        self.increment = space.steps if increment is None else _increment(space, increment)
+        self.stages = self.curriculum_for(space, self.increment)
         self.state = IncrementalState()
         self.r_s = self.train_threshold if self.solved_threshold is None else self.solved_threshold
 
     @staticmethod
-    def curriculum_for(space: TaskSpace) -> np.ndarray:
-        """Algorithm 3 on the space's θ_e, θ_t and axis steps, mapped to playable tasks.
+    def curriculum_for(space: TaskSpace, increment: np.ndarray | None = None) -> np.ndarray:
+        """Algorithm 3 on the space's θ_e, θ_t and Δ_θ (default: the axis steps), mapped to
+        playable tasks.
 
         Integer axes have whole-number steps and bounds, so the points are already valid; the
         discretization (clip, round integer axes) and the removal of consecutive duplicates it
         could create are a safety net for any other declaration.
         """
-        raw = generate_incremental_curriculum(space.theta_e, space.theta_t, space.steps)
+        raw = generate_incremental_curriculum(space.theta_e, space.theta_t, space.steps if increment is None else increment)
         points = space.discretize(raw)
         keep = np.ones(len(points), dtype=bool)
         keep[1:] = np.any(points[1:] != points[:-1], axis=1)
@@ -304,6 +323,7 @@ class IncrementalCurriculum(Teacher):
             "solved_threshold": self.r_s,
             "window_frames": self.window_frames,
             "off_curriculum": self.off_curriculum,
+            "increment": self.increment.tolist(),
         }
 
     def state_dict(self) -> dict[str, Any]:
@@ -317,13 +337,15 @@ class IncrementalCurriculum(Teacher):
         """Restore a :meth:`state_dict`; a malformed or mismatched one raises
         :class:`CheckpointError` before anything changes.
 
-        The settings must match this teacher's: with another R_S, window or off-curriculum rate
-        the resumed run would not continue the saved one.
+        The settings must match this teacher's: with another R_S, window, off-curriculum rate or
+        Δ_θ the resumed run would not continue the saved one.
         """
         self.check_state_origin(state)  # another teacher's or another space's state says so first
         try:
             stages = np.asarray(state["stages"], dtype=np.float64)
             config = dict(state["config"])
+            if "increment" not in config and config:  # saved before Δ_θ was a setting: the axis steps,
+                config["increment"] = self.space.steps.tolist()  # which the stage check below confirms
             own = dict(state["incremental"])
             loaded = IncrementalState(
                 stage=int(own["stage"]),

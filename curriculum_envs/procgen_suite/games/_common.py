@@ -54,8 +54,11 @@ SOLVED_THRESHOLD = 8.0
 def axis_step(low: int, high: int) -> int:
     """The incremental curriculum's Δθ on an axis: about a tenth of its range, at least 1.
 
-    The paper gives no per-game Δθ; ten increments from θ_e to θ_t keep wide axes (StarPilot's
-    finish time [1, 500], Miner's boulders [0, 80]) from needing hundreds of curriculum steps.
+    App. C keeps Δθ = 1 on every axis in its experiments, whose axes have at most a few values
+    (Leaper's and Maze's keep 1 here too), and notes that the best increment is domain-specific.
+    On the suite's wide axes (StarPilot's finish time [1, 500], Miner's boulders [0, 80]) 1 would
+    mean hundreds of curriculum stages, so these declare about ten increments from θ_e to θ_t;
+    ``teacher_kwargs={"increment": 1}`` gives the paper's setting.
     """
     return max(1, round((high - low) / 10))
 
