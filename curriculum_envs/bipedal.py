@@ -209,6 +209,8 @@ BIPEDAL_TASK_SPACE = TaskSpace(
             "epsilon": 0.75,
             "eta_min": 0.05,
         },
+        # IC judges a stage by the same R_D window as CURATE (one rollout), not IC's MultiRoom default.
+        "incremental": {"window_frames": 32768},
         # Robust PLR on BipedalWalker (ACCEL paper's settings): positive value loss, β 0.1, ρ 0.5.
         "robust_plr": {
             "score_function": "positive_value_loss",

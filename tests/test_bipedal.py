@@ -36,6 +36,7 @@ from curriculum_envs.bipedal import (
 )
 from curriculum_envs.errors import InvalidTaskError
 from curriculum_envs.parametric import task_space_of
+from curriculum_envs.teachers import make_teacher
 
 STEP = gym_walker.TERRAIN_STEP
 EPS = 1e-6
@@ -120,6 +121,8 @@ def test_task_space_declaration() -> None:
     np.testing.assert_array_equal(space.integer_mask, [False] * 7 + [True])
     assert space.solved_threshold == 230.0 and space.effective_train_threshold == 230.0
     assert space.teacher_defaults["curate"]["samples_per_round"] == 16
+    # IC's R_D window is CURATE's (one rollout), not IC's own MultiRoom-sized default
+    assert make_teacher("ic", space).window_frames == space.teacher_defaults["curate"]["window_frames"] == 32768
     np.testing.assert_array_equal(space.steps, [MUTATION_STEPS[name] for name in NAMES])
     assert task_space_of(ParametricBipedalWalker()) is space
     assert type(space).from_dict(space.to_dict()) == space

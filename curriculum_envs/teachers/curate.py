@@ -758,6 +758,8 @@ class Curate(Teacher):
         if kind == "initial":
             mean0, cov0, rounds = hyper.mean0, hyper.cov0, self.config.initial_rounds
         elif kind == "solved":
+            # Alg. 1's μ + Δμ, kept inside Θ (not in the box): at θ_t a further advance would
+            # centre the round's samples outside the space, where every draw is clipped to the bound
             mean0 = self.space.clip(self._mean + hyper.delta_mean)
             cov0, rounds = hyper.cov_update, self.config.rounds
         else:

@@ -21,7 +21,7 @@ fidelity script (``benchmarks/procgen_fidelity.py``) estimates those parameters 
 from the content of many levels.
 
 Why R_S = 8.0 everywhere: the paper gives R_S only for Leaper (8.0, Table 2) and says it is set
-"slightly below" the best return a random curriculum reaches on θ_t (App. C). Without those
+"slightly below" the best return a random curriculum reaches on θ_t (App. D). Without those
 trainings we keep 8.0 = 80 % of the completion bonus 10 that every Procgen game pays: in the
 terminal-reward ("-T") variants it means "completes the level ~80 % of the time"; in the dense
 games every task of Θ can reach it (the smallest best return, at θ_e, is ≥ 10 in each game), so
