@@ -297,6 +297,17 @@ def _build_procgen(observation_spec: Composite, action_spec: TensorSpec) -> Agen
     return Agent("procgen", policy, value, modules, recurrent=False, observation_keys=(key,))
 
 
+class _FloatInput(nn.Module):
+    """``net`` on float32 input (an env's Box may be float64 or integer)."""
+
+    def __init__(self, net: nn.Module) -> None:
+        super().__init__()
+        self.net = net
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        return self.net(observation.to(torch.float32))
+
+
 def _build_bipedal(observation_spec: Composite, action_spec: TensorSpec) -> Agent:
     key = _single_observation_key(observation_spec, "bipedal")
     obs_dim = int(observation_spec[key].shape[-1])
@@ -311,16 +322,7 @@ def _build_bipedal(observation_spec: Composite, action_spec: TensorSpec) -> Agen
         distribution_class=IndependentNormal,
         return_log_prob=True,
     )
-
-    class _FloatCritic(nn.Module):
-        def __init__(self, net: nn.Module) -> None:
-            super().__init__()
-            self.net = net
-
-        def forward(self, observation: torch.Tensor) -> torch.Tensor:
-            return self.net(observation.to(torch.float32))
-
-    value = TensorDictModule(_FloatCritic(critic_net), in_keys=[key], out_keys=["state_value"])
+    value = TensorDictModule(_FloatInput(critic_net), in_keys=[key], out_keys=["state_value"])
     modules = nn.ModuleDict({"actor": actor_net, "critic": critic_net})
     return Agent("bipedal", policy, value, modules, recurrent=False, observation_keys=(key,))
 
@@ -346,17 +348,6 @@ def _build_mlp(observation_spec: Composite, action_spec: TensorSpec) -> Agent:
     value = TensorDictModule(critic_net, in_keys=[key], out_keys=["state_value"])
     modules = nn.ModuleDict({"actor": actor_net, "critic": critic_net})
     return Agent("mlp", policy, value, modules, recurrent=False, observation_keys=(key,))
-
-
-class _FloatInput(nn.Module):
-    """``net`` on float32 input (an env's Box may be float64 or integer)."""
-
-    def __init__(self, net: nn.Module) -> None:
-        super().__init__()
-        self.net = net
-
-    def forward(self, observation: torch.Tensor) -> torch.Tensor:
-        return self.net(observation.to(torch.float32))
 
 
 _BUILDERS = {"multiroom": _build_multiroom, "procgen": _build_procgen, "bipedal": _build_bipedal, "mlp": _build_mlp}
