@@ -29,7 +29,6 @@ has learned nothing yet replays a fresh teacher's tasks exactly.
 from __future__ import annotations
 
 import math
-
 from collections import OrderedDict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
@@ -126,7 +125,8 @@ class _Attribution:
         for episode_id, score in zip(ids, values):  # all checked before any reaches the teacher
             if isinstance(score, bool) or not isinstance(score, (int, float)) or not math.isfinite(score):
                 raise ValueError(f"score of episode {episode_id} must be a finite number, got {score!r}; no score was applied")
-            if isinstance(episode_id, bool) or not isinstance(episode_id, int) and not (isinstance(episode_id, float) and episode_id.is_integer()):
+            whole = isinstance(episode_id, int) and not isinstance(episode_id, bool)
+            if not (whole or isinstance(episode_id, float) and episode_id.is_integer()):
                 raise ValueError(f"episode ids are integers (info['finished_episode_id']), got {episode_id!r}; no score was applied")
             checked.append((int(episode_id), float(score)))
         matched = 0

@@ -18,7 +18,6 @@ The reset contract, shared by every domain:
 from __future__ import annotations
 
 import difflib
-
 from collections.abc import Callable, Mapping
 from typing import Any, SupportsFloat
 

@@ -47,6 +47,7 @@ import numpy as np
 
 from curriculum_envs.procgen_suite import codec
 from curriculum_envs.procgen_suite.codec import ProcgenState, ProcgenStateError
+from curriculum_envs.parametric import LEVEL_SEED_LIMIT
 from curriculum_envs.spaces import TaskSpace
 
 __all__ = [
@@ -339,7 +340,7 @@ class LevelGenerator:
         """Start task θ on level seed ``level_seed``: returns validated bytes and the measured θ."""
         theta = self.task_space.validate(task)
         level_seed = int(level_seed)
-        if not 0 <= level_seed < 2**63:  # beyond, a seed would alias a smaller one (64-bit streams)
+        if not 0 <= level_seed < LEVEL_SEED_LIMIT:  # beyond, a seed would alias a smaller one (64-bit streams)
             raise ProcgenStateError(f"level_seed must be in [0, 2**63), got {level_seed}")
         key = (tuple(theta.tolist()), level_seed)
         cached = self._cache.get(key)

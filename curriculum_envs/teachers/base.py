@@ -338,9 +338,9 @@ class Teacher(ABC):
         except (KeyError, TypeError, ValueError) as exc:
             raise CheckpointError(f"{self.name}: corrupt teacher state ({exc!r})") from None
         for key, value in (("episodes_observed", episodes), ("frames_observed", frames)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
                 raise CheckpointError(f"{self.name}: corrupt teacher state: {key} must be a whole number ≥ 0, got {value!r}")
-        self.rng, self.episodes_observed, self.frames_observed = rng, episodes, frames
+        self.rng, self.episodes_observed, self.frames_observed = rng, int(episodes), int(frames)
 
 
 def _finite_return(teacher: str, value: Any) -> float:

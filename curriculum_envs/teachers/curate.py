@@ -345,7 +345,8 @@ class CurateConfig:
 
     def __post_init__(self) -> None:
         threshold = self.solved_threshold
-        if isinstance(threshold, (int, float, np.integer, np.floating)) and not isinstance(threshold, bool) and np.isfinite(threshold) and threshold <= 0:
+        number = isinstance(threshold, (int, float, np.integer, np.floating)) and not isinstance(threshold, bool)
+        if number and np.isfinite(threshold) and threshold <= 0:  # the one mistake worth its own message
             raise ValueError(
                 f"curate: solved_threshold R_S must be > 0, got {threshold!r}: the competence reward R_j / R_S "
                 "(Eq. 5) needs a positive R_S. For an env with negative returns, shift its rewards and R_S "
