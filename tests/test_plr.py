@@ -257,6 +257,10 @@ def test_bad_checkpoints_change_nothing():
     broken["plr"]["state"]["levels"][0]["task"] = [9.0]
     with pytest.raises(CheckpointError, match="not a task"):
         teacher.load_state_dict(broken)
+    broken = json.loads(json.dumps(before))  # 2**64 + 1 would alias seed 1: one level twice
+    broken["plr"]["state"]["levels"][0]["level_seed"] = 2**64 + 1
+    with pytest.raises(CheckpointError, match=r"levels\[0\].level_seed' must be a level seed below 2\*\*63"):
+        teacher.load_state_dict(broken)
     assert teacher.state_dict() == before
 
 

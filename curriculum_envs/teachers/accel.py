@@ -58,6 +58,7 @@ from curriculum_envs.teachers.plr import (
     _float,
     _fraction,
     _int,
+    _level_seed,
     _positive_int,
     _record,
     _task,
@@ -312,7 +313,7 @@ class ACCEL(RobustPLR):
             batch.append(
                 ReplayRecord(
                     task=_task(self.space, record["task"], f"accel.batch[{i}].task"),
-                    level_seed=_int(record["level_seed"], f"accel.batch[{i}].level_seed"),
+                    level_seed=_level_seed(record["level_seed"], f"accel.batch[{i}].level_seed"),
                     episode_id=None if episode_id is None else _int(episode_id, f"accel.batch[{i}].episode_id"),
                     episode_return=_float(record["episode_return"], f"accel.batch[{i}].episode_return"),
                     score=_float(record["score"], f"accel.batch[{i}].score", optional=True),
@@ -323,7 +324,7 @@ class ACCEL(RobustPLR):
             if not isinstance(value, list) or len(value) != 2:
                 raise _bad(f"accel.children[{i}]", f"must be [task, level_seed], got {value!r}")
             children.append(
-                [_task(self.space, value[0], f"accel.children[{i}].task"), _int(value[1], f"accel.children[{i}].seed")]
+                [_task(self.space, value[0], f"accel.children[{i}].task"), _level_seed(value[1], f"accel.children[{i}].seed")]
             )
         parsed["accel"] = AccelState(
             batch=batch,

@@ -85,6 +85,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from curriculum_envs.errors import CheckpointError
+from curriculum_envs.parametric import LEVEL_SEED_LIMIT
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers.base import Episode, Teacher, register_teacher
 from curriculum_envs.teachers.plr_weights import (
@@ -270,6 +271,15 @@ def _int(value: Any, what: str, minimum: int = 0) -> int:
     return value
 
 
+def _level_seed(value: Any, what: str) -> int:
+    """A saved level seed: an integer in [0, 2**63), the range every env accepts (a larger one
+    would name the level of a smaller one, so a buffer could hold one level twice)."""
+    seed = _int(value, what)
+    if seed >= LEVEL_SEED_LIMIT:
+        raise _bad(what, f"must be a level seed below 2**63, got {value!r}")
+    return seed
+
+
 def _float(value: Any, what: str, *, optional: bool = False) -> float | None:
     if value is None and optional:
         return None
@@ -299,7 +309,7 @@ def parse_level(space: TaskSpace, value: Any, what: str, samples: int) -> Level:
     data = _record(value, Level, what)
     level = Level(
         task=_task(space, data["task"], f"{what}.task"),
-        level_seed=_int(data["level_seed"], f"{what}.level_seed"),
+        level_seed=_level_seed(data["level_seed"], f"{what}.level_seed"),
         episodes=_int(data["episodes"], f"{what}.episodes", 1),
         mean_return=_float(data["mean_return"], f"{what}.mean_return"),
         max_return=_float(data["max_return"], f"{what}.max_return"),
@@ -319,7 +329,7 @@ def parse_handout(space: TaskSpace, value: Any, what: str, samples: int, next_ti
     handout = Handout(
         ticket=_int(data["ticket"], f"{what}.ticket"),
         task=_task(space, data["task"], f"{what}.task"),
-        level_seed=_int(data["level_seed"], f"{what}.level_seed"),
+        level_seed=_level_seed(data["level_seed"], f"{what}.level_seed"),
         kind=data["kind"],
         sampled_at=_int(data["sampled_at"], f"{what}.sampled_at"),
     )
