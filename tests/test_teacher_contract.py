@@ -262,3 +262,20 @@ def test_a_state_with_impossible_counters_is_refused(name, key, value):
     with pytest.raises(CheckpointError, match=f"{key} must be a whole number ≥ 0, got {value!r}"):
         teacher.load_state_dict(state)
     assert _snapshot(teacher) == before
+
+
+def test_space_defaults_declared_under_an_alias_apply_and_unknown_keys_are_named():
+    """A file's ``[teacher_defaults.ic]`` means the incremental curriculum; a misspelt key would
+    otherwise be kept and never used without a word."""
+    aliased = TaskSpace([Axis("rooms", 1, 4, kind="int")], solved_threshold=0.7, teacher_defaults={"ic": {"window_frames": 5}})
+    assert make_teacher("incremental", aliased).window_frames == 5
+    assert make_teacher("ic", aliased).window_frames == 5
+    misspelt = TaskSpace([Axis("rooms", 1, 4, kind="int")], solved_threshold=0.7, teacher_defaults={"curat": {"rounds": 3}})
+    with pytest.warns(UserWarning, match=r"teacher_defaults for \['curat'\], which name no known teacher"):
+        make_teacher("dr", misspelt)
+    twice = TaskSpace(
+        [Axis("rooms", 1, 4, kind="int")], solved_threshold=0.7,
+        teacher_defaults={"ic": {"window_frames": 5}, "incremental": {"window_frames": 6}},
+    )
+    with pytest.raises(ValueError, match=r"declares teacher_defaults for 'incremental' twice, under \['ic', 'incremental'\]"):
+        make_teacher("ic", twice)

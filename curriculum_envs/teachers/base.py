@@ -19,6 +19,7 @@ import functools
 import json
 import inspect
 import math
+import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
@@ -434,14 +435,37 @@ def make_teacher(name: str | Teacher, space: TaskSpace, **kwargs: Any) -> Teache
         return name
     if not isinstance(name, str):
         raise TypeError(f"teacher must be a name or a Teacher instance, got {name!r}")
-    key = name.strip().lower().replace("-", "_")
-    key = _ALIASES.get(key, key)
+    key = _canonical_name(name)
     if key not in _REGISTRY:
         raise UnknownNameError(f"unknown teacher {name!r}; known teachers: {', '.join(teacher_names())}")
     cls = _REGISTRY[key]
-    options = {**space.teacher_defaults.get(cls.name, {}), **kwargs}
+    options = {**_declared_defaults(space, cls.name), **kwargs}
     _check_settings(cls, options)
     return cls(space, **options)
+
+
+def _canonical_name(name: str) -> str:
+    """A teacher name or alias, any case, ``-`` or ``_``, as the name it registered under."""
+    key = name.strip().lower().replace("-", "_")
+    return _ALIASES.get(key, key)
+
+
+def _declared_defaults(space: TaskSpace, teacher: str) -> dict[str, Any]:
+    """The space's ``teacher_defaults`` for ``teacher``, whether declared under its name or an
+    alias (``ic``, ``plr``): a file that says ``[teacher_defaults.ic]`` means the incremental
+    curriculum. A key that names no known teacher is never used, which the user hears about."""
+    declared = space.teacher_defaults
+    unknown = sorted(key for key in declared if _canonical_name(key) not in _REGISTRY)
+    if unknown:
+        warnings.warn(
+            f"task space {space.name!r} declares teacher_defaults for {unknown}, which name no known teacher "
+            f"(known: {', '.join(teacher_names())}); those settings are never used",
+            stacklevel=3,
+        )
+    keys = [key for key in declared if _canonical_name(key) == teacher]
+    if len(keys) > 1:
+        raise ValueError(f"task space {space.name!r} declares teacher_defaults for {teacher!r} twice, under {keys}")
+    return dict(declared[keys[0]]) if keys else {}
 
 
 def _check_same_tasks(teacher: Teacher, space: TaskSpace) -> None:
