@@ -39,6 +39,7 @@ __all__ = [
     "load_callable",
     "resolve_mutation",
     "resolve_level_generator",
+    "probe",
     "MutationFn",
     "LevelGenerator",
 ]
@@ -99,6 +100,22 @@ def load_callable(path: str) -> Callable[..., Any]:
     return target
 
 
+def _check_choice(setting: str, spec: Any, names: str) -> None:
+    """A text that is no import path is a misspelt built-in name: say which names there are."""
+    if isinstance(spec, str) and ":" not in spec:
+        raise ValueError(f"{setting} must be {names}, an import path 'package.module:function' or a callable, got {spec!r}")
+
+
+def probe(fn: Callable[..., Any], what: str, theta: np.ndarray | None = None) -> None:
+    """Call a resolved operator once, on θ_e and a private generator, so that one written for
+    another space fails when the teacher is made, not hours into a run at its first edit."""
+    rng = np.random.default_rng(0)  # private: the teacher's own stream is not touched
+    try:
+        fn(theta, rng, 1) if theta is not None else fn(rng)
+    except Exception as exc:  # noqa: BLE001 (any failure of user code is reported the same way)
+        raise ValueError(f"{what} does not work on this task space: {type(exc).__name__}: {exc}") from None
+
+
 def _callable_name(fn: Callable[..., Any]) -> str:
     module = getattr(fn, "__module__", None)
     qualname = getattr(fn, "__qualname__", None)
@@ -115,6 +132,7 @@ def resolve_mutation(space: TaskSpace, spec: str | Callable[..., Any] | None) ->
     """
     if spec is None or spec == "step":
         return (lambda theta, rng, n_edits: (step_mutation(space, theta, rng, n_edits), None)), "step"
+    _check_choice("mutation", spec, "'step'")
     fn = load_callable(spec) if isinstance(spec, str) else spec
     if not callable(fn):
         raise TypeError(f"mutation must be 'step', an import path or a callable, got {spec!r}")
@@ -148,6 +166,7 @@ def resolve_level_generator(space: TaskSpace, spec: str | Callable[..., Any] | N
         return (lambda rng: space.easiest.copy()), "easiest"
     if spec == "uniform":
         return (lambda rng: space.sample(rng)), "uniform"
+    _check_choice("new_levels", spec, "'easiest', 'uniform'")
     fn = load_callable(spec) if isinstance(spec, str) else spec
     if not callable(fn):
         raise TypeError(f"new_levels must be 'easiest', 'uniform', an import path or a callable, got {spec!r}")

@@ -246,3 +246,18 @@ def test_children_keep_their_own_seeds_when_the_env_offers_one():
     accel.offer_fresh_seed(424242)
     _, seed = accel.sample_level()  # replay_prob 1 and a warm buffer: a replay keeps its seed
     assert accel.is_replay_level(seed) and seed != 424242
+
+
+def test_an_operator_for_another_space_is_refused_when_the_teacher_is_made():
+    """BipedalWalker's operator on a 2-D space used to fail only at ACCEL's first edit, hours
+    into a run, with a message that did not name the operator."""
+    small = TaskSpace([Axis("a", 0, 4, kind="int"), Axis("x", 0.0, 1.0)], solved_threshold=1.0)
+    with pytest.raises(ValueError, match=r"accel: mutation curriculum_envs.bipedal:mutate does not work on this task space"):
+        ACCEL(small, mutation="curriculum_envs.bipedal:mutate")
+    with pytest.raises(ValueError, match=r"accel: new_levels curriculum_envs.bipedal:sample_easy does not work"):
+        ACCEL(small, new_levels="curriculum_envs.bipedal:sample_easy")
+    # a misspelt built-in name lists the names there are
+    with pytest.raises(ValueError, match=r"new_levels must be 'easiest', 'uniform', an import path"):
+        ACCEL(small, new_levels="uniforms")
+    with pytest.raises(ValueError, match=r"mutation must be 'step', an import path"):
+        ACCEL(small, mutation="steps")

@@ -556,3 +556,16 @@ def test_reseeding_a_teacher_that_learned_nothing_replays_a_fresh_teachers_tasks
     pending = teacher.pending_samples
     teacher.reseed(0)
     assert teacher.pending_samples == pending, "a reseed keeps a round that has returns"
+
+
+def test_a_space_of_one_task_gets_a_curate_teacher_that_plays_it():
+    """Every axis fixed (a domain with its variation switched off): the corner search had no axis
+    to flip and crashed at construction; the other teachers already handled such a space."""
+    single = TaskSpace([Axis("a", 3, 3, kind="int"), Axis("b", 0.5, 0.5)], solved_threshold=1.0)
+    np.testing.assert_array_equal(farthest_corner(single), [3.0, 0.5])
+    teacher = Curate(single, seed=0)
+    for k in range(100):
+        task = teacher.sample()
+        np.testing.assert_array_equal(task, [3.0, 0.5])
+        teacher.observe(Episode(task, float(k % 3), 100))
+    assert teacher.updates >= 1

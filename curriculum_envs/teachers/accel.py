@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 
 from curriculum_envs.errors import CheckpointError
-from curriculum_envs.mutations import resolve_level_generator, resolve_mutation
+from curriculum_envs.mutations import probe, resolve_level_generator, resolve_mutation
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers.base import Episode, register_teacher
 from curriculum_envs.teachers.plr import (
@@ -184,6 +184,8 @@ class ACCEL(RobustPLR):
         )
         self._mutate, mutation_name = resolve_mutation(space, mutation)
         self._generate, generator_name = resolve_level_generator(space, new_levels)
+        probe(self._mutate, f"accel: mutation {mutation_name}", space.easiest)
+        probe(self._generate, f"accel: new_levels {generator_name}")
         self.accel_config = AccelConfig(
             edit_prob=edit_prob,
             num_edits=num_edits,

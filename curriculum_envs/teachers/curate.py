@@ -164,6 +164,8 @@ def farthest_corner(space: TaskSpace) -> np.ndarray:
     def distance(corner: np.ndarray) -> np.ndarray:
         return np.asarray(orthogonal_distance(corner, theta_e, theta_t))
 
+    if free.size == 0:  # a single task: it is every corner
+        return base
     if free.size <= _MAX_ENUMERATED_AXES:
         choices = np.array(list(itertools.product((0, 1), repeat=int(free.size))), dtype=bool)
         choices = choices.reshape(-1, free.size)
