@@ -86,6 +86,8 @@ class Axis:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise TaskSpaceError(f"axis name must be a non-empty string, got {self.name!r}")
+        if not isinstance(self.description, str):
+            raise TaskSpaceError(f"axis {self.name!r}: description must be text, got {self.description!r}")
         kind = AXIS_KINDS.get(str(self.kind).lower()) if isinstance(self.kind, str) else None
         if kind is None:
             raise TaskSpaceError(
@@ -190,9 +192,13 @@ class TaskSpace:
     teacher_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        if isinstance(self.axes, Axis):
+            raise TaskSpaceError(f"axes must be a list of Axis, got one Axis: write TaskSpace([{self.axes!r}])")
         axes = tuple(self.axes) if isinstance(self.axes, Iterable) else None
         if not axes:
-            raise TaskSpaceError("a task space needs at least one axis")
+            raise TaskSpaceError(f"a task space needs at least one axis, got {self.axes!r}")
+        if not isinstance(self.name, str):
+            raise TaskSpaceError(f"a task space's name must be text, got {self.name!r}")
         for axis in axes:
             if not isinstance(axis, Axis):
                 raise TaskSpaceError(f"axes must be Axis instances, got {axis!r}")
@@ -210,6 +216,11 @@ class TaskSpace:
             object.__setattr__(self, "target", tuple(float(v) for v in target))
         if not isinstance(self.teacher_defaults, Mapping):
             raise TaskSpaceError(f"teacher_defaults must be a mapping, got {self.teacher_defaults!r}")
+        for teacher, settings in self.teacher_defaults.items():
+            if not isinstance(settings, Mapping):
+                raise TaskSpaceError(
+                    f"teacher_defaults[{teacher!r}] must be a mapping of that teacher's settings, got {settings!r}"
+                )
         object.__setattr__(
             self, "teacher_defaults", {str(k): dict(v) for k, v in self.teacher_defaults.items()}
         )
@@ -450,19 +461,15 @@ class TaskSpace:
                         f"axis {name!r}: expected a mapping of its low, high, kind, ..., got {spec!r} "
                         "('axes' is either a mapping {name: {low, high, ...}} or a list of axis mappings)"
                     )
+                if "name" in spec and spec["name"] != name:
+                    raise TaskSpaceError(f"axis {name!r} declares another name, {spec['name']!r}; give it once")
             raw_axes = [{"name": name, **dict(spec)} for name, spec in raw_axes.items()]
         if not isinstance(raw_axes, list) or not raw_axes:
             raise TaskSpaceError(f"'axes' must be a non-empty list or mapping of axes, got {raw_axes!r}")
-        target = data.get("target")
-        if isinstance(target, Mapping):
-            names = [a.get("name") for a in raw_axes if isinstance(a, Mapping)]
-            missing = [n for n in names if n not in target]
-            if missing:
-                raise TaskSpaceError(f"target {dict(target)!r} is missing axes {missing}")
-            target = [target[n] for n in names]
+        target = data.get("target")  # a list, a {name: value} mapping or a number: checked as a task
         return cls(
             axes=tuple(Axis.from_dict(a) for a in raw_axes),
-            target=None if target is None else tuple(target),
+            target=tuple(target) if isinstance(target, list) else target,
             solved_threshold=data.get("solved_threshold"),
             train_solved_threshold=data.get("train_solved_threshold"),
             name=data.get("name", ""),
@@ -495,7 +502,10 @@ class TaskSpace:
             raise
         except Exception as exc:  # parse errors of three libraries, reported uniformly
             raise TaskSpaceError(f"{path}: cannot parse task-space declaration: {exc}") from None
-        return cls.from_dict(data)
+        try:
+            return cls.from_dict(data)
+        except (TaskSpaceError, InvalidTaskError) as exc:  # say which file the problem is in
+            raise type(exc)(f"{path}: {exc}") from None
 
     def describe(self) -> str:
         """One line per axis, for logs and the README."""

@@ -106,6 +106,32 @@ def test_malformed_space_declarations():
         TaskSpace.from_dict({"axes": {"a": [0, 1]}})
     with pytest.raises(TaskSpaceError, match=r"axis 'name': expected a mapping.*got 'a'"):
         TaskSpace.from_dict({"axes": {"name": "a", "low": 0, "high": 1}})  # one axis written as the mapping
+    # found by a user audit: each used to pass silently or fail with a bare TypeError
+    with pytest.raises(TaskSpaceError, match=r"got one Axis: write TaskSpace\(\[Axis"):
+        TaskSpace(Axis("a", 0, 3))
+    with pytest.raises(TaskSpaceError, match=r"name must be text, got 5"):
+        TaskSpace.from_dict({"axes": [{"name": "a", "low": 0, "high": 1}], "name": 5})
+    with pytest.raises(TaskSpaceError, match=r"axis 'a': description must be text, got 5"):
+        TaskSpace.from_dict({"axes": [{"name": "a", "low": 0, "high": 1, "description": 5}]})
+    with pytest.raises(TaskSpaceError, match=r"axis 'a' declares another name, 'b'"):
+        TaskSpace.from_dict({"axes": {"a": {"name": "b", "low": 0, "high": 1}}})
+    with pytest.raises(TaskSpaceError, match=r"teacher_defaults\['curate'\] must be a mapping of that teacher's settings, got 3"):
+        TaskSpace.from_dict({"axes": [{"name": "a", "low": 0, "high": 1}], "teacher_defaults": {"curate": 3}})
+    with pytest.raises(InvalidTaskError, match=r"unknown axes \['b'\]"):  # was dropped
+        TaskSpace.from_dict({"axes": [{"name": "a", "low": 0, "high": 3}], "target": {"a": 1, "b": 2}})
+    # a number as the target of a one-axis space, as the constructor takes it (was a TypeError)
+    assert TaskSpace.from_dict({"axes": [{"name": "a", "low": 0, "high": 3}], "target": 2}).target == (2.0,)
+
+
+def test_a_declaration_file_error_names_the_file(tmp_path):
+    empty = tmp_path / "space.yaml"
+    empty.write_text("")
+    with pytest.raises(TaskSpaceError, match=r"space.yaml: a task-space declaration must be a mapping"):
+        TaskSpace.from_file(empty)
+    bad = tmp_path / "space.json"
+    bad.write_text('{"axes": [{"name": "a", "low": 2, "high": 1}]}')
+    with pytest.raises(TaskSpaceError, match=r"space.json: axis 'a': low \(2\) must not exceed high \(1\)"):
+        TaskSpace.from_file(bad)
 
 
 def test_sample_rejects_a_seed_or_a_negative_count(mixed):
