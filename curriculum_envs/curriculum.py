@@ -56,6 +56,8 @@ Assignment = tuple[list[float], int | None]
 def _resolve_teacher(
     teacher: str | Teacher, space: TaskSpace, teacher_kwargs: Mapping[str, Any] | None, seed: int | None
 ) -> Teacher:
+    if teacher_kwargs is not None and not isinstance(teacher_kwargs, Mapping):
+        raise TypeError(f"teacher_kwargs must be a mapping of the teacher's settings, got {teacher_kwargs!r}")
     kwargs = dict(teacher_kwargs or {})
     if isinstance(teacher, str) and seed is not None:
         kwargs.setdefault("seed", seed)

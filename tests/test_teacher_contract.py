@@ -279,3 +279,18 @@ def test_space_defaults_declared_under_an_alias_apply_and_unknown_keys_are_named
     )
     with pytest.raises(ValueError, match=r"declares teacher_defaults for 'incremental' twice, under \['ic', 'incremental'\]"):
         make_teacher("ic", twice)
+
+
+def test_bad_seeds_counts_and_scores_name_the_teacher_and_value():
+    with pytest.raises(ValueError, match=r"domain_randomization: seed must be a non-negative integer or None, got -1"):
+        make_teacher("dr", ROOMS, seed=-1)  # was numpy's bare "expected non-negative integer"
+    with pytest.raises(ValueError, match=r"sample_batch: n must be a non-negative integer, got -1"):
+        make_teacher("dr", ROOMS).sample_batch(-1)
+    plr = make_teacher("robust_plr", ROOMS, seed=0)
+    task, seed = plr.sample_level()
+    episode = Episode(task, 0.5, 10, seed)
+    plr.observe(episode)
+    plr.observe_score(episode, np.float32(0.25))  # any number, 0-d arrays included
+    for bad in ("x", True, float("nan")):
+        with pytest.raises(ValueError, match=r"a learner score must be a finite number"):
+            plr.observe_score(episode, bad)

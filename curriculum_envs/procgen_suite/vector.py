@@ -280,6 +280,8 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
             "task_space": self.task_space,
             "render_modes": ["rgb_array"],
         }
+        if teacher_kwargs is not None and not isinstance(teacher_kwargs, Mapping):
+            raise TypeError(f"teacher_kwargs must be a mapping of the teacher's settings, got {teacher_kwargs!r}")
         kwargs = dict(teacher_kwargs or {})
         if isinstance(teacher, str) and seed is not None:
             kwargs.setdefault("seed", seed)

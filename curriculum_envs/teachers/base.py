@@ -141,6 +141,8 @@ class Teacher(ABC):
         if not isinstance(space, TaskSpace):
             raise TypeError(f"a teacher needs a TaskSpace, got {type(space).__name__}")
         self.space = space
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
+            raise ValueError(f"{self.name}: seed must be a non-negative integer or None, got {seed!r}")
         self.rng = np.random.default_rng(seed)
         self.evaluator: Evaluator | None = None
         self.episodes_observed = 0
@@ -199,6 +201,8 @@ class Teacher(ABC):
 
     def sample_batch(self, n: int) -> np.ndarray:
         """``n`` tasks in a row, shape (n, dim)."""
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+            raise ValueError(f"{self.name}.sample_batch: n must be a non-negative integer, got {n!r}")
         return np.stack([self.sample() for _ in range(n)]) if n else np.zeros((0, self.space.dim))
 
     @_checks_episode

@@ -546,9 +546,13 @@ class RobustPLR(Teacher):
 
     def observe_score(self, episode: Episode, score: float) -> None:
         """The learner's score for a finished episode: it becomes its level's S_i (step 3)."""
-        score = float(score)
-        if not math.isfinite(score):
-            raise ValueError(f"{self.name}: a learner score must be finite, got {score!r}")
+        try:  # a number of any kind (a 0-d array or tensor too), not text or a bool
+            value = math.nan if isinstance(score, (bool, str, bytes)) else float(score)
+        except (TypeError, ValueError):
+            value = math.nan
+        if not math.isfinite(value):
+            raise ValueError(f"{self.name}: a learner score must be a finite number, got {score!r}")
+        score = value
         episode = self.check_episode(episode)  # the same task key observe() used
         self.state.learner_scores += 1
         if episode.level_seed is None:
