@@ -187,8 +187,22 @@ def test_named_actor_single_env_and_replay_flags(cluster):
     first = host_teacher(
         RecordingTeacher, ECHO_SPACE, teacher_kwargs={"replay_every": 2}, name="echo-teacher", timeout=WAIT
     )
-    again = host_teacher("dr", ECHO_SPACE, name="echo-teacher", timeout=WAIT)  # reuses the running actor
-    assert again.name == "recording"
+    # the same arguments (from another driver or worker) attach to the running actor...
+    again = host_teacher(
+        RecordingTeacher, ECHO_SPACE, teacher_kwargs={"replay_every": 2}, name="echo-teacher", timeout=WAIT
+    )
+    assert again.name == "recording" and again.handle == first.handle
+    assert host_teacher("recording", ECHO_SPACE, name="echo-teacher", timeout=WAIT).handle == first.handle
+    # ...other ones are refused, naming what differs, instead of silently reusing it
+    with pytest.raises(ray_teacher.TeacherMismatchError, match=r"teacher 'recording' \(asked for 'domain_randomization'\)"):
+        host_teacher("dr", ECHO_SPACE, name="echo-teacher", timeout=WAIT)
+    other_space = curriculum_envs.multiroom.MULTIROOM_TASK_SPACE
+    with pytest.raises(ray_teacher.TeacherMismatchError, match=r"task space .*asked for 'MultiRoom' with axes \['rooms'\]"):
+        host_teacher(RecordingTeacher, other_space, name="echo-teacher", timeout=WAIT)
+    with pytest.raises(ray_teacher.TeacherMismatchError, match=r"seed None \(asked for 5\)"):
+        host_teacher(RecordingTeacher, ECHO_SPACE, seed=5, name="echo-teacher", timeout=WAIT)
+    with pytest.raises(ray_teacher.TeacherMismatchError, match=r"teacher_kwargs \{'replay_every': 2\} \(asked for \{\}\)"):
+        host_teacher(RecordingTeacher, ECHO_SPACE, teacher_kwargs={}, name="echo-teacher", timeout=WAIT)
     env = CurriculumEnv(TaskEchoEnv(), teacher=RemoteTeacher.from_name("echo-teacher", timeout=WAIT))
     replays = []
     for episode in range(6):
@@ -223,6 +237,11 @@ def test_actor_body_runs_without_ray():
     assert len(task) == 1 and level_seed is None and replay is False
     assert host.observe([Episode(np.array(task), 10.0, 3)]) == 1 and host.counts() == (1, 3)
     assert host.call("episodes_observed") == 1
+    # what host_teacher compares a running named actor against: the registered name, not "dr"
+    assert host.created_with() == {
+        "creation_id": None, "teacher": "domain_randomization", "space": ECHO_SPACE.to_dict(),
+        "teacher_kwargs": {}, "seed": 0,
+    }
 
 
 def test_an_offered_fresh_seed_reaches_the_hosted_teacher(cluster):

@@ -9,7 +9,10 @@
 * :class:`RemoteTeacher` — the client side, itself a ``Teacher``: pass it as ``teacher=`` to
   ``CurriculumVectorEnv`` / ``CurriculumEnv`` / ``gymnasium.make_vec`` in any process of the Ray
   cluster, on any machine; those wrappers work unchanged.
-* :func:`host_teacher` — create (or find) the actor and return a ``RemoteTeacher`` for it.
+* :func:`host_teacher` — create (or find) the actor and return a ``RemoteTeacher`` for it. Finding
+  a named actor that runs a different teacher (another teacher name, task space, or explicitly
+  given settings or seed) raises :class:`TeacherMismatchError` instead of silently handing back
+  the running one; to attach to whatever runs under a name, use ``RemoteTeacher.from_name``.
 
 Data path, as with a local teacher, one hop each way: env worker → wrapper (records the episode)
 → ``RemoteTeacher.observe`` → actor; actor → ``RemoteTeacher.sample_level`` → wrapper → env.
@@ -32,6 +35,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+import uuid
+
 import numpy as np
 
 try:
@@ -44,8 +49,17 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
 
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers import Episode, Evaluator, Teacher, make_teacher
+from curriculum_envs.teachers.base import _ALIASES
 
-__all__ = ["TeacherActor", "RayTeacher", "RemoteTeacher", "host_teacher"]
+__all__ = ["TeacherActor", "RayTeacher", "RemoteTeacher", "TeacherMismatchError", "host_teacher"]
+
+
+class TeacherMismatchError(ValueError):
+    """:func:`host_teacher` found a named actor that runs a different teacher than it was asked for.
+
+    Ray's ``get_if_exists`` ignores the constructor arguments of an actor that already runs, so
+    without this check a second ``host_teacher(name=...)`` with other arguments would train with
+    the first one's teacher and task space and never say so."""
 
 _MAX_PENDING = 256
 """Fire-and-forget calls a client keeps before it waits for them (bounds its memory)."""
@@ -67,6 +81,28 @@ def _build_teacher(
     return make_teacher(teacher, space, **kwargs)
 
 
+def _teacher_name(teacher: str | type[Teacher] | Teacher) -> str:
+    """The registered name a teacher argument builds (``"dr"`` -> ``"domain_randomization"``),
+    so that two spellings of one teacher are not reported as a mismatch."""
+    if isinstance(teacher, str):
+        key = teacher.strip().lower().replace("-", "_")
+        return _ALIASES.get(key, key)
+    return str(teacher.name)
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Equality that also copes with values whose ``==`` is not a bool (numpy arrays)."""
+    try:
+        return bool(a == b)
+    except (TypeError, ValueError):
+        return repr(a) == repr(b)
+
+
+def _space_summary(space: Mapping[str, Any]) -> str:
+    axes = [axis.get("name") if isinstance(axis, Mapping) else axis for axis in space.get("axes", [])]
+    return f"{space.get('name')!r} with axes {axes}"
+
+
 class TeacherActor:
     """Hosts one teacher; the body of the :data:`RayTeacher` actor.
 
@@ -76,6 +112,8 @@ class TeacherActor:
         space: the task space Θ, a ``TaskSpace`` or its ``to_dict()``.
         teacher_kwargs: keyword arguments for a teacher built by name or class.
         seed: seeds a teacher built by name or class.
+        creation_id: set by :func:`host_teacher` to tell an actor it created from a running one
+            it found by name (see :meth:`created_with`).
 
     Tasks travel as lists, episodes as :class:`~curriculum_envs.teachers.Episode`; batched methods
     (``observe`` takes a list) keep the number of calls low.
@@ -95,9 +133,23 @@ class TeacherActor:
         space: TaskSpace | Mapping[str, Any],
         teacher_kwargs: Mapping[str, Any] | None = None,
         seed: int | None = None,
+        *,
+        creation_id: str | None = None,
     ) -> None:
         space = space if isinstance(space, TaskSpace) else TaskSpace.from_dict(space)
         self.teacher = _build_teacher(teacher, space, teacher_kwargs, seed)
+        self._created_with = {
+            "creation_id": creation_id,
+            "teacher": self.teacher.name,
+            "space": space.to_dict(),
+            "teacher_kwargs": dict(teacher_kwargs or {}),
+            "seed": seed,
+        }
+
+    def created_with(self) -> dict[str, Any]:
+        """The arguments this actor was built from (teacher by its registered name), so that
+        :func:`host_teacher` can refuse to attach to a named actor built from other ones."""
+        return dict(self._created_with)
 
     def spec(self) -> dict[str, Any]:
         """What a client needs to stand in for the teacher: its name and task space."""
@@ -312,7 +364,12 @@ def host_teacher(
     Args:
         teacher, space, teacher_kwargs, seed: what the actor builds (see :class:`TeacherActor`).
         name, namespace: make it a named actor; with a name, an actor of that name that already
-            runs is reused (``get_if_exists``), so every driver or worker may call this.
+            runs is reused (``get_if_exists``), so every driver or worker may call this with the
+            same arguments. If the running actor hosts another teacher name or task space, or
+            was built with other ``teacher_kwargs`` or ``seed`` than ones given here (``None``
+            means "whatever it has"), :class:`TeacherMismatchError` names what differs: Ray
+            would otherwise ignore these arguments and hand back the running teacher silently.
+            To attach to a named actor whatever it hosts, use ``RemoteTeacher.from_name``.
         lifetime: ``"detached"`` keeps the actor alive after the creating driver exits.
         timeout: the returned client's ``timeout`` (see :class:`RemoteTeacher`).
         **actor_options: more of Ray's ``.options()`` (``resources``, ``scheduling_strategy``, ...).
@@ -324,5 +381,42 @@ def host_teacher(
         options["namespace"] = namespace
     if lifetime is not None:
         options["lifetime"] = lifetime
-    handle = RayTeacher.options(**options).remote(teacher, space.to_dict(), teacher_kwargs, seed)
+    creation_id = uuid.uuid4().hex
+    handle = RayTeacher.options(**options).remote(
+        teacher, space.to_dict(), teacher_kwargs, seed, creation_id=creation_id
+    )
+    if name is not None:
+        running = ray.get(handle.created_with.remote(), timeout=timeout)
+        if running["creation_id"] != creation_id:  # found, not created: Ray ignored our arguments
+            _check_same_teacher(name, running, teacher, space, teacher_kwargs, seed)
     return RemoteTeacher(handle, timeout=timeout)
+
+
+def _check_same_teacher(
+    name: str,
+    running: Mapping[str, Any],
+    teacher: str | type[Teacher] | Teacher,
+    space: TaskSpace,
+    teacher_kwargs: Mapping[str, Any] | None,
+    seed: int | None,
+) -> None:
+    """Raise :class:`TeacherMismatchError` listing how the running actor ``name`` differs from
+    what :func:`host_teacher` was asked to build; settings and seed only where they were given."""
+    differences = []
+    wanted = _teacher_name(teacher)
+    if running["teacher"] != wanted:
+        differences.append(f"teacher {running['teacher']!r} (asked for {wanted!r})")
+    if running["space"] != space.to_dict():
+        differences.append(
+            f"task space {_space_summary(running['space'])} (asked for {_space_summary(space.to_dict())})"
+        )
+    if teacher_kwargs is not None and not _same(running["teacher_kwargs"], dict(teacher_kwargs)):
+        differences.append(f"teacher_kwargs {running['teacher_kwargs']!r} (asked for {dict(teacher_kwargs)!r})")
+    if seed is not None and running["seed"] != seed:
+        differences.append(f"seed {running['seed']!r} (asked for {seed!r})")
+    if differences:
+        raise TeacherMismatchError(
+            f"a teacher actor named {name!r} already runs with " + "; ".join(differences)
+            + ". Pass the arguments it was created with, pick another name, or attach to it as it is "
+            "with RemoteTeacher.from_name(name, namespace=...)"
+        )
