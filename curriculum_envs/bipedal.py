@@ -619,7 +619,7 @@ def evaluate_zero_shot(
     seed: int = 0,
     *,
     batched: bool = True,
-    names: Sequence[str] | None = None,
+    names: str | Sequence[str] | None = None,
     max_episode_steps: int | None = None,
 ) -> dict[str, float]:
     """Mean return of ``policy_fn`` on each zero-shot env and their mean, ``"composite"`` (Fig. 6).
@@ -632,7 +632,9 @@ def evaluate_zero_shot(
             terrain of this package's envs too).
         seed: first episode seed.
         batched: see ``policy_fn``.
-        names: a subset of :data:`ZERO_SHOT_SUITE` (default: all seven, in its order).
+        names: a subset of :data:`ZERO_SHOT_SUITE` (default: all seven, in its order), or one
+            name: a string is a single env name, not iterated into letters (as
+            :func:`curriculum_envs.student.compare_teachers` takes a single teacher name).
         max_episode_steps: override every env's time limit (e.g. for quick checks); None keeps
             the registered limits (1600 for gymnasium's BipedalWalker-v3, 2000 elsewhere).
 
@@ -647,9 +649,11 @@ def evaluate_zero_shot(
     """
     if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
-    chosen = list(ZERO_SHOT_SUITE) if names is None else list(names)
+    chosen = list(ZERO_SHOT_SUITE) if names is None else [names] if isinstance(names, str) else list(names)
+    if not chosen:
+        raise ValueError(f"names must name at least one zero-shot env, got none; choose among {list(ZERO_SHOT_SUITE)}")
     unknown = [name for name in chosen if name not in ZERO_SHOT_SUITE]
-    if unknown or not chosen:
+    if unknown:
         raise ValueError(f"unknown zero-shot envs {unknown}; choose among {list(ZERO_SHOT_SUITE)}")
     make_kwargs = {} if max_episode_steps is None else {"max_episode_steps": int(max_episode_steps)}
     results: dict[str, float] = {}

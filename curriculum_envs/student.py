@@ -343,8 +343,8 @@ def summarize_updates(updates: Sequence[int | None], max_updates: int) -> dict[s
 
 def compare_teachers(
     space: TaskSpace,
-    teacher_names: Iterable[str],
-    seeds: Iterable[int],
+    teacher_names: str | Iterable[str],
+    seeds: int | Iterable[int],
     *,
     episodes_per_update: int = 32,
     max_updates: int = 400,
@@ -359,14 +359,24 @@ def compare_teachers(
     Seed ``s`` seeds both the teacher and its student, so teachers are compared on the same
     students' noise. ``teacher_kwargs[name]`` overrides :func:`simulated_teacher_kwargs`.
 
+    ``teacher_names`` may be one name and ``seeds`` one integer: a string is taken as a single
+    teacher name, not iterated into one-letter names (``"curate"`` used to fail as teacher
+    ``'c'``); :func:`curriculum_envs.bipedal.evaluate_zero_shot` takes ``names`` the same way.
+    Either one empty raises ``ValueError`` (there would be nothing to compare, or NaN statistics).
+
     Returns:
         ``{name: summarize_updates(...)}`` — updates_to_solve (None = not solved), success_rate,
         mean, std, median, iqr, min, max — plus ``"runs"`` (the CurriculumRuns) if ``return_runs``.
     """
-    seeds = list(seeds)
+    names = [teacher_names] if isinstance(teacher_names, str) else list(teacher_names)
+    seeds = [seeds] if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool) else list(seeds)
+    if not names:
+        raise ValueError("compare_teachers needs at least one teacher name in teacher_names, got none")
+    if not seeds:
+        raise ValueError("compare_teachers needs at least one seed in seeds, got none")
     overrides = dict(teacher_kwargs or {})
     results: dict[str, dict[str, Any]] = {}
-    for name in teacher_names:
+    for name in names:
         options = {
             **simulated_teacher_kwargs(name, episodes_per_update=episodes_per_update, episode_length=episode_length),
             **dict(overrides.get(name, {})),

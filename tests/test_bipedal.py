@@ -494,6 +494,11 @@ def test_evaluate_zero_shot() -> None:
     assert single == result
     with pytest.raises(ValueError, match="unknown zero-shot envs"):
         evaluate_zero_shot(still, names=["Hardcore"])
+    # one name as a string is that env, not the envs 'S', 't', 'u', ...
+    one = evaluate_zero_shot(still, episodes=2, names="Stump", max_episode_steps=15)
+    assert one == {"Stump": result["Stump"], "composite": result["Stump"]}
+    with pytest.raises(ValueError, match="at least one zero-shot env"):
+        evaluate_zero_shot(still, names=[])
     with pytest.raises(ValueError, match="shape"):
         evaluate_zero_shot(lambda obs: np.zeros(4), names=["Stump"], episodes=2, max_episode_steps=2)
 

@@ -157,6 +157,18 @@ def test_baselines_order_on_multiroom():
     assert ic["max"] < dr["min"]
 
 
+def test_compare_teachers_takes_one_name_and_one_seed_as_such():
+    """A string is one teacher name (not the teachers 'c', 'u', ...), an int one seed; the
+    results equal those of the one-element lists."""
+    one = compare_teachers(MULTIROOM, "incremental", 0, max_updates=5, **SIZES)
+    listed = compare_teachers(MULTIROOM, ["incremental"], [0], max_updates=5, **SIZES)
+    assert list(one) == ["incremental"] and one == listed
+    with pytest.raises(ValueError, match="at least one teacher name"):
+        compare_teachers(MULTIROOM, [], [0], max_updates=5, **SIZES)
+    with pytest.raises(ValueError, match="at least one seed"):
+        compare_teachers(MULTIROOM, "incremental", [], max_updates=5, **SIZES)
+
+
 # ------------------------------------------------------------------------------ CURATE
 FRAMES_PER_UPDATE = SIZES["episodes_per_update"] * SIZES["episode_length"]
 
