@@ -680,6 +680,11 @@ def _run_episodes(envs: list[gym.Env], policy_fn: PolicyFn, seed: int, batched: 
                 raise ValueError(f"a batched policy_fn must return shape ({len(running)}, 4), got {actions.shape}")
         else:
             actions = [np.asarray(policy_fn(obs[j]), dtype=np.float32) for j in running]
+            # the same check as the batched path: a wrong shape must not reach the env's step,
+            # where it fails as a bare IndexError (too short) or is silently cut (too long)
+            wrong = next((a.shape for a in actions if a.shape != (4,)), None)
+            if wrong is not None:
+                raise ValueError(f"an unbatched policy_fn must return shape (4,), got {wrong}")
         still_running = []
         for j, action in zip(running, actions):
             obs[j], reward, terminated, truncated, _ = envs[j].step(action)

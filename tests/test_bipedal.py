@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import doctest
 import pickle
+import re
 import subprocess
 import sys
 import warnings
@@ -501,6 +502,10 @@ def test_evaluate_zero_shot() -> None:
         evaluate_zero_shot(still, names=[])
     with pytest.raises(ValueError, match="shape"):
         evaluate_zero_shot(lambda obs: np.zeros(4), names=["Stump"], episodes=2, max_episode_steps=2)
+    # the unbatched path checks each action's shape too (a (3,) action was an IndexError)
+    for action in (np.zeros(3), np.zeros(5), np.zeros((1, 4))):
+        with pytest.raises(ValueError, match=r"unbatched policy_fn must return shape \(4,\), got " + re.escape(str(action.shape))):
+            evaluate_zero_shot(lambda obs, a=action: a, batched=False, names="Stump", episodes=1, max_episode_steps=2)
 
 
 def test_registration(registered: list[str]) -> None:
