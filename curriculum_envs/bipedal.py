@@ -337,6 +337,13 @@ MUTATION_STEPS: dict[str, float] = {
 _SEED_BOUND = 2**31 - 1
 
 
+def _check_generator(rng: Any, caller: str) -> None:
+    """An int seed (the usual slip) would fail deep inside as ``'int' object has no attribute
+    'integers'``; say what to pass instead, as :meth:`TaskSpace.sample` does."""
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"{caller}: rng must be a numpy Generator (numpy.random.default_rng(seed)), got {rng!r}")
+
+
 def sample_easy(rng: np.random.Generator) -> np.ndarray:
     """A task from :data:`EASY_REGION`: each axis uniform in its range, each low/high pair sorted.
 
@@ -345,6 +352,7 @@ def sample_easy(rng: np.random.Generator) -> np.ndarray:
         >>> bool(theta[0] < 0.6 and theta[1] <= theta[2] < 0.8 and theta[7] == 1)
         True
     """
+    _check_generator(rng, "sample_easy")
     low = np.array([EASY_REGION[name][0] for name in BIPEDAL_TASK_SPACE.names])
     high = np.array([EASY_REGION[name][1] for name in BIPEDAL_TASK_SPACE.names])
     theta = rng.uniform(low, high)
@@ -370,6 +378,7 @@ def mutate(theta: TaskLike, rng: np.random.Generator, n_edits: int = 3) -> tuple
         >>> int(np.count_nonzero(child != BIPEDAL_TASK_SPACE.easiest)) <= 1, 0 <= seed < 2**31
         (True, True)
     """
+    _check_generator(rng, "mutate")
     if isinstance(n_edits, bool) or not isinstance(n_edits, (int, np.integer)) or n_edits < 0:
         raise ValueError(f"n_edits must be a non-negative integer, got {n_edits!r}")
     space = BIPEDAL_TASK_SPACE

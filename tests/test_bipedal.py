@@ -447,6 +447,16 @@ def test_mutation_clips_to_bounds_and_keeps_integers() -> None:
         mutate([0] * 8, rng)  # stair_steps 0 is outside Θ
 
 
+
+@pytest.mark.parametrize("rng", [0, np.random.RandomState(0), None])
+def test_mutate_and_sample_easy_need_a_generator(rng) -> None:
+    """An int seed (or a legacy RandomState) is refused up front, saying what to pass."""
+    with pytest.raises(TypeError, match=r"mutate: rng must be a numpy Generator \(numpy.random.default_rng\(seed\)\)"):
+        mutate(THETA_E, rng)
+    with pytest.raises(TypeError, match=r"sample_easy: rng must be a numpy Generator .*got " + re.escape(repr(rng))):
+        sample_easy(rng)
+
+
 def test_easy_region_samples() -> None:
     rng = np.random.default_rng(0)
     samples = np.array([sample_easy(rng) for _ in range(300)])
