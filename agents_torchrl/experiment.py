@@ -34,6 +34,7 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -204,7 +205,14 @@ def plan_runs(
     frames: int,
     settings: Mapping[str, Any],
 ) -> list[RunSpec]:
-    """Every (method, seed) run, in Table 1 order then seed order."""
+    """Every (method, seed) run, in Table 1 order then seed order.
+
+    A repeated method or seed raises ``ValueError``: two runs would share one run directory.
+    """
+    for label, values in (("methods", list(methods)), ("seeds", list(seeds))):
+        repeated = sorted({v for v in values if values.count(v) > 1}, key=values.index)
+        if repeated:
+            raise ValueError(f"plan_runs: {label} {repeated} repeated; each (method, seed) run needs its own directory")
     runs = []
     for name in methods:
         method = METHODS[name]
@@ -501,12 +509,31 @@ def _parse_settings(items: Sequence[str]) -> dict[str, Any]:
     return settings
 
 
+def _methods_flag(parser: argparse.ArgumentParser, value: str | None, domain: Domain) -> list[str]:
+    """``--methods`` as a list of names: the domain's when absent; an empty value or an empty
+    item is refused (``--methods ''`` must not quietly mean "all of them"); a repeated name is
+    run once, with a note (it would otherwise list the same run directory twice)."""
+    if value is None:
+        return list(domain.default_methods)
+    methods = [m.strip() for m in value.split(",")]
+    if not any(methods):
+        parser.error(f"--methods is empty; give comma-separated names from {', '.join(METHODS)}, "
+                     "or leave it out for the domain's")
+    if "" in methods:
+        parser.error(f"--methods {value!r} has an empty name; give comma-separated names from {', '.join(METHODS)}")
+    unique = list(dict.fromkeys(methods))
+    if len(unique) < len(methods):
+        repeated = sorted({m for m in methods if methods.count(m) > 1}, key=methods.index)
+        print(f"curate-experiment: note: --methods repeats {', '.join(repeated)}; running each once", file=sys.stderr)
+    return unique
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``curate-experiment`` (``agents_torchrl.experiment:main``)."""
     parser = _parser()
     args = parser.parse_args(argv)
     domain, budget = DOMAINS[args.domain], BUDGETS[args.budget]
-    methods = [m.strip() for m in args.methods.split(",")] if args.methods else list(domain.default_methods)
+    methods = _methods_flag(parser, args.methods, domain)
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         parser.error(f"--methods: unknown {unknown}; known: {', '.join(METHODS)}")
@@ -517,6 +544,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--methods: {missing} need teachers that are not registered here")
     if args.jobs < 1:
         parser.error(f"--jobs must be at least 1, got {args.jobs}")
+    # checked here, not only by each trainer: there every run would start and fail on its own
+    if args.first_seed < 0:
+        parser.error(f"--first-seed must be a non-negative integer (trainer seeds are), got {args.first_seed}")
+    if args.frames is not None and not (math.isfinite(args.frames) and args.frames >= 1 and args.frames.is_integer()):
+        parser.error(f"--frames must be a positive whole number of frames (f_max, e.g. 1e8), got {args.frames!r}")
     try:
         settings = {**budget.settings, **_parse_settings(args.set)}
     except ValueError as exc:

@@ -21,6 +21,7 @@ from agents_torchrl.experiment import (
     _frames_per_batch,
     format_table,
     last_update_tasks,
+    main,
     plan_runs,
     run_outcome,
     run_status,
@@ -112,6 +113,44 @@ def test_plan_runs_and_train_commands(tmp_path):
     assert "--no-progress" in command
     assert train_command(runs[0], resume=True, python="python") == [
         "python", "-m", "agents_torchrl.cli", "--resume", str(runs[0].out), "--frames", "512", "--no-progress"]
+    with pytest.raises(ValueError, match=r"methods \['nc'\] repeated"):
+        plan_runs(MULTIROOM, ["nc", "dr", "nc"], [0], tmp_path, 512, {})
+    with pytest.raises(ValueError, match=r"seeds \[1\] repeated"):
+        plan_runs(MULTIROOM, ["nc"], [1, 1], tmp_path, 512, {})
+
+
+@pytest.mark.parametrize(
+    "flags, message",
+    [
+        (["--frames", "0"], "--frames must be a positive whole number of frames (f_max, e.g. 1e8), got 0.0"),
+        (["--frames", "1.5"], "--frames must be a positive whole number of frames (f_max, e.g. 1e8), got 1.5"),
+        (["--frames", "nan"], "--frames must be a positive whole number of frames (f_max, e.g. 1e8), got nan"),
+        (["--first-seed", "-1"], "--first-seed must be a non-negative integer (trainer seeds are), got -1"),
+        (["--methods", ""], "--methods is empty"),
+        (["--methods", " , "], "--methods is empty"),
+        (["--methods", "dr,,nc"], "--methods 'dr,,nc' has an empty name"),
+    ],
+)
+def test_bad_arguments_are_refused_before_any_run_starts(tmp_path, capsys, flags, message):
+    """A usage error (exit 2, one error line) from the experiment itself, before any trainer
+    process starts: these used to start every run, each failing alone (or, for an empty
+    --methods, to run all seven methods)."""
+    out = tmp_path / "exp"
+    with pytest.raises(SystemExit) as exited:
+        main(["--budget", "tiny", "--methods", "dr", *flags, "--no-plots", "--out", str(out)])
+    assert exited.value.code == 2
+    errors = [line for line in capsys.readouterr().err.splitlines() if "error:" in line]
+    assert len(errors) == 1 and errors[0].startswith(f"curate-experiment: error: {message}")
+    assert not out.exists()
+
+
+def test_repeated_methods_run_once_with_a_note(tmp_path, capsys):
+    out = tmp_path / "exp"
+    assert main(["--budget", "tiny", "--methods", "dr,nc,dr", "--no-run", "--no-plots", "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "note: --methods repeats dr; running each once" in captured.err
+    assert "methods: dr, nc; 1 job(s)" in captured.out
+    assert "Not finished (left out of the tables): dr/seed0, nc/seed0" in captured.out.splitlines()
 
 
 def _write_run(run_dir: Path, *, teacher="target", seed=0, result=None, checkpoint=False) -> None:
