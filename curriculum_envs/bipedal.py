@@ -337,6 +337,13 @@ MUTATION_STEPS: dict[str, float] = {
 _SEED_BOUND = 2**31 - 1
 
 
+def _check_generator(rng: Any, caller: str) -> None:
+    """An int seed (the usual slip) would fail deep inside as ``'int' object has no attribute
+    'integers'``; say what to pass instead, as :meth:`TaskSpace.sample` does."""
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"{caller}: rng must be a numpy Generator (numpy.random.default_rng(seed)), got {rng!r}")
+
+
 def sample_easy(rng: np.random.Generator) -> np.ndarray:
     """A task from :data:`EASY_REGION`: each axis uniform in its range, each low/high pair sorted.
 
@@ -345,6 +352,7 @@ def sample_easy(rng: np.random.Generator) -> np.ndarray:
         >>> bool(theta[0] < 0.6 and theta[1] <= theta[2] < 0.8 and theta[7] == 1)
         True
     """
+    _check_generator(rng, "sample_easy")
     low = np.array([EASY_REGION[name][0] for name in BIPEDAL_TASK_SPACE.names])
     high = np.array([EASY_REGION[name][1] for name in BIPEDAL_TASK_SPACE.names])
     theta = rng.uniform(low, high)
@@ -370,6 +378,7 @@ def mutate(theta: TaskLike, rng: np.random.Generator, n_edits: int = 3) -> tuple
         >>> int(np.count_nonzero(child != BIPEDAL_TASK_SPACE.easiest)) <= 1, 0 <= seed < 2**31
         (True, True)
     """
+    _check_generator(rng, "mutate")
     if isinstance(n_edits, bool) or not isinstance(n_edits, (int, np.integer)) or n_edits < 0:
         raise ValueError(f"n_edits must be a non-negative integer, got {n_edits!r}")
     space = BIPEDAL_TASK_SPACE
@@ -619,7 +628,7 @@ def evaluate_zero_shot(
     seed: int = 0,
     *,
     batched: bool = True,
-    names: Sequence[str] | None = None,
+    names: str | Sequence[str] | None = None,
     max_episode_steps: int | None = None,
 ) -> dict[str, float]:
     """Mean return of ``policy_fn`` on each zero-shot env and their mean, ``"composite"`` (Fig. 6).
@@ -632,7 +641,9 @@ def evaluate_zero_shot(
             terrain of this package's envs too).
         seed: first episode seed.
         batched: see ``policy_fn``.
-        names: a subset of :data:`ZERO_SHOT_SUITE` (default: all seven, in its order).
+        names: a subset of :data:`ZERO_SHOT_SUITE` (default: all seven, in its order), or one
+            name: a string is a single env name, not iterated into letters (as
+            :func:`curriculum_envs.student.compare_teachers` takes a single teacher name).
         max_episode_steps: override every env's time limit (e.g. for quick checks); None keeps
             the registered limits (1600 for gymnasium's BipedalWalker-v3, 2000 elsewhere).
 
@@ -647,9 +658,11 @@ def evaluate_zero_shot(
     """
     if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
-    chosen = list(ZERO_SHOT_SUITE) if names is None else list(names)
+    chosen = list(ZERO_SHOT_SUITE) if names is None else [names] if isinstance(names, str) else list(names)
+    if not chosen:
+        raise ValueError(f"names must name at least one zero-shot env, got none; choose among {list(ZERO_SHOT_SUITE)}")
     unknown = [name for name in chosen if name not in ZERO_SHOT_SUITE]
-    if unknown or not chosen:
+    if unknown:
         raise ValueError(f"unknown zero-shot envs {unknown}; choose among {list(ZERO_SHOT_SUITE)}")
     make_kwargs = {} if max_episode_steps is None else {"max_episode_steps": int(max_episode_steps)}
     results: dict[str, float] = {}
@@ -676,6 +689,11 @@ def _run_episodes(envs: list[gym.Env], policy_fn: PolicyFn, seed: int, batched: 
                 raise ValueError(f"a batched policy_fn must return shape ({len(running)}, 4), got {actions.shape}")
         else:
             actions = [np.asarray(policy_fn(obs[j]), dtype=np.float32) for j in running]
+            # the same check as the batched path: a wrong shape must not reach the env's step,
+            # where it fails as a bare IndexError (too short) or is silently cut (too long)
+            wrong = next((a.shape for a in actions if a.shape != (4,)), None)
+            if wrong is not None:
+                raise ValueError(f"an unbatched policy_fn must return shape (4,), got {wrong}")
         still_running = []
         for j, action in zip(running, actions):
             obs[j], reward, terminated, truncated, _ = envs[j].step(action)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import doctest
 import pickle
+import re
 import subprocess
 import sys
 import warnings
@@ -446,6 +447,16 @@ def test_mutation_clips_to_bounds_and_keeps_integers() -> None:
         mutate([0] * 8, rng)  # stair_steps 0 is outside Θ
 
 
+
+@pytest.mark.parametrize("rng", [0, np.random.RandomState(0), None])
+def test_mutate_and_sample_easy_need_a_generator(rng) -> None:
+    """An int seed (or a legacy RandomState) is refused up front, saying what to pass."""
+    with pytest.raises(TypeError, match=r"mutate: rng must be a numpy Generator \(numpy.random.default_rng\(seed\)\)"):
+        mutate(THETA_E, rng)
+    with pytest.raises(TypeError, match=r"sample_easy: rng must be a numpy Generator .*got " + re.escape(repr(rng))):
+        sample_easy(rng)
+
+
 def test_easy_region_samples() -> None:
     rng = np.random.default_rng(0)
     samples = np.array([sample_easy(rng) for _ in range(300)])
@@ -494,8 +505,17 @@ def test_evaluate_zero_shot() -> None:
     assert single == result
     with pytest.raises(ValueError, match="unknown zero-shot envs"):
         evaluate_zero_shot(still, names=["Hardcore"])
+    # one name as a string is that env, not the envs 'S', 't', 'u', ...
+    one = evaluate_zero_shot(still, episodes=2, names="Stump", max_episode_steps=15)
+    assert one == {"Stump": result["Stump"], "composite": result["Stump"]}
+    with pytest.raises(ValueError, match="at least one zero-shot env"):
+        evaluate_zero_shot(still, names=[])
     with pytest.raises(ValueError, match="shape"):
         evaluate_zero_shot(lambda obs: np.zeros(4), names=["Stump"], episodes=2, max_episode_steps=2)
+    # the unbatched path checks each action's shape too (a (3,) action was an IndexError)
+    for action in (np.zeros(3), np.zeros(5), np.zeros((1, 4))):
+        with pytest.raises(ValueError, match=r"unbatched policy_fn must return shape \(4,\), got " + re.escape(str(action.shape))):
+            evaluate_zero_shot(lambda obs, a=action: a, batched=False, names="Stump", episodes=1, max_episode_steps=2)
 
 
 def test_registration(registered: list[str]) -> None:
