@@ -49,7 +49,7 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
 
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers import Episode, Evaluator, Teacher, make_teacher
-from curriculum_envs.teachers.base import _ALIASES
+from curriculum_envs.teachers.base import _canonical_name, _declared_defaults
 
 __all__ = ["TeacherActor", "RayTeacher", "RemoteTeacher", "TeacherMismatchError", "host_teacher"]
 
@@ -75,7 +75,7 @@ def _build_teacher(
     if isinstance(teacher, type) and issubclass(teacher, Teacher):
         if seed is not None:
             kwargs.setdefault("seed", seed)
-        return teacher(space, **{**space.teacher_defaults.get(teacher.name, {}), **kwargs})
+        return teacher(space, **{**_declared_defaults(space, teacher.name), **kwargs})
     if isinstance(teacher, str) and seed is not None:
         kwargs.setdefault("seed", seed)
     return make_teacher(teacher, space, **kwargs)
@@ -85,8 +85,7 @@ def _teacher_name(teacher: str | type[Teacher] | Teacher) -> str:
     """The registered name a teacher argument builds (``"dr"`` -> ``"domain_randomization"``),
     so that two spellings of one teacher are not reported as a mismatch."""
     if isinstance(teacher, str):
-        key = teacher.strip().lower().replace("-", "_")
-        return _ALIASES.get(key, key)
+        return _canonical_name(teacher)
     return str(teacher.name)
 
 
