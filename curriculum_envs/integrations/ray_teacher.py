@@ -32,10 +32,9 @@ Needs ``pip install 'curriculum-envs[ray]'``.
 
 from __future__ import annotations
 
+import uuid
 from collections.abc import Mapping
 from typing import Any
-
-import uuid
 
 import numpy as np
 
