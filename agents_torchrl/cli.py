@@ -97,7 +97,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         "teacher": args.teacher,
         "teacher_kwargs": args.teacher_kwargs,
         "seed": args.seed,
-        "frames": _frames_flag(args.frames) if args.frames is not None else None,
+        "frames": frames_flag(args.frames) if args.frames is not None else None,
         "out": args.out,
         "preset": args.preset,
         "eval_episodes": args.eval_episodes,
@@ -120,9 +120,10 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
     return TrainConfig.from_dict(data)
 
 
-def _frames_flag(value: float) -> int:
-    """``--frames`` as a whole number of frames: ``int(nan)`` or ``int(inf)`` would otherwise
-    fail with Python's own words (``cannot convert float NaN to integer``), naming no option."""
+def frames_flag(value: float) -> int:
+    """``--frames`` (of curate-train and curate-experiment) as a whole number of frames:
+    ``int(nan)`` or ``int(inf)`` would otherwise fail with Python's own words (``cannot convert
+    float NaN to integer``), naming no option."""
     if not math.isfinite(value) or value < 1 or not value.is_integer():
         raise ValueError(f"--frames must be a positive whole number of frames (f_max, e.g. 1e8), got {value!r}")
     return int(value)

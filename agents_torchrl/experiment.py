@@ -34,7 +34,6 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import json
-import math
 import os
 import shutil
 import subprocess
@@ -47,6 +46,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from agents_torchrl.cli import frames_flag
 
 __all__ = [
     "METHODS",
@@ -547,8 +548,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     # checked here, not only by each trainer: there every run would start and fail on its own
     if args.first_seed < 0:
         parser.error(f"--first-seed must be a non-negative integer (trainer seeds are), got {args.first_seed}")
-    if args.frames is not None and not (math.isfinite(args.frames) and args.frames >= 1 and args.frames.is_integer()):
-        parser.error(f"--frames must be a positive whole number of frames (f_max, e.g. 1e8), got {args.frames!r}")
+    try:
+        frames_given = None if args.frames is None else frames_flag(args.frames)  # curate-train's own check
+    except ValueError as exc:
+        parser.error(str(exc))
     try:
         settings = {**budget.settings, **_parse_settings(args.set)}
     except ValueError as exc:
@@ -557,7 +560,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if seeds_n < 1:
         parser.error(f"--seeds must be at least 1, got {seeds_n}")
     batch = _frames_per_batch(domain, settings)
-    frames = int(args.frames) if args.frames is not None else _budget_frames(domain, budget, batch)
+    frames = frames_given if frames_given is not None else _budget_frames(domain, budget, batch)
     out = args.out or Path("runs") / f"experiment-{domain.name}-{budget.name}"
     seeds = list(range(args.first_seed, args.first_seed + seeds_n))
 
