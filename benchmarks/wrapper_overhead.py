@@ -348,26 +348,36 @@ def load_wrapper_class(path: Path) -> type:
     return module.CurriculumVectorEnv
 
 
+def _sub_env_calls(envs: Any) -> tuple[str, ...]:
+    """The methods through which a version of CurriculumVectorEnv reaches its sub-envs: the slot
+    protocol's (start and step) or, in versions before it, the vector env's step."""
+    return ("start_slots", "step_slots") if hasattr(envs.env, "step_slots") else ("step",)
+
+
 def replayed_machinery(args: argparse.Namespace, classes: Mapping[str, type]) -> tuple[dict[str, float], float]:
     """({name: µs per vector step of that wrapper class's layer alone}, µs per step of the sub-envs).
 
     The sub-envs' outputs of a sync run are recorded, then replayed into fresh wrappers with the
     same seed (their inner ``step`` returns the recording), so only the curriculum machinery
     runs: attribution, info building, teacher calls, level seeds. CPU time, best of
-    ``--replays`` interleaved repeats; insensitive to the sub-envs' own cost. The TaskSlot
-    layer inside each sub-env is not included (it is in the interleaved comparison).
+    ``--replays`` interleaved repeats; insensitive to the sub-envs' own cost. The slot adapter's
+    loop over the sub-envs is not included (it is in the interleaved comparison).
     """
     steps = args.warmup + args.blocks * args.block_steps
     actions = np.random.default_rng(args.seed).integers(0, 7, size=(steps, args.envs))
     envs = CurriculumVectorEnv([make_plain] * args.envs, teacher=args.teacher, seed=args.seed)
     recording: list[Any] = []
-    inner = envs.env.step
+    names = _sub_env_calls(envs)
 
-    def record(a: Any) -> Any:
-        recording.append(inner(a))
-        return recording[-1]
+    def recorder(inner: Callable[..., Any]) -> Callable[..., Any]:
+        def record(*a: Any, **kw: Any) -> Any:
+            recording.append(inner(*a, **kw))
+            return recording[-1]
 
-    envs.env.step = record
+        return record
+
+    for name in names:
+        setattr(envs.env, name, recorder(getattr(envs.env, name)))
     envs.reset(seed=args.seed)
     spent = 0.0
     for a in actions:
@@ -383,7 +393,8 @@ def replayed_machinery(args: argparse.Namespace, classes: Mapping[str, type]) ->
         for name in names[r % len(names):] + names[: r % len(names)]:
             replay = classes[name]([make_plain] * args.envs, teacher=args.teacher, seed=args.seed)
             outputs = iter(recording)
-            replay.env.step = lambda a, outputs=outputs: next(outputs)
+            for call in _sub_env_calls(replay):
+                setattr(replay.env, call, lambda *a, outputs=outputs, **kw: next(outputs))
             replay.reset(seed=args.seed)
             start = time.process_time()
             for a in actions:

@@ -15,6 +15,7 @@ from __future__ import annotations
 from curriculum_envs.curriculum import CurriculumEnv, CurriculumVectorEnv
 from curriculum_envs.errors import CheckpointError, InvalidTaskError, TaskSpaceError, UnknownNameError, UnknownSettingError
 from curriculum_envs.parametric import ParametricEnv, ParametricWrapper, task_space_of
+from curriculum_envs.env_ids import register_envs
 from curriculum_envs.registry import curriculum_ids, register_domain
 from curriculum_envs.spaces import Axis, TaskSpace
 from curriculum_envs.teachers import Episode, Teacher, make_teacher, teacher_names
@@ -41,3 +42,5 @@ __all__ = [
 ]
 
 __version__ = "0.1.0"
+
+register_envs()

@@ -705,35 +705,24 @@ def _run_episodes(envs: list[gym.Env], policy_fn: PolicyFn, seed: int, batched: 
 
 
 # ------------------------------------------------------------------------------------ registration
+def make_zero_shot_env(name: str, **kwargs: Any) -> ParametricBipedalWalker:
+    """Entry point of the zero-shot ids (``BipedalWalkerStairs-v0``, ...): the env of
+    :data:`ZERO_SHOT_SUITE` ``[name]`` with its θ fixed."""
+    entry = ZERO_SHOT_SUITE.get(name)
+    if entry is None or entry.task is None:
+        known = [key for key, value in ZERO_SHOT_SUITE.items() if value.task is not None]
+        raise ValueError(f"unknown zero-shot BipedalWalker env {name!r}; known: {known}")
+    return ParametricBipedalWalker(fixed_task=entry.task, **kwargs)
+
+
 def register_bipedal_envs() -> list[str]:
-    """Register this domain's Gymnasium ids (idempotent); returns them.
+    """This domain's Gymnasium ids, registered (``import curriculum_envs`` already did it).
 
-    ``ParametricBipedalWalker-v0`` and ``CurriculumBipedalWalker-v0`` (through
-    :func:`curriculum_envs.registry.register_domain`), and one ``BipedalWalker<Name>-v0`` per
-    zero-shot env with a fixed θ, all with a 2000-step time limit. Works without Box2D: the ids
-    then fail at ``make`` with ``DependencyNotInstalled``.
+    ``ParametricBipedalWalker-v0``, ``CurriculumBipedalWalker-v0`` and one ``BipedalWalker<Name>-v0``
+    per zero-shot env with a fixed θ, all with a 2000-step time limit. Works without Box2D: the
+    ids then fail at ``make`` with ``DependencyNotInstalled``.
     """
-    from curriculum_envs.registry import register_domain  # registry.py calls us: import late
+    from curriculum_envs.env_ids import BIPEDAL_ZERO_SHOT_IDS, register_envs
 
-    entry_point = f"{__name__}:ParametricBipedalWalker"
-    ids = list(
-        register_domain(
-            "BipedalWalker",
-            entry_point,
-            max_episode_steps=MAX_EPISODE_STEPS,
-            reward_threshold=BIPEDAL_SOLVED_RETURN,
-        )
-    )
-    for entry in ZERO_SHOT_SUITE.values():
-        if entry.task is None:
-            continue  # gymnasium's own ids
-        if entry.env_id not in gym.registry:
-            gym.register(
-                entry.env_id,
-                entry_point=entry_point,
-                max_episode_steps=MAX_EPISODE_STEPS,
-                reward_threshold=BIPEDAL_SOLVED_RETURN,
-                kwargs={"fixed_task": list(entry.task)},
-            )
-        ids.append(entry.env_id)
-    return ids
+    register_envs()
+    return ["ParametricBipedalWalker-v0", "CurriculumBipedalWalker-v0", *BIPEDAL_ZERO_SHOT_IDS.values()]

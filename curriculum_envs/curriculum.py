@@ -1,190 +1,60 @@
-"""Curriculum wrappers: a teacher embedded in the env, invisible to the agent code.
+"""Curriculum envs: a teacher embedded in the env, invisible to the agent code.
 
 * :class:`CurriculumEnv` — a single ParametricEnv whose every episode plays the teacher's task.
-* :class:`CurriculumVectorEnv` — a Gymnasium ``VectorEnv`` over N parametric sub-envs (sync or
-  async), one teacher in the main process choosing every sub-env's tasks.
+* :class:`CurriculumVectorEnv` — a Gymnasium ``VectorEnv`` over N slots (gymnasium's sync or
+  async vector env of parametric sub-envs, or any :class:`~curriculum_envs.slots.SlotVectorEnv`),
+  one teacher in the main process choosing every slot's tasks.
 
-Both report ``info["task"]`` (the task the returned observation belongs to) and, on the step an
-episode ends, ``info["episode_task"]`` / ``info["episode_return"]`` (the finished episode's task
-and return, the pair the teacher learned from), ``info["episode_length"]`` (its steps) and
-``info["episode_replay"]`` (whether it replayed
-a stored level; in ``SAME_STEP`` mode ``info["replay"]`` already belongs to the next episode). A
-finished episode's return is always attributed to the task it was played on, in every autoreset
-mode.
+Both are transports around one :class:`~curriculum_envs.episodes.Curriculum`, which draws the
+tasks and level seeds, attributes every return to the episode that earned it, hands cut-short
+episodes back newest first and writes the info keys (listed in :mod:`curriculum_envs.episodes`).
 
-How tasks reach sub-envs (no extra round trip on ordinary steps): each sub-env is wrapped in a
-:class:`TaskSlot`. An explicit reset carries every sub-env's task in the reset options (each slot
-picks its own row); an autoreset consumes the slot's *pending* task, which the main process writes
-right after the episode ends (``NEXT_STEP``: the reset happens at the next step, so the teacher's
-choice already knows the return that just came in; ``SAME_STEP``: the reset happens inside the
-step that ended the episode, so each slot holds its next task one episode ahead).
-
-Determinism: ``reset(seed=s)`` seeds the teacher's generator and the generator of level seeds, so
-the same seeds give the same task sequence and the same levels, in sync and async mode alike
-(episodes cut short are handed back newest first, so a teacher that offers them again offers them
-in their first order). A teacher keeps what it has learned across ``reset(seed=s)``: only one that
-has learned nothing yet replays a fresh teacher's tasks exactly.
+Determinism: ``reset(seed=s)`` seeds the teacher and the level seeds, so the same seeds give the
+same tasks and levels, in sync and async mode alike. A teacher keeps what it has learned across
+``reset(seed=s)``: only one that has learned nothing yet replays a fresh teacher's tasks exactly.
 """
 
 from __future__ import annotations
 
-import math
-from collections import OrderedDict
+import copy
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv, VectorEnv
+from gymnasium.vector import AutoresetMode, VectorEnv
 
-from curriculum_envs.parametric import LEVEL_SEED_KEY, TASK_KEY, task_space_of
+from curriculum_envs.episodes import Curriculum, Draw
+from curriculum_envs.parametric import (
+    LEVEL_SEED_DRAW_BOUND,
+    LEVEL_SEED_KEY,
+    TASK_KEY,
+    check_level_seed,
+    task_space_of,
+)
+from curriculum_envs.slots import SlotVectorEnv, VectorSlots, merge_infos, read_row, select_rows, write_rows
 from curriculum_envs.spaces import TaskSpace
-from curriculum_envs.teachers import Episode, Teacher, make_teacher
+from curriculum_envs.teachers import Teacher
 
-__all__ = ["CurriculumEnv", "CurriculumVectorEnv", "TaskSlot", "LEVEL_SEED_BOUND"]
+__all__ = ["CurriculumEnv", "CurriculumVectorEnv", "LEVEL_SEED_BOUND"]
 
-LEVEL_SEED_BOUND = 2**31 - 1
-"""Level seeds are drawn in [0, LEVEL_SEED_BOUND) so every backend (Procgen included) accepts them."""
-
-_BATCH_KEY = "curriculum_batch"
-_PENDING_ATTR = "curriculum_pending"
-
-Assignment = tuple[list[float], int | None]
-"""(task as a list, level seed) — what travels to a sub-env; plain types so it pickles cheaply."""
-
-
-def _resolve_teacher(
-    teacher: str | Teacher, space: TaskSpace, teacher_kwargs: Mapping[str, Any] | None, seed: int | None
-) -> Teacher:
-    if teacher_kwargs is not None and not isinstance(teacher_kwargs, Mapping):
-        raise TypeError(f"teacher_kwargs must be a mapping of the teacher's settings, got {teacher_kwargs!r}")
-    kwargs = dict(teacher_kwargs or {})
-    if isinstance(teacher, str) and seed is not None:
-        kwargs.setdefault("seed", seed)
-    return make_teacher(teacher, space, **kwargs)
-
-
-class _Attribution:
-    """Per-slot bookkeeping of the running episodes: task, level seed, return, length.
-
-    Pure bookkeeping (no env, no teacher), shared by the single and the vector wrapper.
-    """
-
-    RECENT_LIMIT = 65536
-    """Finished episodes kept for late learner scores (``report_scores``)."""
-
-    def __init__(self, num_envs: int, dim: int) -> None:
-        self.task = np.zeros((num_envs, dim), dtype=np.float64)
-        self.level_seed = np.full(num_envs, -1, dtype=np.int64)
-        self.episode_return = np.zeros(num_envs, dtype=np.float64)
-        self.length = np.zeros(num_envs, dtype=np.int64)
-        self.episode_id = np.full(num_envs, -1, dtype=np.int64)
-        self.replay = np.zeros(num_envs, dtype=bool)
-        self.next_id = 0
-        self.recent: OrderedDict[int, Episode] = OrderedDict()
-
-    def start(self, index: int, task: np.ndarray, level_seed: int | None, replay: bool = False) -> None:
-        self.task[index] = task
-        self.level_seed[index] = -1 if level_seed is None else level_seed
-        self.episode_return[index] = 0.0
-        self.length[index] = 0
-        self.episode_id[index] = self.next_id
-        self.replay[index] = replay
-        self.next_id += 1
-
-    def seed_of(self, index: int) -> int | None:
-        """The level seed slot ``index`` is playing (None when it plays an unpinned level)."""
-        seed = int(self.level_seed[index])
-        return None if seed < 0 else seed
-
-    def finish(self, index: int) -> Episode:
-        seed = int(self.level_seed[index])
-        episode = Episode(
-            task=self.task[index].copy(),
-            episode_return=float(self.episode_return[index]),
-            length=int(self.length[index]),
-            level_seed=None if seed < 0 else seed,
-            episode_id=int(self.episode_id[index]),
-        )
-        self.recent[episode.episode_id] = episode
-        if len(self.recent) > self.RECENT_LIMIT:
-            self.recent.popitem(last=False)
-        return episode
-
-    def restart_numbering(self) -> None:
-        """A seeded reset restarts the episode numbering (same seed → same infos)."""
-        self.next_id = 0
-        self.recent.clear()
-
-    def report_scores(self, teacher: Teacher, episode_ids: Iterable[int], scores: Iterable[float]) -> int:
-        """Forward learner scores of finished episodes to the teacher; returns how many matched."""
-        ids, values = np.asarray(episode_ids).reshape(-1).tolist(), np.asarray(scores).reshape(-1).tolist()
-        if len(ids) != len(values):
-            raise ValueError(
-                f"report_scores got {len(ids)} episode ids and {len(values)} scores; expected one score per episode id"
-            )
-        checked = []
-        for episode_id, score in zip(ids, values):  # all checked before any reaches the teacher
-            if isinstance(score, bool) or not isinstance(score, (int, float)) or not math.isfinite(score):
-                raise ValueError(f"score of episode {episode_id} must be a finite number, got {score!r}; no score was applied")
-            whole = isinstance(episode_id, int) and not isinstance(episode_id, bool)
-            if not (whole or isinstance(episode_id, float) and episode_id.is_integer()):
-                raise ValueError(f"episode ids are integers (info['finished_episode_id']), got {episode_id!r}; no score was applied")
-            checked.append((int(episode_id), float(score)))
-        matched = 0
-        for episode_id, score in checked:
-            episode = self.recent.pop(episode_id, None)
-            if episode is not None:
-                teacher.observe_score(episode, score)
-                matched += 1
-        return matched
-
-
-class TaskSlot(gym.Wrapper):
-    """Sub-env side of :class:`CurriculumVectorEnv`: knows its index and its pending task.
-
-    At reset it plays, in order of precedence: its row of ``options["curriculum_batch"]`` (an
-    explicit reset from the main process), else its pending task (an autoreset), else whatever
-    ``options`` say (plain ParametricEnv behaviour).
-    """
-
-    def __init__(self, env: gym.Env, index: int) -> None:
-        super().__init__(env)
-        self.index = index
-        self.curriculum_pending: Assignment | None = None
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        options = dict(options or {})
-        batch = options.pop(_BATCH_KEY, None)
-        assignment = batch[self.index] if batch is not None else self.curriculum_pending
-        if batch is None:
-            self.curriculum_pending = None
-        if assignment is not None:
-            task, level_seed = assignment
-            options[TASK_KEY] = task
-            options[LEVEL_SEED_KEY] = level_seed
-        return self.env.reset(seed=seed, options=options or None)
-
-
-def _slot_factory(env_fn: Callable[[], gym.Env], index: int) -> Callable[[], TaskSlot]:
-    def make() -> TaskSlot:
-        return TaskSlot(env_fn(), index)
-
-    return make
+LEVEL_SEED_BOUND = LEVEL_SEED_DRAW_BOUND
+"""Level seeds are drawn in [0, LEVEL_SEED_BOUND) (:data:`~curriculum_envs.parametric.LEVEL_SEED_DRAW_BOUND`)."""
 
 
 class CurriculumVectorEnv(VectorEnv):
-    """N parametric sub-envs whose tasks one teacher chooses; a plain ``VectorEnv`` to the agent.
+    """N slots whose tasks one teacher chooses; a plain ``VectorEnv`` to the agent.
 
     Args:
-        env_fns: constructors of the sub-envs; each must build a ParametricEnv (an env whose
-            ``metadata["task_space"]`` is a TaskSpace and whose reset honours ``options["task"]``).
-        teacher: a teacher name (see :func:`~curriculum_envs.teachers.make_teacher`) or instance.
-        teacher_kwargs: keyword arguments for a teacher built by name.
+        envs: constructors of the sub-envs, each building a ParametricEnv (an env whose
+            ``metadata["task_space"]`` is a TaskSpace and whose reset honours ``options["task"]``
+            and ``options["level_seed"]``); or a ready :class:`~curriculum_envs.slots.SlotVectorEnv`.
+        teacher: a teacher name (see :func:`~curriculum_envs.teachers.make_teacher`), class or instance.
+        teacher_kwargs: keyword arguments for a teacher built by name or class.
         asynchronous: run sub-envs in worker processes (gymnasium's AsyncVectorEnv).
-        autoreset_mode: any gymnasium ``AutoresetMode``; with ``DISABLED``, finished sub-envs are
-            reset with ``reset(options={"reset_mask": mask})`` and receive new tasks then.
-        seed: seeds the teacher (when built by name) and the level seeds, as ``reset(seed=)`` does.
+        autoreset_mode: any gymnasium ``AutoresetMode``; with ``DISABLED``, finished slots are
+            restarted with ``reset(options={"reset_mask": mask})`` and receive new tasks then.
+        seed: seeds the teacher (when built here) and the level seeds, as ``reset(seed=)`` does.
         pin_levels: draw a level seed for every episode, so each (task, level) can be replayed.
         vector_kwargs: passed to SyncVectorEnv / AsyncVectorEnv (e.g. ``context``, ``shared_memory``).
 
@@ -199,8 +69,8 @@ class CurriculumVectorEnv(VectorEnv):
 
     def __init__(
         self,
-        env_fns: Sequence[Callable[[], gym.Env]],
-        teacher: str | Teacher = "curate",
+        envs: Sequence[Callable[[], gym.Env]] | SlotVectorEnv,
+        teacher: str | type[Teacher] | Teacher = "curate",
         *,
         teacher_kwargs: Mapping[str, Any] | None = None,
         asynchronous: bool = False,
@@ -209,207 +79,174 @@ class CurriculumVectorEnv(VectorEnv):
         pin_levels: bool = True,
         vector_kwargs: Mapping[str, Any] | None = None,
     ) -> None:
-        if not env_fns:
-            raise ValueError("CurriculumVectorEnv needs at least one sub-env constructor")
         self.autoreset_mode = AutoresetMode(autoreset_mode)
-        slot_fns = [_slot_factory(fn, i) for i, fn in enumerate(env_fns)]
-        vector_cls = AsyncVectorEnv if asynchronous else SyncVectorEnv
-        self.env: SyncVectorEnv | AsyncVectorEnv = vector_cls(
-            slot_fns, autoreset_mode=self.autoreset_mode, **dict(vector_kwargs or {})
+        if hasattr(envs, "start_slots") and hasattr(envs, "step_slots"):
+            self.env = envs
+        else:
+            if not envs:
+                raise ValueError("CurriculumVectorEnv needs at least one sub-env constructor")
+            self.env = VectorSlots(list(envs), asynchronous=asynchronous, **dict(vector_kwargs or {}))
+        slots = self.env
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP and not getattr(slots, "can_idle_slots", True):
+            slots.close()
+            raise ValueError(
+                f"{type(slots).__name__} steps every slot at once, so NEXT_STEP autoreset is not available: "
+                "use autoreset_mode=SAME_STEP or DISABLED"
+            )
+        self.asynchronous = bool(getattr(slots, "asynchronous", asynchronous))
+        self.num_envs = slots.num_envs
+        self.single_observation_space = slots.single_observation_space
+        self.single_action_space = slots.single_action_space
+        self.observation_space = getattr(slots, "observation_space", None) or gym.vector.utils.batch_space(
+            slots.single_observation_space, self.num_envs
         )
-        self.asynchronous = asynchronous
-        self.num_envs = self.env.num_envs
-        self.single_observation_space = self.env.single_observation_space
-        self.single_action_space = self.env.single_action_space
-        self.observation_space = self.env.observation_space
-        self.action_space = self.env.action_space
-        self.render_mode = self.env.render_mode
-        space = self.env.metadata.get("task_space")
+        self.action_space = getattr(slots, "action_space", None) or gym.vector.utils.batch_space(
+            slots.single_action_space, self.num_envs
+        )
+        self.render_mode = getattr(slots, "render_mode", None)
+        metadata = dict(getattr(slots, "metadata", {}) or {})
+        space = metadata.get("task_space")
         if not isinstance(space, TaskSpace):
+            slots.close()
             raise TypeError(
                 "CurriculumVectorEnv sub-envs must be ParametricEnvs declaring metadata['task_space'], "
-                f"got metadata keys {sorted(self.env.metadata)}"
+                f"got metadata keys {sorted(metadata)}"
             )
         self.task_space = space
-        self.metadata = {**self.env.metadata, "autoreset_mode": self.autoreset_mode, "task_space": space}
-        self.teacher = _resolve_teacher(teacher, space, teacher_kwargs, seed)
+        self.metadata = {**metadata, "autoreset_mode": self.autoreset_mode, "task_space": space}
+        self.curriculum = Curriculum(
+            space, teacher, num_slots=self.num_envs, teacher_kwargs=teacher_kwargs, seed=seed, pin_levels=pin_levels
+        )
+        self.teacher = self.curriculum.teacher
         self.pin_levels = pin_levels
-        self._level_rng = np.random.default_rng(seed)
-        self._episodes = _Attribution(self.num_envs, space.dim)
-        self._pending: list[Assignment | None] = [None] * self.num_envs  # mirror of each TaskSlot
-        self._autoreset = np.zeros(self.num_envs, dtype=bool)  # NEXT_STEP: reset happens next step
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)  # NEXT_STEP: restarts at the next step
         self._needs_reset = np.ones(self.num_envs, dtype=bool)  # DISABLED: waiting for reset_mask
-        self._replays: dict[int, bool] = {}  # replay flags of drawn levels not yet started
-        # when each slot's running and pending tasks were drawn (a counter): a reset hands them
-        # back newest first, so a teacher that re-offers returned tasks (CURATE's round) offers
-        # them again in the order it first handed them out
-        self._draws = 0
-        self._drawn_current = np.zeros(self.num_envs, dtype=np.int64)
-        self._drawn_pending = np.zeros(self.num_envs, dtype=np.int64)
-        self.episodes_finished = 0
+        self._obs: Any = None  # the observations last returned
 
-    # ------------------------------------------------------------ teacher side
-    def _draw(self, index: int, *, pending: bool = False) -> Assignment:
-        """The teacher's next task for sub-env ``index`` plus the level it is played on:
-        its next episode's (``pending``) or the one starting now."""
-        (self._drawn_pending if pending else self._drawn_current)[index] = self._draws
-        self._draws += 1
-        task, level_seed = self.teacher.sample_level()
-        task = self.task_space.validate(task)
-        if self.teacher.is_replay_level(level_seed):
-            self._replays[index] = True
-        if level_seed is None and self.pin_levels:
-            level_seed = int(self._level_rng.integers(LEVEL_SEED_BOUND))
-        return task.tolist(), level_seed
+    @property
+    def episodes_finished(self) -> int:
+        return self.curriculum.episodes_finished
 
-    def _send_pending(self, indices: Sequence[int]) -> None:
-        """Write the pending task of the given slots, touching only those sub-envs."""
-        for i in indices:
-            self._pending[i] = self._draw(i, pending=True)
-        if isinstance(self.env, SyncVectorEnv):
-            for i in indices:
-                self.env.envs[i].curriculum_pending = self._pending[i]
-            return
-        # AsyncVectorEnv: gymnasium's worker protocol, addressed to the needed workers only
-        # (set_attr would wait on all N workers for every finished episode).
-        self.env._assert_is_running()
-        for i in indices:
-            self.env.parent_pipes[i].send(("_setattr", (_PENDING_ATTR, self._pending[i])))
-        successes = [self.env.parent_pipes[i].recv()[1] for i in indices]
-        self.env._raise_if_errors(successes)
+    # ------------------------------------------------------------------ slots
+    def _start(self, slots: Sequence[int]) -> tuple[Any, dict[str, Any]]:
+        """Start the teacher's next episodes in ``slots``: (their first observations, reset infos)."""
+        curriculum = self.curriculum
+        draws = [curriculum.draw() for _ in slots]
+        tasks = np.stack([d.task for d in draws])
+        seeds = np.array([-1 if d.level_seed is None else d.level_seed for d in draws], dtype=np.int64)
+        started = self.env.start_slots(np.asarray(slots, dtype=np.int64), tasks, seeds)
+        if isinstance(started, tuple) and len(started) == 2 and isinstance(started[1], dict):
+            obs, infos = started
+        else:  # an env that returns the observations alone
+            obs, infos = started, {}
+        for k, (slot, draw) in enumerate(zip(slots, draws)):
+            curriculum.start(slot, draw, level_seed=self._echoed_seed(infos, slot, draw))
+        return obs, dict(infos)
 
-    def _observe_finished(self, index: int) -> None:
-        self.teacher.observe(self._episodes.finish(index))
-        self.episodes_finished += 1
-
-    def _start_from_info(self, infos: Mapping[str, Any], index: int, fallback: Assignment | None) -> None:
-        """Record the new episode of slot ``index``, trusting what the sub-env echoed."""
-        mask = infos.get(f"_{TASK_KEY}")
-        if TASK_KEY in infos and (mask is None or mask[index]):
-            task = np.asarray(infos[TASK_KEY][index], dtype=np.float64)
-            seed = infos.get(LEVEL_SEED_KEY)
-            level_seed = None if seed is None or int(seed[index]) < 0 else int(seed[index])
-        elif fallback is not None:
-            task, level_seed = np.asarray(fallback[0]), fallback[1]
-        else:
-            raise RuntimeError(f"sub-env {index} reset without reporting info['task']: is it a ParametricEnv?")
-        self._episodes.start(index, task, level_seed, self._replays.pop(index, False))
+    @staticmethod
+    def _echoed_seed(infos: Mapping[str, Any], slot: int, draw: Draw) -> int | None:
+        """The level seed a sub-env says it played, where the curriculum pinned none."""
+        if draw.level_seed is not None or LEVEL_SEED_KEY not in infos:
+            return None
+        mask = infos.get(f"_{LEVEL_SEED_KEY}")
+        if mask is not None and not mask[slot]:
+            return None
+        seed = int(infos[LEVEL_SEED_KEY][slot])
+        return seed if seed >= 0 else None
 
     # ------------------------------------------------------------------ reset
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
-        """Reset sub-envs with fresh teacher tasks.
+        """Start every slot (or the ``options["reset_mask"]`` slots) on the teacher's next tasks.
 
-        ``reset(seed=s)`` seeds the teacher and the level seeds (then sub-env i gets seed s + i).
-        ``options["reset_mask"]`` (``DISABLED`` mode) resets only the masked sub-envs; episodes
-        cut short by a reset are not reported to the teacher (their tasks are handed back).
+        ``reset(seed=s)`` seeds the teacher and the level seeds (sub-env i gets seed s + i).
+        Episodes cut short by a reset are not reported to the teacher: their tasks are handed back.
         """
         options = dict(options or {})
-        if TASK_KEY in options or _BATCH_KEY in options:
+        unknown = sorted(set(options) - {"reset_mask"})
+        if unknown:
             raise ValueError(
-                "CurriculumVectorEnv chooses tasks itself; to play given tasks use the Parametric* env"
+                f"unknown reset options {unknown}: CurriculumVectorEnv chooses tasks itself (to play given "
+                "tasks use the Parametric* env); only 'reset_mask' is accepted"
             )
         mask = options.get("reset_mask")
-        indices = range(self.num_envs) if mask is None else np.flatnonzero(np.asarray(mask, dtype=bool))
+        if mask is None:
+            indices = list(range(self.num_envs))
+        else:
+            mask = np.asarray(mask, dtype=bool).reshape(-1)
+            if mask.shape[0] != self.num_envs:
+                raise ValueError(f"reset_mask has {mask.shape[0]} entries for {self.num_envs} slots")
+            indices = np.flatnonzero(mask).tolist()
+        curriculum = self.curriculum
         if seed is not None:
-            base = seed if isinstance(seed, int) else seed[0]
-            self._seed_curriculum(base)
-        handed_back = []  # unfinished episodes (and unplayed pending tasks) go back to the teacher
-        for i in indices:
-            if not self._needs_reset[i] and not self._autoreset[i]:
-                handed_back.append((self._drawn_current[i], self._episodes.task[i].copy(), self._episodes.seed_of(i)))
-            if self._pending[i] is not None:
-                pending_task, pending_seed = self._pending[i]
-                handed_back.append((self._drawn_pending[i], np.asarray(pending_task), pending_seed))
-                self._pending[i] = None
-        for _, task, level_seed in sorted(handed_back, key=lambda item: item[0], reverse=True):  # newest first
-            self.teacher.abandon(task, level_seed)
-        batch: list[Assignment | None] = [None] * self.num_envs
-        for i in indices:
-            batch[i] = self._draw(i)
-        options[_BATCH_KEY] = batch
-        obs, infos = self.env.reset(seed=seed, options=options)
-        for i in indices:
-            self._start_from_info(infos, i, batch[i])
-            self._autoreset[i] = False
-            self._needs_reset[i] = False
-        if self.autoreset_mode == AutoresetMode.SAME_STEP:
-            self._send_pending(list(indices))
-        return obs, self._with_tasks(infos)
-
-    def _seed_curriculum(self, seed: int) -> None:
-        self.teacher.reseed(seed)
-        self._level_rng = np.random.default_rng(seed)
-        self._episodes.restart_numbering()
+            base = seed if isinstance(seed, (int, np.integer)) else seed[0]
+            curriculum.reseed(int(base))
+            seed_slots = getattr(self.env, "seed_slots", None)
+            if seed_slots is not None:
+                seed_slots(seed)
+        curriculum.hand_back(curriculum.cut_short(indices))
+        started_obs, infos = self._start(indices)
+        if mask is None:
+            obs = started_obs
+        else:
+            obs = copy.deepcopy(self._obs)
+            write_rows(self.single_observation_space, obs, indices, started_obs)
+        self._autoreset[indices] = False
+        self._needs_reset[indices] = False
+        self._obs = obs
+        return obs, curriculum.ledger.running_infos(infos)
 
     # ------------------------------------------------------------------- step
     def step(self, actions: Any):
-        if self.autoreset_mode == AutoresetMode.DISABLED and self._needs_reset.any():
+        if self._needs_reset.any():
             waiting = np.flatnonzero(self._needs_reset).tolist()
             raise RuntimeError(
-                f"sub-envs {waiting} finished their episodes: with autoreset DISABLED call "
-                "reset(options={'reset_mask': mask}) before stepping them again"
+                f"sub-envs {waiting} have no running episode: call reset() first"
+                + ("; with autoreset DISABLED call reset(options={'reset_mask': mask}) for finished sub-envs"
+                   if self.autoreset_mode == AutoresetMode.DISABLED else "")
             )
         if isinstance(actions, (np.ndarray, list)) and len(actions) != self.num_envs:
             raise ValueError(f"step got {len(actions)} actions for {self.num_envs} sub-envs; expected one per sub-env")
-        next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
-        # NEXT_STEP: sub-envs that finished last step are reset inside this step (reward 0).
-        restarting = np.flatnonzero(self._autoreset) if next_step else ()
-        obs, rewards, terminations, truncations, infos = self.env.step(actions)
+        mode = self.autoreset_mode
+        restart_infos = None
+        active = None
+        if mode == AutoresetMode.NEXT_STEP and self._autoreset.any():
+            # the slots that finished last step start their next episode now (reward 0)
+            restarting = np.flatnonzero(self._autoreset).tolist()
+            _, restart_infos = self._start(restarting)
+            active = ~self._autoreset
+        obs, rewards, terminations, truncations, infos = self.env.step_slots(actions, active)
         infos = dict(infos)  # the one copy of the step: every entry below is added to it in place
+        if restart_infos:
+            merge_infos(infos, restart_infos)
+        ledger = self.curriculum.ledger
+        ledger.episode_return += rewards
+        ledger.length += 1 if active is None else active
         done = np.logical_or(terminations, truncations)
-        episodes = self._episodes
-        episodes.episode_return += rewards
-        episodes.length += 1
-        for i in restarting:  # start() zeroes the return and length just added for these slots
-            self._start_from_info(infos, i, self._pending[i])
-            self._drawn_current[i] = self._drawn_pending[i]
-            self._pending[i] = None
-        finished = np.flatnonzero(done)
-        if finished.size:
-            infos["episode_task"] = episodes.task.copy()
-            infos["_episode_task"] = done
-            infos["episode_return"] = np.where(done, episodes.episode_return, 0.0)
-            infos["_episode_return"] = done.copy()
-            infos["episode_length"] = np.where(done, episodes.length, 0)
-            infos["_episode_length"] = done.copy()
-            # the finished episode's own replay flag: in SAME_STEP, info["replay"] is the next one's
-            infos["episode_replay"] = done & episodes.replay
-            infos["_episode_replay"] = done.copy()
-            infos["finished_episode_id"] = np.where(done, episodes.episode_id, -1)
-            infos["_finished_episode_id"] = done.copy()
+        if done.any():
+            finished = np.flatnonzero(done).tolist()
+            ledger.finished_infos(infos, done)
             for i in finished:
-                self._observe_finished(i)
-            if self.autoreset_mode == AutoresetMode.SAME_STEP:
-                final = infos  # the reset info of the new episode is merged at the top level
+                self.curriculum.finish(i)
+            if mode == AutoresetMode.SAME_STEP:
+                final_info = ledger.running_infos(select_rows(infos, done))
+                final_info = select_rows(final_info, done)
+                final_obs = np.full(self.num_envs, None, dtype=object)
                 for i in finished:
-                    self._start_from_info(final, i, self._pending[i])
-                    self._drawn_current[i] = self._drawn_pending[i]
-                self._send_pending(finished.tolist())
-            elif next_step:
-                self._send_pending(finished.tolist())
+                    final_obs[i] = read_row(self.single_observation_space, obs, i)
+                started_obs, reset_infos = self._start(finished)
+                write_rows(self.single_observation_space, obs, finished, started_obs)
+                merge_infos(infos, reset_infos)
+                infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
+                infos["final_info"], infos["_final_info"] = final_info, done.copy()
+            elif mode == AutoresetMode.NEXT_STEP:
+                self._autoreset = done.copy()
             else:
-                self._needs_reset[finished] = True
-        if next_step:
-            self._autoreset = done.copy()  # exactly the slots that finished now reset next step
-        self._add_tasks(infos)
+                self._needs_reset[done] = True
+        elif mode == AutoresetMode.NEXT_STEP:
+            self._autoreset[:] = False
+        ledger.running_infos(infos)
+        self._obs = obs
         return obs, rewards, terminations, truncations, infos
-
-    def _with_tasks(self, infos: Mapping[str, Any]) -> dict[str, Any]:
-        infos = dict(infos)
-        self._add_tasks(infos)
-        return infos
-
-    def _add_tasks(self, infos: dict[str, Any]) -> None:
-        """Add the running episodes' task, level seed, id and replay flag to ``infos`` in place."""
-        episodes, n = self._episodes, self.num_envs
-        infos[TASK_KEY] = episodes.task.copy()
-        infos[f"_{TASK_KEY}"] = np.ones(n, dtype=bool)
-        infos[LEVEL_SEED_KEY] = episodes.level_seed.copy()
-        infos[f"_{LEVEL_SEED_KEY}"] = np.ones(n, dtype=bool)
-        infos["episode_id"] = episodes.episode_id.copy()
-        infos["_episode_id"] = np.ones(n, dtype=bool)
-        infos["replay"] = episodes.replay.copy()
-        infos["_replay"] = np.ones(n, dtype=bool)
 
     def report_scores(self, episode_ids: Iterable[int], scores: Iterable[float]) -> int:
         """The learner feedback channel: per-episode scores (e.g. PLR's positive value loss).
@@ -418,7 +255,7 @@ class CurriculumVectorEnv(VectorEnv):
         finished episodes. Returns how many were matched to a recently finished episode; scores
         for unknown ids (too old, or not finished) are ignored.
         """
-        return self._episodes.report_scores(self.teacher, episode_ids, scores)
+        return self.curriculum.report_scores(episode_ids, scores)
 
     # ----------------------------------------------------------- pass-through
     def render(self):
@@ -448,9 +285,10 @@ class CurriculumEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """A single ParametricEnv whose episodes play the teacher's tasks.
 
     ``reset()`` asks the teacher for a task (and draws a level seed); ``step`` accumulates the
-    return and, when the episode ends, reports it to the teacher. A reset with an explicit
-    ``options["task"]`` plays that task and keeps the episode away from the teacher (use it for
-    evaluation). ``reset(seed=s)`` seeds the teacher and the level seeds.
+    return and, when the episode ends, reports it to the teacher. ``reset(options={"level_seed":
+    s})`` plays the teacher's task on level ``s``. A reset with an explicit ``options["task"]``
+    plays that task and keeps the episode away from the teacher (use it for evaluation).
+    ``reset(seed=s)`` seeds the teacher and the level seeds.
 
     Example:
         >>> import gymnasium as gym, curriculum_envs
@@ -463,7 +301,7 @@ class CurriculumEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def __init__(
         self,
         env: gym.Env,
-        teacher: str | Teacher = "curate",
+        teacher: str | type[Teacher] | Teacher = "curate",
         *,
         teacher_kwargs: Mapping[str, Any] | None = None,
         seed: int | None = None,
@@ -474,50 +312,49 @@ class CurriculumEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         )
         gym.Wrapper.__init__(self, env)
         self.task_space = task_space_of(env)
-        self.teacher = _resolve_teacher(teacher, self.task_space, teacher_kwargs, seed)
+        self.curriculum = Curriculum(self.task_space, teacher, teacher_kwargs=teacher_kwargs, seed=seed, pin_levels=pin_levels)
+        self.teacher = self.curriculum.teacher
         self.pin_levels = pin_levels
-        self._level_rng = np.random.default_rng(seed)
-        self._episode = _Attribution(1, self.task_space.dim)
         self._reporting = False  # True while the running episode belongs to the teacher
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        if seed is not None:
-            self.teacher.reseed(seed)
-            self._level_rng = np.random.default_rng(seed)
-            self._episode.restart_numbering()
-        if self._reporting:  # the running episode is cut short: hand its task back
-            self.teacher.abandon(self._episode.task[0].copy(), self._episode.seed_of(0))
+        curriculum = self.curriculum
         options = dict(options or {})
+        pinned = check_level_seed(options.get(LEVEL_SEED_KEY))  # checked before anything changes
+        if seed is not None:
+            curriculum.reseed(seed)
+        if self._reporting:  # the running episode is cut short: hand its task back
+            curriculum.hand_back(curriculum.cut_short([0]))
         self._reporting = TASK_KEY not in options
-        replay = False
         if self._reporting:
-            task, level_seed = self.teacher.sample_level()
-            replay = self.teacher.is_replay_level(level_seed)
-            if level_seed is None and self.pin_levels:
-                level_seed = int(self._level_rng.integers(LEVEL_SEED_BOUND))
-            options[TASK_KEY] = self.task_space.validate(task)
-            options[LEVEL_SEED_KEY] = level_seed
+            draw = curriculum.draw()
+            if pinned is not None:
+                draw = Draw(draw.task, pinned, False, draw.episode_id)
+            options[TASK_KEY] = draw.task
+            options[LEVEL_SEED_KEY] = draw.level_seed
+        else:
+            draw = Draw(self.task_space.validate(options[TASK_KEY]), pinned, False, curriculum.next_id)
+            curriculum.next_id += 1
         obs, info = self.env.reset(seed=seed, options=options)
-        echoed = info.get(LEVEL_SEED_KEY, options.get(LEVEL_SEED_KEY))
-        task = np.asarray(info.get(TASK_KEY, options.get(TASK_KEY)), dtype=np.float64)
-        self._episode.start(0, task, None if echoed in (None, -1) else int(echoed), bool(replay))
-        return obs, {**info, "episode_id": int(self._episode.episode_id[0]), "replay": bool(replay)}
+        echoed = info.get(LEVEL_SEED_KEY, draw.level_seed)
+        task = np.asarray(info.get(TASK_KEY, draw.task), dtype=np.float64)
+        curriculum.start(0, draw, task=task, level_seed=None if echoed in (None, -1) else int(echoed))
+        curriculum.ledger.running[0] = self._reporting
+        return obs, {**info, **curriculum.ledger.slot_infos(0)}
 
     def report_scores(self, episode_ids: Iterable[int], scores: Iterable[float]) -> int:
         """Learner feedback channel (see :meth:`CurriculumVectorEnv.report_scores`)."""
-        return self._episode.report_scores(self.teacher, episode_ids, scores)
+        return self.curriculum.report_scores(episode_ids, scores)
 
     def step(self, action: Any):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        self._episode.episode_return[0] += float(reward)
-        self._episode.length[0] += 1
-        info = {**info, TASK_KEY: self._episode.task[0].copy(), "episode_id": int(self._episode.episode_id[0])}
+        ledger = self.curriculum.ledger
+        ledger.episode_return[0] += float(reward)
+        ledger.length[0] += 1
+        info = {**info, **ledger.slot_infos(0)}
         if terminated or truncated:
-            info["episode_task"] = self._episode.task[0].copy()
-            info["episode_return"] = float(self._episode.episode_return[0])
-            info["episode_length"] = int(self._episode.length[0])
-            info["episode_replay"] = bool(self._episode.replay[0])
+            info.update(ledger.finished_slot_infos(0))
             if self._reporting:
-                self.teacher.observe(self._episode.finish(0))
+                self.curriculum.finish(0)
                 self._reporting = False
         return obs, reward, terminated, truncated, info

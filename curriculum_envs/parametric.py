@@ -27,18 +27,28 @@ import numpy as np
 from curriculum_envs.errors import InvalidTaskError
 from curriculum_envs.spaces import TaskLike, TaskSpace
 
-__all__ = ["ParametricEnv", "ParametricWrapper", "task_space_of", "parse_reset_options", "TASK_KEY", "LEVEL_SEED_KEY"]
+__all__ = [
+    "ParametricEnv", "ParametricWrapper", "task_space_of", "parse_reset_options", "check_level_seed", "TASK_KEY",
+    "LEVEL_SEED_KEY", "LEVEL_SEED_LIMIT", "LEVEL_SEED_DRAW_BOUND",
+]  # fmt: skip
 
 TASK_KEY = "task"
 LEVEL_SEED_KEY = "level_seed"
 
 
 LEVEL_SEED_LIMIT = 2**63
-"""Level seeds are integers in [0, 2**63): the curriculum wrappers keep them in int64 arrays,
-and a larger one would name the same level as a smaller one (Procgen's seed streams hash 64 bits)."""
+"""Level seeds an env accepts: integers in [0, 2**63). The curriculum layer keeps them in int64
+arrays, and a larger one would name the same level as a smaller one (Procgen's seed streams hash
+64 bits)."""
+
+LEVEL_SEED_DRAW_BOUND = 2**31 - 1
+"""Level seeds the package draws itself (fresh levels of the curriculum envs and teachers) lie in
+[0, LEVEL_SEED_DRAW_BOUND): every backend takes them as they are, Procgen's int32 seeds included,
+with room for the one-seed reset range [s, s + 1) the Procgen vector env gives a slot."""
 
 
-def _check_level_seed(level_seed: Any) -> int | None:
+def check_level_seed(level_seed: Any) -> int | None:
+    """``level_seed`` as an int (or None), or an :class:`InvalidTaskError` naming the bad value."""
     if level_seed is None:
         return None
     if isinstance(level_seed, bool) or not isinstance(level_seed, (int, np.integer)) or not 0 <= level_seed < LEVEL_SEED_LIMIT:
@@ -56,7 +66,7 @@ def parse_reset_options(space: TaskSpace, options: Mapping[str, Any] | None) -> 
     options = options or {}
     task = options.get(TASK_KEY)
     theta = space.target_task.copy() if task is None else space.validate(task)
-    return theta, _check_level_seed(options.get(LEVEL_SEED_KEY))
+    return theta, check_level_seed(options.get(LEVEL_SEED_KEY))
 
 
 _DOMAIN_RESET_OPTIONS = frozenset({TASK_KEY, LEVEL_SEED_KEY, "reset_mask"})

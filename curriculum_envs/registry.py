@@ -1,9 +1,8 @@
-"""Gymnasium registration: ``Parametric<Domain>-v0`` and ``Curriculum<Domain>-v0`` ids.
+"""The entry points of the ``Curriculum<Domain>-v0`` ids, and :func:`register_domain` for new domains.
 
-* :func:`register_domain` — register a parametric env id and its curriculum twin (single-env
-  entry point plus a vector entry point for ``gymnasium.make_vec``).
 * :func:`make_curriculum_env` / :func:`make_curriculum_vector_env` — the entry points.
-* :func:`curriculum_ids` — the ids registered by this package.
+* :func:`register_domain` — register a parametric env id of your own and its curriculum twin.
+* :func:`curriculum_ids` — the ids registered by this package (the data: :mod:`curriculum_envs.env_ids`).
 
 ``gymnasium.make_vec("Curriculum...-v0", num_envs=32, teacher="curate")`` uses the vector entry
 point and builds ONE :class:`~curriculum_envs.curriculum.CurriculumVectorEnv` whose single
@@ -24,6 +23,7 @@ import gymnasium as gym
 from gymnasium.vector import AutoresetMode
 
 from curriculum_envs.curriculum import CurriculumEnv, CurriculumVectorEnv
+from curriculum_envs.env_ids import domain, env_ids
 from curriculum_envs.errors import UnknownNameError
 from curriculum_envs.teachers import Teacher
 
@@ -35,7 +35,7 @@ __all__ = [
     "IndependentCurriculaWarning",
 ]
 
-_REGISTERED: list[str] = []
+_REGISTERED: list[str] = []  # ids of domains registered with register_domain
 
 
 class IndependentCurriculaWarning(UserWarning):
@@ -54,6 +54,23 @@ def _gymnasium_vectorizer_stacklevel() -> int | None:
                 return depth + 1  # make_vec's caller
             return depth  # an async worker has no caller of ours: point at it
         frame, depth = frame.f_back, depth + 1
+    return None
+
+
+def _gymnasium_make_time_limit() -> int | None:
+    """The ``max_episode_steps`` of the ``gymnasium.make`` call building this env, if any.
+
+    ``gymnasium.make(id, max_episode_steps=N)`` wraps whatever the entry point returns in a
+    ``TimeLimit``: outside the curriculum layer, whose teacher would then never hear of the
+    episodes it truncates. The entry point reads N here and puts the limit inside instead (the
+    outer one, at the same N, then changes nothing)."""
+    frame = sys._getframe(2)
+    while frame is not None:
+        code = frame.f_code
+        if code.co_name == "make" and "gymnasium" in code.co_filename and code.co_filename.endswith("registration.py"):
+            limit = frame.f_locals.get("max_episode_steps")
+            return limit if isinstance(limit, int) and not isinstance(limit, bool) and limit > 0 else None
+        frame = frame.f_back
     return None
 
 
@@ -83,7 +100,8 @@ def make_curriculum_env(
             IndependentCurriculaWarning,
             stacklevel=stacklevel,
         )
-    env = gym.make(base_id, **env_kwargs)
+    limit = _gymnasium_make_time_limit()
+    env = gym.make(base_id, **env_kwargs) if limit is None else gym.make(base_id, max_episode_steps=limit, **env_kwargs)
     return CurriculumEnv(env, teacher, teacher_kwargs=teacher_kwargs, seed=seed)
 
 
@@ -105,6 +123,11 @@ def make_curriculum_vector_env(
         raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
     if max_episode_steps is not None:
         env_kwargs["max_episode_steps"] = max_episode_steps
+    if gym.spec(base_id).vector_entry_point is not None:  # a batched env of the domain's own
+        slots = gym.make_vec(base_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **env_kwargs)
+        return CurriculumVectorEnv(
+            slots, teacher, teacher_kwargs=teacher_kwargs, autoreset_mode=autoreset_mode, seed=seed
+        )
 
     def make_sub_env() -> gym.Env:
         return gym.make(base_id, **env_kwargs)
@@ -120,45 +143,22 @@ def make_curriculum_vector_env(
     )
 
 
-def register_domain(name: str, entry_point: str, **kwargs: Any) -> tuple[str, str]:
+def register_domain(name: str, entry_point: str | Any, **kwargs: Any) -> tuple[str, str]:
     """Register ``Parametric<name>-v0`` (``entry_point``) and ``Curriculum<name>-v0``.
 
-    ``kwargs`` go to the parametric env's registration (e.g. ``max_episode_steps``).
-    Returns the two ids.
+    ``kwargs`` go to the parametric env's registration (``max_episode_steps``,
+    ``reward_threshold``, ``vector_entry_point``, ``kwargs``). Returns the two ids.
     """
-    parametric_id, curriculum_id = f"Parametric{name}-v0", f"Curriculum{name}-v0"
-    if parametric_id not in gym.registry:
-        gym.register(parametric_id, entry_point=entry_point, **kwargs)
-        _REGISTERED.append(parametric_id)
-    if curriculum_id not in gym.registry:
-        gym.register(
-            curriculum_id,
-            entry_point="curriculum_envs.registry:make_curriculum_env",
-            vector_entry_point="curriculum_envs.registry:make_curriculum_vector_env",
-            kwargs={"base_id": parametric_id},
-            # the parametric env already enforces its own checks; avoid a second passive checker
-            disable_env_checker=True,
-        )
-        _REGISTERED.append(curriculum_id)
-    return parametric_id, curriculum_id
+    parametric, curriculum = domain(name, "unused")
+    if parametric.id not in gym.registry:
+        gym.register(parametric.id, entry_point=entry_point, **kwargs)
+    curriculum.register()
+    for env_id in (parametric.id, curriculum.id):
+        if env_id not in _REGISTERED and env_id not in env_ids():
+            _REGISTERED.append(env_id)
+    return parametric.id, curriculum.id
 
 
 def curriculum_ids() -> list[str]:
-    """Every env id this package registered."""
-    return list(_REGISTERED)
-
-
-register_domain("MultiRoom", "curriculum_envs.multiroom:ParametricMultiRoom")
-
-# BipedalWalker (8-D terrain space) and its zero-shot suite; imports lazily, needs the box2d extra
-# only when an env is made.
-from curriculum_envs.bipedal import register_bipedal_envs  # noqa: E402
-
-register_bipedal_envs()
-
-# The Procgen Curriculum Suite (ParametricLeaper-v0, CurriculumLeaper-v0, ...): registered
-# whether or not the procgen extra is installed, so that making an env without it says what to
-# install instead of "doesn't exist"; procgen itself is imported only when an env is made.
-from curriculum_envs.procgen_suite.registry import register_procgen_envs  # noqa: E402
-
-register_procgen_envs()
+    """Every env id this package registered (its own and those of :func:`register_domain`)."""
+    return env_ids() + list(_REGISTERED)

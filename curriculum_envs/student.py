@@ -62,8 +62,9 @@ from typing import Any
 
 import numpy as np
 
+from curriculum_envs.episodes import Curriculum, resolve_teacher
 from curriculum_envs.spaces import TaskSpace
-from curriculum_envs.teachers.base import Episode, Teacher, make_teacher
+from curriculum_envs.teachers.base import Teacher, canonical_teacher_name
 
 __all__ = [
     "SimulatedStudent",
@@ -219,9 +220,10 @@ class CurriculumRun:
 
 
 def run_curriculum(
-    teacher: Teacher,
+    teacher: str | type[Teacher] | Teacher,
     student: SimulatedStudent,
     *,
+    teacher_kwargs: Mapping[str, Any] | None = None,
     episodes_per_update: int,
     max_updates: int,
     episode_length: int,
@@ -238,8 +240,10 @@ def run_curriculum(
     ``max_updates`` updates.
 
     Args:
-        teacher: any teacher; it must be fresh unless continuing is intended.
+        teacher: any teacher (a name, class or instance, as the curriculum envs take it); an
+            instance must be fresh unless continuing is intended.
         student: the student, trained in place.
+        teacher_kwargs: settings of a teacher built by name or class.
         episodes_per_update: episodes (tasks) per update, the paper's N_v parallel environments.
         max_updates: the budget f_max, in updates.
         episode_length: the frames each episode reports (drives frame-based windows).
@@ -252,7 +256,9 @@ def run_curriculum(
             ACCEL, absent, i.e. False, elsewhere). An update with no replayed episode still
             counts: its frames were played.
     """
-    space = teacher.space
+    space = teacher.space if isinstance(teacher, Teacher) else student.space
+    curriculum = Curriculum(space, teacher, num_slots=max(int(episodes_per_update), 1), teacher_kwargs=teacher_kwargs, pin_levels=False)
+    teacher = curriculum.teacher
     r_s = space.solved_threshold if solved_threshold is None else float(solved_threshold)
     if r_s is None:
         raise ValueError("run_curriculum needs R_S: declare solved_threshold on the space or pass solved_threshold=")
@@ -273,20 +279,20 @@ def run_curriculum(
     frames = 0
     for update in range(1, max_updates + 1):
         # Sample tasks (levels, for replay-based teachers) from the curriculum.
-        levels = []
-        for _ in range(episodes_per_update):
-            task, level_seed = teacher.sample_level()
-            levels.append((task, level_seed, teacher.is_replay_level(level_seed)))
-        tasks = np.stack([np.asarray(task, dtype=np.float64) for task, _, _ in levels])
+        draws = [curriculum.draw() for _ in range(episodes_per_update)]
+        for slot, draw in enumerate(draws):
+            curriculum.start(slot, draw)
+        tasks = np.stack([draw.task for draw in draws])
         # Collect experience.
         returns = student.returns(tasks)
-        for (task, level_seed, _), episode_return in zip(levels, returns):
-            teacher.observe(
-                Episode(task=task, episode_return=float(episode_return), length=int(episode_length), level_seed=level_seed)
-            )
+        ledger = curriculum.ledger
+        ledger.episode_return[:] = returns
+        ledger.length[:] = episode_length
+        for slot in range(episodes_per_update):
+            curriculum.finish(slot)
         frames += episodes_per_update * episode_length
         # Update policy (PLR⊥: on replayed levels only).
-        replayed = np.array([replay for _, _, replay in levels], dtype=bool)
+        replayed = np.array([draw.replay for draw in draws], dtype=bool)
         student.train(tasks[replayed] if replay_updates_only else tasks)
         # Evaluate the agent on the target task.
         r_t = float(student.expected_returns(target)[0])
@@ -316,11 +322,11 @@ def simulated_teacher_kwargs(name: str, *, episodes_per_update: int, episode_len
     = 8192 frames are one PPO update); CURATE's Δf_sync is 10 updates, since the student learns in
     tens of updates where PPO takes thousands. Other teachers get no extra arguments.
     """
-    key = name.strip().lower().replace("-", "_")
+    key = canonical_teacher_name(name)
     window = int(episodes_per_update * episode_length)
     if key == "curate":
         return {"window_frames": window, "sync_frames": 10 * window}
-    if key in ("incremental", "ic"):
+    if key == "incremental":
         return {"window_frames": window}
     return {}
 
@@ -360,8 +366,8 @@ def compare_teachers(
     students' noise. ``teacher_kwargs[name]`` overrides :func:`simulated_teacher_kwargs`.
 
     ``teacher_names`` may be one name and ``seeds`` one integer: a string is taken as a single
-    teacher name, not iterated into one-letter names (``"curate"`` used to fail as teacher
-    ``'c'``); :func:`curriculum_envs.bipedal.evaluate_zero_shot` takes ``names`` the same way.
+    teacher name, not iterated into one-letter names; :func:`curriculum_envs.bipedal.evaluate_zero_shot`
+    takes ``names`` the same way.
     Either one empty raises ``ValueError`` (there would be nothing to compare, or NaN statistics).
 
     Returns:
@@ -383,7 +389,7 @@ def compare_teachers(
         }
         runs = []
         for seed in seeds:
-            teacher = make_teacher(name, space, seed=seed, **options)
+            teacher = resolve_teacher(name, space, options, seed)
             student = SimulatedStudent(space, seed=seed, **dict(student_kwargs or {}))
             runs.append(
                 run_curriculum(

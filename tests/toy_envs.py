@@ -47,3 +47,53 @@ class TaskEchoEnv(ParametricEnv):
         done = self._t >= self._length
         reward = echo_return(self.current_task) if done else 0.0
         return np.array([min(self._t, 5)], dtype=np.float32), reward, done, False, {}
+
+
+SUCCESS_SPACE = TaskSpace(
+    [Axis("rooms", 1, 2, kind="int", description="a 1-room or 2-room task")],
+    solved_threshold=0.5,
+    name="SuccessLength",
+)
+
+
+class SuccessLengthEnv(ParametricEnv):
+    """Episode length depends on success, as in MultiRoom: a solved level ends after 1 step with
+    return 1, an unsolved one runs 12 steps and returns 0. Whether a level is solved depends on
+    its level seed alone (a third of the levels)."""
+
+    metadata = {"render_modes": [], "task_space": SUCCESS_SPACE}
+
+    def __init__(self) -> None:
+        self.observation_space = gym.spaces.Box(0.0, 12.0, shape=(1,), dtype=np.float32)
+        self.action_space = gym.spaces.Discrete(2)
+        self._t = 0
+        self.solved = False
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        _, level_seed = self.begin_task(seed, options)
+        self._t = 0
+        self.solved = level_seed is not None and level_seed % 3 == 0
+        return np.array([0.0], dtype=np.float32), self.task_info()
+
+    def step(self, action: Any):
+        self._t += 1
+        done = self.solved or self._t >= 12
+        reward = 1.0 if self.solved else 0.0
+        return np.array([self._t], dtype=np.float32), reward, done, False, {}
+
+
+class NaNReturnEnv(TaskEchoEnv):
+    """TaskEchoEnv whose episodes of task 5 return NaN (a broken reward computation)."""
+
+    def step(self, action: Any):
+        obs, reward, terminated, truncated, info = super().step(action)
+        if terminated and self.current_task[0] == 5:
+            reward = float("nan")
+        return obs, reward, terminated, truncated, info
+
+
+def make_echo_slots(num_envs: int = 2, **kwargs: Any):
+    """A slot vector env of TaskEchoEnvs (a stand-in for a domain's own batched env)."""
+    from curriculum_envs.slots import VectorSlots
+
+    return VectorSlots([TaskEchoEnv] * num_envs, **kwargs)

@@ -32,6 +32,7 @@ Needs ``pip install 'curriculum-envs[ray]'``.
 
 from __future__ import annotations
 
+import dataclasses
 import uuid
 from collections.abc import Mapping
 from typing import Any
@@ -46,9 +47,9 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
         "install it with: pip install 'curriculum-envs[ray]'"
     ) from None
 
+from curriculum_envs.episodes import resolve_teacher, teacher_name
 from curriculum_envs.spaces import TaskSpace
-from curriculum_envs.teachers import Episode, Evaluator, Teacher, make_teacher
-from curriculum_envs.teachers.base import _canonical_name, _declared_defaults
+from curriculum_envs.teachers import Episode, Evaluator, Teacher
 
 __all__ = ["TeacherActor", "RayTeacher", "RemoteTeacher", "TeacherMismatchError", "host_teacher"]
 
@@ -60,32 +61,11 @@ class TeacherMismatchError(ValueError):
     without this check a second ``host_teacher(name=...)`` with other arguments would train with
     the first one's teacher and task space and never say so."""
 
+_CLIENT_ID_BITS = 40
+"""A client's episode ids are offset by its number << 40 in the actor (2**40 episodes per client)."""
+
 _MAX_PENDING = 256
 """Fire-and-forget calls a client keeps before it waits for them (bounds its memory)."""
-
-
-def _build_teacher(
-    teacher: str | type[Teacher] | Teacher,
-    space: TaskSpace,
-    teacher_kwargs: Mapping[str, Any] | None,
-    seed: int | None,
-) -> Teacher:
-    kwargs = dict(teacher_kwargs or {})
-    if isinstance(teacher, type) and issubclass(teacher, Teacher):
-        if seed is not None:
-            kwargs.setdefault("seed", seed)
-        return teacher(space, **{**_declared_defaults(space, teacher.name), **kwargs})
-    if isinstance(teacher, str) and seed is not None:
-        kwargs.setdefault("seed", seed)
-    return make_teacher(teacher, space, **kwargs)
-
-
-def _teacher_name(teacher: str | type[Teacher] | Teacher) -> str:
-    """The registered name a teacher argument builds (``"dr"`` -> ``"domain_randomization"``),
-    so that two spellings of one teacher are not reported as a mismatch."""
-    if isinstance(teacher, str):
-        return _canonical_name(teacher)
-    return str(teacher.name)
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -135,7 +115,7 @@ class TeacherActor:
         creation_id: str | None = None,
     ) -> None:
         space = space if isinstance(space, TaskSpace) else TaskSpace.from_dict(space)
-        self.teacher = _build_teacher(teacher, space, teacher_kwargs, seed)
+        self.teacher = resolve_teacher(teacher, space, teacher_kwargs, seed)
         self._created_with = {
             "creation_id": creation_id,
             "teacher": self.teacher.name,
@@ -143,6 +123,7 @@ class TeacherActor:
             "teacher_kwargs": dict(teacher_kwargs or {}),
             "seed": seed,
         }
+        self._clients = 0
 
     def created_with(self) -> dict[str, Any]:
         """The arguments this actor was built from (teacher by its registered name), so that
@@ -152,6 +133,15 @@ class TeacherActor:
     def spec(self) -> dict[str, Any]:
         """What a client needs to stand in for the teacher: its name and task space."""
         return {"name": self.teacher.name, "space": self.teacher.space.to_dict()}
+
+    def connect(self) -> dict[str, Any]:
+        """:meth:`spec` plus this client's number, which keeps its episode ids apart from the
+        other clients' (every wrapper numbers its episodes from 0)."""
+        self._clients += 1
+        return {**self.spec(), "client": self._clients}
+
+    def assign_episode(self, episode_id: int) -> None:
+        self.teacher.assign_episode(episode_id)
 
     def sample(self) -> list[float]:
         return np.asarray(self.teacher.sample(), dtype=np.float64).tolist()
@@ -245,8 +235,9 @@ class RemoteTeacher(Teacher):
         if timeout is not None and not timeout > 0:
             raise ValueError(f"timeout must be a positive number of seconds or None, got {timeout!r}")
         self.timeout = timeout
-        spec = ray.get(handle.spec.remote(), timeout=timeout)
+        spec = ray.get(handle.connect.remote(), timeout=timeout)
         super().__init__(TaskSpace.from_dict(spec["space"]))
+        self._id_offset = int(spec["client"]) << _CLIENT_ID_BITS  # episode ids unique over all clients
         self.name = spec["name"]  # the hosted teacher's name, for logs and repr
         self.handle = handle
         self.forward_reseed = forward_reseed
@@ -306,12 +297,21 @@ class RemoteTeacher(Teacher):
         seed, replay = self._last_level
         return replay and seed == level_seed
 
+    def assign_episode(self, episode_id: int) -> None:
+        self._send(self.handle.assign_episode.remote(self._id_offset + int(episode_id)))
+
+    def _shared(self, episode: Episode) -> Episode:
+        """``episode`` with its id made unique over all clients of the actor."""
+        if episode.episode_id is None:
+            return episode
+        return dataclasses.replace(episode, episode_id=self._id_offset + int(episode.episode_id))
+
     def observe(self, episode: Episode) -> None:
         super().observe(episode)
-        self._send(self.handle.observe.remote([episode]))
+        self._send(self.handle.observe.remote([self._shared(episode)]))
 
     def observe_score(self, episode: Episode, score: float) -> None:
-        self._send(self.handle.observe_score.remote([(episode, float(score))]))
+        self._send(self.handle.observe_score.remote([(self._shared(episode), float(score))]))
 
     def abandon(self, task: np.ndarray, level_seed: int | None = None) -> None:
         seed = None if level_seed is None else int(level_seed)
@@ -401,7 +401,7 @@ def _check_same_teacher(
     """Raise :class:`TeacherMismatchError` listing how the running actor ``name`` differs from
     what :func:`host_teacher` was asked to build; settings and seed only where they were given."""
     differences = []
-    wanted = _teacher_name(teacher)
+    wanted = teacher_name(teacher)
     if running["teacher"] != wanted:
         differences.append(f"teacher {running['teacher']!r} (asked for {wanted!r})")
     if running["space"] != space.to_dict():

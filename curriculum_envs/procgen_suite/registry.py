@@ -1,9 +1,11 @@
 """Gymnasium ids of the Procgen Curriculum Suite: ``Parametric<Game>-v0`` and ``Curriculum<Game>-v0``.
 
-* :func:`register_procgen_envs` — register both ids of every game in
-  :data:`~curriculum_envs.procgen_suite.games.GAME_SPECS`, and the terminal-reward ids
+The ids are data in :mod:`curriculum_envs.env_ids`, registered by ``import curriculum_envs``:
+
+* :func:`procgen_ids` — both ids of every game, and the terminal-reward ids
   ``Parametric<Game>Terminal-v0`` / ``Curriculum<Game>Terminal-v0`` of the games with
-  intermediate rewards (idempotent); returns the ids.
+  intermediate rewards;
+* :func:`register_procgen_envs` — registers them (idempotent) and returns them.
 
 ``gymnasium.make("ParametricLeaper-v0", distribution_mode="hard")`` builds a
 :class:`~curriculum_envs.procgen_suite.single.ParametricProcgenEnv`;
@@ -26,49 +28,20 @@ Example:
 
 from __future__ import annotations
 
-import gymnasium as gym
-
-from curriculum_envs.procgen_suite.games import GAME_SPECS
+from curriculum_envs.env_ids import register_envs
 
 __all__ = ["register_procgen_envs", "procgen_ids"]
 
 
 def register_procgen_envs() -> list[str]:
-    """Register ``Parametric<Game>-v0`` and ``Curriculum<Game>-v0`` for every suite game.
-
-    Calling it again is harmless. Returns every id of the suite.
-    """
-    ids: list[str] = []
-    for name in GAME_SPECS:
-        parametric_id, curriculum_id = f"Parametric{name}-v0", f"Curriculum{name}-v0"
-        if parametric_id not in gym.registry:
-            gym.register(
-                parametric_id,
-                entry_point="curriculum_envs.procgen_suite.single:ParametricProcgenEnv",
-                kwargs={"game": name},
-                # Procgen ends episodes at the game's own timeout (Table 4): no TimeLimit needed.
-            )
-        if curriculum_id not in gym.registry:
-            gym.register(
-                curriculum_id,
-                entry_point="curriculum_envs.registry:make_curriculum_env",
-                vector_entry_point="curriculum_envs.procgen_suite.vector:make_procgen_curriculum_vector_env",
-                kwargs={"base_id": parametric_id},
-                disable_env_checker=True,
-            )
-        ids += [parametric_id, curriculum_id]
-    # The "-T" ids (App. E.2) of the games with intermediate rewards.
-    from curriculum_envs.procgen_suite.games.terminal_ids import register_terminal_envs
-
-    ids += register_terminal_envs()
-    from curriculum_envs import registry as _package_registry  # curriculum_ids() lists them too
-
-    _package_registry._REGISTERED.extend(i for i in ids if i not in _package_registry._REGISTERED)
-    return ids
+    """Register the suite's ids (``import curriculum_envs`` already did it); returns them."""
+    register_envs()
+    return procgen_ids()
 
 
 def procgen_ids() -> list[str]:
-    """The ids :func:`register_procgen_envs` registers (whether or not it ran)."""
-    from curriculum_envs.procgen_suite.games.terminal_ids import terminal_ids
+    """Every id of the suite: ``Parametric<Game>-v0``, ``Curriculum<Game>-v0`` and the
+    ``<Game>Terminal`` ids."""
+    from curriculum_envs.env_ids import PROCGEN
 
-    return [f"{kind}{name}-v0" for name in GAME_SPECS for kind in ("Parametric", "Curriculum")] + terminal_ids()
+    return [registration.id for registration in PROCGEN]

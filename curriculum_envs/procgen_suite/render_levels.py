@@ -23,8 +23,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from curriculum_envs.errors import CurriculumEnvsError
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND
 from curriculum_envs.procgen_suite.single import ParametricProcgenEnv
-from curriculum_envs.procgen_suite.vector import GAME_SPECS, resolve_spec
+from curriculum_envs.procgen_suite.games import GAME_SPECS
+from curriculum_envs.procgen_suite.interface import resolve_spec
 
 __all__ = ["render_level_grid", "main"]
 
@@ -67,8 +69,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.max_value < 0:
         parser.error(f"--max must be a non-negative integer, got {args.max_value}")
-    if not 0 <= args.seed < 2**31 - 1:
-        parser.error(f"--seed must be a level seed in [0, 2**31 - 1), got {args.seed}")
+    if not 0 <= args.seed < LEVEL_SEED_DRAW_BOUND:
+        parser.error(f"--seed must be a level seed in [0, {LEVEL_SEED_DRAW_BOUND}), got {args.seed}")
     try:
         game = resolve_spec(args.game).name  # before any env: an unknown game is a usage error
     except ValueError as exc:

@@ -36,14 +36,19 @@ from typing import Any
 
 import numpy as np
 
-from curriculum_envs.parametric import ParametricEnv
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND, ParametricEnv
 from curriculum_envs.procgen_suite.hooks import StepOutcome
+from curriculum_envs.procgen_suite.interface import (
+    ACTION_SPACE,
+    OBSERVATION_SPACE,
+    RENDER_FPS,
+    check_actions,
+    check_procgen_options,
+    resolve_spec,
+)
 from curriculum_envs.procgen_suite.levels import GameSpec, LevelGenerator
-from curriculum_envs.procgen_suite.vector import ACTION_SPACE, OBSERVATION_SPACE, check_actions, check_procgen_options, resolve_spec
 
 __all__ = ["ParametricProcgenEnv"]
-
-_LEVEL_SEED_BOUND = 2**31 - 1
 
 
 class ParametricProcgenEnv(ParametricEnv):
@@ -57,7 +62,7 @@ class ParametricProcgenEnv(ParametricEnv):
             ``restrict_themes``, ``paint_vel_info``.
     """
 
-    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 15}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
 
     def __init__(self, game: str | GameSpec = "Leaper", distribution_mode: str = "easy", render_mode: str | None = None, **procgen_options: Any) -> None:
         if render_mode not in (None, "rgb_array"):
@@ -90,7 +95,7 @@ class ParametricProcgenEnv(ParametricEnv):
         self._check_open()
         theta, level_seed = self.begin_task(seed, options)
         if level_seed is None:
-            level_seed = int(self.np_random.integers(_LEVEL_SEED_BOUND))
+            level_seed = int(self.np_random.integers(LEVEL_SEED_DRAW_BOUND))
             self.current_level_seed = level_seed
         level = self.generator.make(theta, level_seed)
         self.procgen.call_c_func("set_state", 0, level.state, len(level.state))

@@ -93,65 +93,45 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from curriculum_envs.curriculum import LEVEL_SEED_BOUND, _Attribution
-from curriculum_envs.procgen_suite.games import GAME_SPECS
+from curriculum_envs.episodes import Curriculum, Draw
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND
 from curriculum_envs.procgen_suite.codec import header_offsets
 from curriculum_envs.procgen_suite.hooks import StepOutcome
+from curriculum_envs.procgen_suite.interface import (
+    ACTION_SPACE,
+    OBSERVATION_SPACE,
+    RENDER_FPS,
+    check_actions,
+    check_procgen_options,
+    resolve_spec,
+)
 from curriculum_envs.procgen_suite.levels import MAX_STATE_SIZE, GameSpec, Level, LevelGenerator, make_procgen_env
 from curriculum_envs.procgen_suite.terminal import terminal_rewards
-from curriculum_envs.teachers import Teacher, make_teacher
+from curriculum_envs.teachers import Teacher
 
 _INT = struct.Struct("<i")
 
 
 @dataclass(frozen=True)
 class _Draw:
-    """One teacher choice: the task, its level seed (None: fresh), replay flag, built level."""
+    """One teacher choice (:class:`~curriculum_envs.episodes.Draw`) and its level, once built."""
 
-    task: np.ndarray
-    level_seed: int | None
-    replay: bool
+    draw: Draw
     level: Level | None
+
+    @property
+    def task(self) -> np.ndarray:
+        return self.draw.task
+
+    @property
+    def level_seed(self) -> int | None:
+        return self.draw.level_seed
 
 
 __all__ = ["ProcgenCurriculumVectorEnv", "make_procgen_curriculum_vector_env", "resolve_spec", "OBSERVATION_SPACE", "ACTION_SPACE"]
-
-OBSERVATION_SPACE = spaces.Box(0, 255, shape=(64, 64, 3), dtype=np.uint8)
-"""Every Procgen game: a 64×64 RGB frame."""
-ACTION_SPACE = spaces.Discrete(15)
-"""Every Procgen game: 15 actions (8 directions, 6 special keys, no-op)."""
-
-_PROCGEN_OPTIONS = frozenset({"center_agent", "use_backgrounds", "use_monochrome_assets", "restrict_themes", "paint_vel_info"})
-
-
-def resolve_spec(game: str | GameSpec) -> GameSpec:
-    """A GameSpec from itself, a domain name (``"Leaper"``), a Procgen name or an env id."""
-    if isinstance(game, GameSpec):
-        return game
-    if isinstance(game, str):
-        key = game.removeprefix("Parametric").removeprefix("Curriculum").split("-")[0].lower()
-        for spec in GAME_SPECS.values():
-            if key in (spec.name.lower(), spec.game):
-                return spec
-    raise ValueError(f"unknown Procgen curriculum game {game!r}; known: {', '.join(GAME_SPECS)}")
-
-
-def check_procgen_options(options: Mapping[str, Any]) -> dict[str, Any]:
-    unknown = sorted(set(options) - _PROCGEN_OPTIONS)
-    if unknown:
-        raise TypeError(
-            f"unknown Procgen options {unknown}; supported: {sorted(_PROCGEN_OPTIONS)} "
-            "(levels are chosen by the task and level seed, not num_levels / start_level)"
-        )
-    not_bool = {k: v for k, v in options.items() if not isinstance(v, (bool, np.bool_))}
-    if not_bool:
-        raise TypeError(f"Procgen options are True or False, got {not_bool}")
-    return {k: bool(v) for k, v in options.items()}
-
 
 _SLOT_MEMORY = 2**20
 """What one Procgen slot may take, an upper bound (measured: 0.17 MB for Leaper, 0.75 MB for Maze)."""
@@ -169,28 +149,6 @@ def _check_memory_for(num_envs: int) -> None:
             f"num_envs={num_envs} would need about {num_envs * _SLOT_MEMORY / 2**30:.0f} GiB for Procgen's slots "
             f"(up to 1 MiB each); this machine has {physical / 2**30:.0f} GiB"
         )
-
-
-def check_actions(actions: Any, count: int) -> np.ndarray:
-    """``count`` Procgen actions as int32, or a clear error: whole numbers in 0 … 14.
-
-    Procgen reads −1 as "force a reset" and casts whatever it gets to an int, so a float
-    action (a policy's raw output) would be silently truncated: non-integral values are refused.
-    """
-    array = np.asarray(actions)
-    if array.size != count:
-        raise ValueError(f"step got {array.size} actions for {count} slot{'s' if count != 1 else ''}; expected one per slot")
-    array = array.reshape(count)
-    if not (np.issubdtype(array.dtype, np.integer) or np.issubdtype(array.dtype, np.bool_)):
-        if not np.issubdtype(array.dtype, np.floating):
-            raise TypeError(f"Procgen actions are integers 0 to {ACTION_SPACE.n - 1}, got {array.dtype} values {array.tolist()[:4]}")
-        fractional = array[~np.isfinite(array) | (array != np.round(array))]
-        if fractional.size:
-            raise ValueError(f"action {fractional[0]!r} is not a whole number; Procgen's actions are 0 to {ACTION_SPACE.n - 1}")
-    if array.min() < 0 or array.max() >= ACTION_SPACE.n:  # Procgen reads −1 as "force a reset"
-        bad = array[(array < 0) | (array >= ACTION_SPACE.n)][0]
-        raise ValueError(f"action {int(bad)} is outside Procgen's {ACTION_SPACE.n} actions; expected 0 to {ACTION_SPACE.n - 1}")
-    return array.astype(np.int32, copy=False)
 
 
 class ProcgenCurriculumVectorEnv(VectorEnv):
@@ -279,19 +237,19 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
             "autoreset_mode": self.autoreset_mode,
             "task_space": self.task_space,
             "render_modes": ["rgb_array"],
+            "render_fps": RENDER_FPS,
         }
-        if teacher_kwargs is not None and not isinstance(teacher_kwargs, Mapping):
-            raise TypeError(f"teacher_kwargs must be a mapping of the teacher's settings, got {teacher_kwargs!r}")
-        kwargs = dict(teacher_kwargs or {})
-        if isinstance(teacher, str) and seed is not None:
-            kwargs.setdefault("seed", seed)
-        self.teacher = make_teacher(teacher, self.task_space, **kwargs)
+        # a Procgen level always has a seed: this env draws one where the teacher gives none,
+        # from the curriculum's generator, once it knows whether a slot's own reset will serve
+        self.curriculum = Curriculum(
+            self.task_space, teacher, num_slots=self.num_envs, teacher_kwargs=teacher_kwargs, seed=seed, pin_levels=False
+        )
+        self.teacher = self.curriculum.teacher
         self.pin_levels = pin_levels
         self.prefetch = max(1, -(-self.num_envs // 16)) if prefetch is None else int(prefetch)
         self.terminal_reward = bool(terminal_reward)
         self.completion_bonus = float(completion_bonus)
         self.max_episode_steps = self.spec_game.max_episode_steps
-        self._level_rng = np.random.default_rng(seed)
         self._queue: deque[_Draw] = deque()  # the teacher's next levels, built ahead where useful
         self.adopt_resets = bool(adopt_resets) and self.spec_game.intervene is not None
         # vanilla levels Procgen reset finished slots to while those slots got a level built
@@ -300,15 +258,14 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         # where no reset is adopted, every natural reset is overwritten by set_state: point them
         # all at the easiest task's level, the cheapest for Procgen to build (see _with_next_seed)
         self._discarded_reset_seed = None if self.adopt_resets else self.generator.make(self.task_space.low, 0).procgen_seed
-        if self._discarded_reset_seed is not None and self._discarded_reset_seed >= LEVEL_SEED_BOUND:
+        if self._discarded_reset_seed is not None and self._discarded_reset_seed >= LEVEL_SEED_DRAW_BOUND:
             self._discarded_reset_seed = None  # the range [s, s + 1) must fit an int32
         self._buffer = self.env._ffi.new(f"char[{MAX_STATE_SIZE}]")
         self._seed_offsets: tuple[int, int, int] | None = None  # level_seed_low / _high in a state
         self._header_prefix = b""
         n = self.num_envs
-        self._episodes = _Attribution(n, self.task_space.dim)
+        self._episodes = self.curriculum.ledger
         self._measured = np.zeros((n, self.task_space.dim))
-        self._running = np.zeros(n, dtype=bool)  # an episode the teacher waits for is in the slot
         self._needs_reset = np.ones(n, dtype=bool)
         # the level seed each slot's next natural reset is built on (its Procgen seed is that
         # seed's base, fixed in advance by _with_next_seed)
@@ -321,7 +278,6 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         # the game's per-step rule (GameSpec.step_hook), None for most games: the plain path
         self._hook = None if self.spec_game.step_hook is None else self.spec_game.step_hook(n, distribution_mode, **options)
         self._ended_by_hook = np.zeros(n, dtype=bool)  # DISABLED: a held slot Procgen did not reset
-        self.episodes_finished = 0
         self.levels_loaded = 0
         self.levels_built_ahead = 0  # loads whose level was ready before the slot's episode ended
 
@@ -342,23 +298,20 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
                 offered = int(self._reset_level_seeds[own_reset])
             elif self._spare_resets:
                 offered, spare = self._spare_resets[0][1], True
-            if offered is not None:
-                self.teacher.offer_fresh_seed(offered)
-        task, level_seed = self.teacher.sample_level()
-        replay = bool(self.teacher.is_replay_level(level_seed))  # asked right after sample_level
-        task = self.task_space.validate(task)
+        draw = self.curriculum.draw(offered_seed=offered)
+        task, level_seed = draw.task, draw.level_seed
         if level_seed is None and self.adopt_resets:  # built from a reset: a spare (_top_up) or the slot's own
-            return _Draw(task, None, replay, None)
+            return _Draw(draw, None)
         if offered is not None and level_seed == offered:  # the teacher took the reset's seed
             if not spare:
-                return _Draw(task, level_seed, replay, None)  # built from the slot's own reset in _load
+                return _Draw(draw, None)  # built from the slot's own reset in _load
             raw, _ = self._spare_resets.popleft()
-            return _Draw(task, level_seed, replay, self.generator.make_from_reset(raw, task, level_seed))
-        return _Draw(task, level_seed, replay, self._build(task, level_seed))
+            return _Draw(draw, self.generator.make_from_reset(raw, task, level_seed))
+        return _Draw(draw, self._build(task, level_seed))
 
     def _build(self, task: np.ndarray, level_seed: int | None) -> Level:
         if level_seed is None:  # a Procgen level always has a seed: draw one (and report it)
-            level_seed = int(self._level_rng.integers(LEVEL_SEED_BOUND))
+            level_seed = self.curriculum.draw_level_seed()
         return self.generator.make(task, level_seed)
 
     def _load_next(self, index: int, *, just_reset: bool) -> None:
@@ -395,7 +348,7 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
 
     def _draw_reset_seed(self) -> tuple[int, int]:
         """A level seed for a slot's next natural reset, and the Procgen seed it goes to."""
-        level_seed = int(self._level_rng.integers(LEVEL_SEED_BOUND))
+        level_seed = self.curriculum.draw_level_seed()
         return level_seed, self.generator.base_seed(level_seed)  # < 2**31 - 1: base + 1 fits
 
     def _prime_queue(self) -> None:
@@ -409,9 +362,9 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         """Hand the queued draws back to the teacher, newest first (a teacher that re-offers
         returned tasks then offers them in the order it first handed them out)."""
         self._spare_resets.clear()
-        while self._queue:
-            draw = self._queue.pop()
-            self.teacher.abandon(draw.task.copy(), draw.level_seed)
+        queued = [(d.draw.episode_id, d.task, d.level_seed) for d in self._queue]
+        self._queue.clear()
+        self.curriculum.hand_back(queued)
 
     def _slot_state(self, index: int) -> bytes:
         n = self.env.call_c_func("get_state", int(index), self._buffer, MAX_STATE_SIZE)
@@ -444,9 +397,8 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         if self._hook is not None:
             self._hook.start(index, level.measured_task, data)
             self._ended_by_hook[index] = False
-        self._episodes.start(index, level.task, level.level_seed, drawn.replay)
+        self.curriculum.start(index, drawn.draw, task=level.task, level_seed=level.level_seed)
         self._measured[index] = level.measured_task
-        self._running[index] = True
         self._needs_reset[index] = False
         self.levels_loaded += 1
 
@@ -489,7 +441,7 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         ``episode_ids`` are ``info["finished_episode_id"]`` (or ``info["episode_id"]``) entries of
         finished episodes; returns how many matched a recently finished episode.
         """
-        return self._episodes.report_scores(self.teacher, episode_ids, scores)
+        return self.curriculum.report_scores(episode_ids, scores)
 
     # ------------------------------------------------------------------ reset
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
@@ -520,15 +472,11 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
             if isinstance(base, bool) or not isinstance(base, (int, np.integer)) or base < 0:
                 raise ValueError(f"reset seed must be a non-negative integer (or a list whose first entry is one), got {seed!r}")
             base = int(base)
-            self.teacher.reseed(base)
-            self._level_rng = np.random.default_rng(base)
+            self.curriculum.reseed(base)
             self._reset_seed_queue.clear()
-            self._episodes.restart_numbering()
             self._drop_queue()  # drawn after every running episode's level
         # running episodes newest first: their ids follow the order their levels were drawn
-        for i in sorted((int(i) for i in indices if self._running[i]), key=lambda i: -self._episodes.episode_id[i]):
-            self.teacher.abandon(self._episodes.task[i].copy(), self._episodes.seed_of(i))
-            self._running[i] = False
+        self.curriculum.hand_back(self.curriculum.cut_short(indices))
         for i in indices:
             natural = bool(self._needs_reset[i] and self._episodes.episode_id[i] >= 0 and not self._ended_by_hook[i])
             self._load_next(int(i), just_reset=natural)
@@ -575,15 +523,7 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         finished = np.flatnonzero(done)
         truncated = done & ~complete & (episodes.length >= self.max_episode_steps)
         terminated = done & ~truncated
-        finished_info = {
-            "episode_task": episodes.task.copy(),
-            "episode_measured_task": self._measured.copy(),
-            "episode_return": np.where(done, episodes.episode_return, 0.0),
-            "episode_length": np.where(done, episodes.length, 0),
-            "episode_level_seed": np.where(done, episodes.level_seed, -1),
-            "episode_replay": done & episodes.replay,  # info["replay"] is the next episode's by now
-            "finished_episode_id": np.where(done, episodes.episode_id, -1),
-        }
+        finished_info = episodes.finished_infos({"episode_measured_task": self._measured.copy()}, done)
         final_info = self._infos(complete)
         if self._hook is not None:
             final_info = self._hook_infos(final_info)
@@ -591,9 +531,7 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         finished_mask = done.copy()  # one mask array per info dict, shared by its keys
         final_info = {**final_info, **{f"_{key}": finished_mask for key in final_info}}
         for i in finished:
-            self.teacher.observe(episodes.finish(int(i)))
-            self._running[i] = False
-            self.episodes_finished += 1
+            self.curriculum.finish(int(i))
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             for i in finished:  # a slot the hook ended is still in its level: no reset to adopt
                 natural = ended_by_hook is None or not ended_by_hook[i]
@@ -606,9 +544,8 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         infos = self._infos(complete)
         if self._hook is not None:
             obs, infos = self._paint(obs), self._hook_infos(infos)
-        for key, value in finished_info.items():
-            infos[key] = value
-            infos[f"_{key}"] = finished_mask
+        infos.update(finished_info)
+        infos["_episode_measured_task"] = finished_mask
         infos["final_info"] = final_info  # the finished episodes' own infos (gymnasium's SAME_STEP key)
         infos["_final_info"] = finished_mask
         return obs, rewards.astype(np.float32, copy=False), terminated, truncated, infos
@@ -630,21 +567,11 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
 
     def _infos(self, complete: np.ndarray) -> dict[str, Any]:
         """The keys of :class:`~curriculum_envs.curriculum.CurriculumVectorEnv` plus Procgen's."""
-        episodes, every = self._episodes, self._every.copy()  # one mask array shared by the keys
-        return {
-            "task": episodes.task.copy(),
-            "_task": every,
-            "measured_task": self._measured.copy(),
-            "_measured_task": every,
-            "level_seed": episodes.level_seed.copy(),
-            "_level_seed": every,
-            "episode_id": episodes.episode_id.copy(),
-            "_episode_id": every,
-            "replay": episodes.replay.copy(),
-            "_replay": every,
-            "prev_level_complete": complete,
-            "_prev_level_complete": every,
-        }
+        infos = self._episodes.running_infos({})
+        every = infos["_task"]
+        infos["measured_task"], infos["_measured_task"] = self._measured.copy(), every
+        infos["prev_level_complete"], infos["_prev_level_complete"] = complete, every
+        return infos
 
     # ----------------------------------------------------------- pass-through
     def render(self):
@@ -657,6 +584,31 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         stacked = np.stack(frames)
         self._hook.paint(stacked, np.arange(len(frames)))
         return tuple(stacked)
+
+    @property
+    def episodes_finished(self) -> int:
+        return self.curriculum.episodes_finished
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        """``name`` of this env, once per slot (all slots live in one Procgen env)."""
+        return (getattr(self, name),) * self.num_envs
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """Call this env's method ``name`` once and give its result for every slot (an attribute
+        is returned as :meth:`get_attr` does)."""
+        attr = getattr(self, name)
+        value = attr(*args, **kwargs) if callable(attr) else attr
+        return (value,) * self.num_envs
+
+    def set_attr(self, name: str, values: Any) -> None:
+        """Set ``name`` on this env: one value, or one per slot that must all be equal."""
+        if isinstance(values, (list, tuple)):
+            if len(values) != self.num_envs:
+                raise ValueError(f"set_attr got {len(values)} values for {self.num_envs} slots; expected one per slot")
+            if any(v is not values[0] and v != values[0] for v in values[1:]):
+                raise ValueError(f"set_attr({name!r}): all slots live in one Procgen env and share one value, got {values!r}")
+            values = values[0]
+        setattr(self, name, values)
 
     def _check_open(self) -> None:
         if self.closed:

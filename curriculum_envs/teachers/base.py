@@ -37,6 +37,8 @@ __all__ = [
     "register_teacher",
     "make_teacher",
     "teacher_names",
+    "canonical_teacher_name",
+    "declared_teacher_defaults",
     "rng_state",
     "restore_rng",
 ]
@@ -169,6 +171,15 @@ class Teacher(ABC):
         it instead of drawing one, and the env then builds the level from that reset, no seed
         jump. The offer holds for the next :meth:`sample_level` call only. Default: ignored
         (teachers that give ``None`` already leave the seed to the env).
+        """
+
+    def assign_episode(self, episode_id: int) -> None:
+        """The id of the episode that will play the task :meth:`sample_level` just handed out.
+
+        The curriculum envs call it right after every draw; the finished episode comes back to
+        :meth:`observe` with this ``episode_id``. A teacher waiting for the return of one
+        particular draw (CURATE's samples θ_j) ties that draw to its episode, so another episode
+        of an equal task cannot answer for it. Default: ignored.
         """
 
     def is_replay_level(self, level_seed: int | None) -> bool:
@@ -439,34 +450,34 @@ def make_teacher(name: str | Teacher, space: TaskSpace, **kwargs: Any) -> Teache
         return name
     if not isinstance(name, str):
         raise TypeError(f"teacher must be a name or a Teacher instance, got {name!r}")
-    key = _canonical_name(name)
+    key = canonical_teacher_name(name)
     if key not in _REGISTRY:
         raise UnknownNameError(f"unknown teacher {name!r}; known teachers: {', '.join(teacher_names())}")
     cls = _REGISTRY[key]
-    options = {**_declared_defaults(space, cls.name), **kwargs}
+    options = {**declared_teacher_defaults(space, cls.name), **kwargs}
     _check_settings(cls, options)
     return cls(space, **options)
 
 
-def _canonical_name(name: str) -> str:
+def canonical_teacher_name(name: str) -> str:
     """A teacher name or alias, any case, ``-`` or ``_``, as the name it registered under."""
     key = name.strip().lower().replace("-", "_")
     return _ALIASES.get(key, key)
 
 
-def _declared_defaults(space: TaskSpace, teacher: str) -> dict[str, Any]:
+def declared_teacher_defaults(space: TaskSpace, teacher: str) -> dict[str, Any]:
     """The space's ``teacher_defaults`` for ``teacher``, whether declared under its name or an
     alias (``ic``, ``plr``): a file that says ``[teacher_defaults.ic]`` means the incremental
     curriculum. A key that names no known teacher is never used, which the user hears about."""
     declared = space.teacher_defaults
-    unknown = sorted(key for key in declared if _canonical_name(key) not in _REGISTRY)
+    unknown = sorted(key for key in declared if canonical_teacher_name(key) not in _REGISTRY)
     if unknown:
         warnings.warn(
             f"task space {space.name!r} declares teacher_defaults for {unknown}, which name no known teacher "
             f"(known: {', '.join(teacher_names())}); those settings are never used",
             stacklevel=3,
         )
-    keys = [key for key in declared if _canonical_name(key) == teacher]
+    keys = [key for key in declared if canonical_teacher_name(key) == teacher]
     if len(keys) > 1:
         raise ValueError(f"task space {space.name!r} declares teacher_defaults for {teacher!r} twice, under {keys}")
     return dict(declared[keys[0]]) if keys else {}

@@ -436,6 +436,8 @@ class CurriculumUpdate:
         tasks: discretize(θ_j), the tasks played.
         handed_out: how many of ``tasks`` ``sample()`` has returned (in order).
         returns: R_j per sample, None while outstanding.
+        episode_ids: the episode each handed-out sample was started for (None: not told), so
+            that R_j is that episode's return and not the first equal task's to finish.
     """
 
     kind: str
@@ -449,6 +451,7 @@ class CurriculumUpdate:
     tasks: np.ndarray
     handed_out: int = 0
     returns: list[float | None] | None = None
+    episode_ids: list[int | None] | None = None  # not saved: a resumed run starts new episodes
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -533,9 +536,12 @@ class Curate(Teacher):
       If the evaluator fails, the teacher is left as it was before the update and the error
       propagates.
     * **agent-ignorant mode** (no evaluator, the default) — the N_s samples of each round are
-      handed out by :meth:`sample` as ordinary training tasks, before any draw from π_c; a
-      finished episode whose task equals an outstanding handed-out sample (``np.array_equal``, or
-      within ``match_tolerance``) supplies its R_j. When all N_s returns are in, REPS runs and the
+      handed out by :meth:`sample` as ordinary training tasks, before any draw from π_c. The
+      curriculum envs tell the teacher which episode plays each sample (:meth:`assign_episode`),
+      and that episode's return is R_j however long it runs: short, successful episodes of an
+      equal task drawn from π_c cannot answer for it (first come, first served would fill R_j
+      with them first). For a sample no episode was assigned to, a finished episode whose task
+      equals it (``np.array_equal``, or within ``match_tolerance``) supplies its R_j. When all N_s returns are in, REPS runs and the
       next round starts, or the update ends. Other episodes are ordinary training episodes. An
       update keeps the mode it started in.
 
@@ -627,6 +633,7 @@ class Curate(Teacher):
         self._theta_i: np.ndarray | None = None
         self._updates = 0
         self._update: CurriculumUpdate | None = None
+        self._last_handed: int | None = None  # the sample sample() just handed out, for assign_episode
         self._history: list[tuple[int, np.ndarray]] = []
         self._last_update_frames = 0
         self._rollout_frames = 0
@@ -697,8 +704,10 @@ class Curate(Teacher):
         update = self._update
         if update is not None and update.handed_out < update.tasks.shape[0]:
             task = update.tasks[update.handed_out].copy()
+            self._last_handed = update.handed_out
             update.handed_out += 1
             return task
+        self._last_handed = None
         # Alg. 1: θ ~ π_c; M_θ ← TASKGENERATOR(θ)
         return self._sample_curriculum()
 
@@ -709,7 +718,7 @@ class Curate(Teacher):
         update = self._update
         if update is not None:
             # Alg. 2: R_j ← EVALUATEAGENT(π, M_θj), the return of a handed-out sample's episode.
-            j = self._match(update, task)
+            j = self._match(update, task, episode.episode_id)
             if j is not None:
                 update.returns[j] = episode_return
                 if all(r is not None for r in update.returns):
@@ -744,14 +753,29 @@ class Curate(Teacher):
         update = self._update
         if update is None:
             return
-        j = self._match(update, np.asarray(task, dtype=np.float64).reshape(-1))
+        j = self._match(update, np.asarray(task, dtype=np.float64).reshape(-1), abandoning=True)
         if j is None:
             return
         last = update.handed_out - 1
         for array in (update.thetas, update.tasks):
             array[[j, last]] = array[[last, j]]
         update.returns[j], update.returns[last] = update.returns[last], update.returns[j]
+        ids = self._episode_ids(update)
+        ids[j], ids[last] = ids[last], None
         update.handed_out = last
+
+    def assign_episode(self, episode_id: int) -> None:
+        """Ties the sample θ_j just handed out (if it was one) to the episode that plays it."""
+        j, self._last_handed = self._last_handed, None
+        update = self._update
+        if j is not None and update is not None and j < update.handed_out and update.returns[j] is None:
+            self._episode_ids(update)[j] = int(episode_id)
+
+    @staticmethod
+    def _episode_ids(update: CurriculumUpdate) -> list[int | None]:
+        if update.episode_ids is None or len(update.episode_ids) != len(update.returns or ()):
+            update.episode_ids = [None] * len(update.returns or ())
+        return update.episode_ids
 
     # ---------------------------------------------------------- Algorithm 2
     def _begin_update(self, kind: str) -> None:
@@ -804,6 +828,7 @@ class Curate(Teacher):
         )
         update.handed_out = 0
         update.returns = [None] * self.config.samples_per_round
+        update.episode_ids = [None] * self.config.samples_per_round
 
     def _finish_round(self, returns: np.ndarray) -> None:
         """Alg. 2: ν_j (Eq. 4-7) on the continuous θ_j; REPSUPDATE; π_c ← DISCRETIZEGAUSSIAN(μ, Σ)."""
@@ -856,14 +881,29 @@ class Curate(Teacher):
         _, tasks = discretized_gaussian_sample(self.space, self._mean, self._cov, self.rng, 1, factor=self._factor)
         return tasks[0]
 
-    def _match(self, update: CurriculumUpdate, task: np.ndarray) -> int | None:
-        """The first handed-out sample still waiting for a return whose task equals ``task``."""
+    def _match(
+        self, update: CurriculumUpdate, task: np.ndarray, episode_id: int | None = None, *, abandoning: bool = False
+    ) -> int | None:
+        """The handed-out sample still waiting for a return that ``task`` answers.
+
+        An observed episode answers the sample assigned to it (``episode_id``), else the first
+        unassigned sample of an equal task. An abandoned task gives back, among the samples of
+        an equal task, the one assigned to the newest episode (the envs hand cut-short episodes
+        back newest first), else the first.
+        """
         if task.shape != (self.space.dim,) or update.returns is None:
             return None
+        ids = self._episode_ids(update)
+        if episode_id is not None and not abandoning:
+            for j in range(update.handed_out):
+                if ids[j] == episode_id and update.returns[j] is None:
+                    return j
+        waiting = [j for j in range(update.handed_out) if update.returns[j] is None]
+        candidates = [j for j in waiting if ids[j] is None]
+        if abandoning:
+            candidates = sorted((j for j in waiting if ids[j] is not None), key=lambda j: -ids[j]) + candidates
         tolerance = self.config.match_tolerance
-        for j in range(update.handed_out):
-            if update.returns[j] is not None:
-                continue
+        for j in candidates:
             candidate = update.tasks[j]
             if tolerance == 0.0:
                 equal = np.array_equal(candidate, task)

@@ -2,15 +2,14 @@
 
 * :data:`TERMINAL_GAMES` — the ten games the paper gives a terminal mode (BigFish, BossFight,
   CaveFlyer, Chaser, Climber, Dodgeball, FruitBot, Miner, Plunder, StarPilot).
-* :func:`register_terminal_envs` — registers ``Parametric<Game>Terminal-v0`` and
-  ``Curriculum<Game>Terminal-v0`` for those of them in ``GAME_SPECS`` (idempotent).
+* :func:`terminal_ids` — ``Parametric<Game>Terminal-v0`` and ``Curriculum<Game>Terminal-v0`` for
+  each of them (registered as data in :mod:`curriculum_envs.env_ids`).
 * :func:`make_parametric_terminal` / :func:`make_terminal_curriculum_vector_env` — their entry
   points: the plain env wrapped in :class:`~curriculum_envs.procgen_suite.terminal.TerminalReward`,
   and the native vector env built with ``terminal_reward=True`` (its teacher then learns from
   terminal returns too).
 
-:func:`~curriculum_envs.procgen_suite.registry.register_procgen_envs` calls
-:func:`register_terminal_envs`. FruitBot-T is more than the completion-bonus rule (a health
+FruitBot-T is more than the completion-bonus rule (a health
 system, App. E.2): its ids are built on
 :data:`~curriculum_envs.procgen_suite.games.fruitbot_terminal.FRUITBOT_TERMINAL`, FruitBot's
 GameSpec with the health step hook (:data:`TERMINAL_VARIANT_SPECS`), in the single env and the
@@ -92,26 +91,11 @@ def make_terminal_curriculum_vector_env(
 
 
 def register_terminal_envs() -> list[str]:
-    """Register the terminal ids of every suite game with intermediate rewards; returns them."""
-    ids: list[str] = []
-    for name in _names():
-        parametric_id = f"Parametric{name}{TERMINAL_SUFFIX}-v0"
-        curriculum_id = f"Curriculum{name}{TERMINAL_SUFFIX}-v0"
-        if parametric_id not in gym.registry:
-            gym.register(parametric_id, entry_point=make_parametric_terminal, kwargs={"game": name})
-        if curriculum_id not in gym.registry:
-            gym.register(
-                curriculum_id,
-                entry_point="curriculum_envs.registry:make_curriculum_env",
-                vector_entry_point=make_terminal_curriculum_vector_env,
-                kwargs={"base_id": parametric_id},
-                disable_env_checker=True,
-            )
-        ids += [parametric_id, curriculum_id]
-    from curriculum_envs import registry as _package_registry  # curriculum_ids() lists them too
+    """The terminal ids, registered (``import curriculum_envs`` already did it)."""
+    from curriculum_envs.env_ids import register_envs
 
-    _package_registry._REGISTERED.extend(i for i in ids if i not in _package_registry._REGISTERED)
-    return ids
+    register_envs()
+    return terminal_ids()
 
 
 def terminal_ids() -> list[str]:
