@@ -110,7 +110,8 @@ def _orthogonal(layer: nn.Linear | nn.Conv2d, gain: float) -> nn.Module:
 class MultiRoomEncoder(nn.Module):
     """DCD's MiniGrid encoder: image/10 → conv 3×3 (3→16, valid) → flatten → ReLU ‖ one-hot(dir) → Linear(4→5).
 
-    The image is minigrid's 7×7×3 encoding (object, colour, state indices ≤ 10), hence /10.
+    The image is minigrid's 7×7×3 encoding (object, colour, state indices ≤ 10), hence /10 (DCD's
+    ``scale=10``). The convolution starts Xavier-uniform with zero bias, as DCD's ``apply_init_``.
     """
 
     def __init__(self, image_shape: tuple[int, int, int] = (7, 7, 3), num_directions: int = 4) -> None:
@@ -119,6 +120,8 @@ class MultiRoomEncoder(nn.Module):
         self.image_shape = tuple(image_shape)
         self.num_directions = num_directions
         self.conv = nn.Conv2d(channels, 16, kernel_size=3)
+        nn.init.xavier_uniform_(self.conv.weight)
+        nn.init.zeros_(self.conv.bias)
         self.direction_fc = nn.Linear(num_directions, 5)
         self.out_features = 16 * (height - 2) * (width - 2) + 5
 
@@ -246,11 +249,16 @@ def _build_multiroom(observation_spec: Composite, action_spec: TensorSpec, recur
         out_key="features",
         recurrent_backend=recurrent_backend,
     )
+    # DCD's initialization: orthogonal LSTM weights with zero biases; heads Linear(256→32)
+    # (orthogonal, gain √2) → Tanh → Linear(32→out) (gain 0.01 for the logits, 1 for the value).
+    for name, param in lstm.lstm.named_parameters():
+        nn.init.zeros_(param) if "bias" in name else nn.init.orthogonal_(param)
     actor_head = nn.Sequential(
-        _orthogonal(nn.Linear(MULTIROOM_HIDDEN, 32), 1.0), nn.Tanh(), _orthogonal(nn.Linear(32, num_actions), 0.01)
+        _orthogonal(nn.Linear(MULTIROOM_HIDDEN, 32), math.sqrt(2)), nn.Tanh(),
+        _orthogonal(nn.Linear(32, num_actions), 0.01),
     )
     critic_head = nn.Sequential(
-        _orthogonal(nn.Linear(MULTIROOM_HIDDEN, 32), 1.0), nn.Tanh(), _orthogonal(nn.Linear(32, 1), 1.0)
+        _orthogonal(nn.Linear(MULTIROOM_HIDDEN, 32), math.sqrt(2)), nn.Tanh(), _orthogonal(nn.Linear(32, 1), 1.0)
     )
     policy = ProbabilisticActor(
         TensorDictSequential(encoder, lstm, TensorDictModule(actor_head, in_keys=["features"], out_keys=["logits"])),

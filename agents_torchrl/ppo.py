@@ -57,6 +57,7 @@ __all__ = [
     "masked_mean",
     "quiet_storage_info",
     "standardize",
+    "value_loss_weight",
 ]
 
 GRADIENT_MASK_KEY = "gradient_mask"
@@ -189,6 +190,17 @@ class ReturnNormalizer:
         self.count, self.mean, self.m2 = int(state["count"]), float(state["mean"]), float(state["m2"])
 
 
+def value_loss_weight(config: PPOConfig) -> float:
+    """The factor TorchRL's critic loss is scaled by so that ``value_coef`` means what PPO papers mean.
+
+    PPO's value loss (Schulman et al.'s baselines, DCD's ``algos/ppo.py``, CleanRL) is
+    ``value_coef · ½·max((V − R)², (V_clip − R)²)``; TorchRL's ``"l2"`` distance is the squared
+    error without the ½. Table 2's value-loss coefficient 0.5 is therefore passed as 0.25 for
+    ``"l2"``; the L1 and smooth-L1 losses carry no such factor.
+    """
+    return config.value_coef * (0.5 if config.value_loss == "l2" else 1.0)
+
+
 class PPOUpdater:
     """Runs UPDATEAGENT of Algorithm 1: GAE, then ``epochs × minibatches`` clipped-PPO steps.
 
@@ -210,7 +222,7 @@ class PPOUpdater:
             clip_epsilon=config.clip_epsilon,
             entropy_bonus=True,  # with coefficient 0 it is only logged
             entropy_coeff=config.entropy_coef,
-            critic_coeff=config.value_coef,
+            critic_coeff=value_loss_weight(config),
             loss_critic_type=config.value_loss,
             normalize_advantage=False,  # done in update(), over the steps that carry gradient
             clip_value=config.clip_value_loss,

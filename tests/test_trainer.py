@@ -107,6 +107,54 @@ def test_multiroom_network_shapes_and_init():
     assert agent.value(td.clone())["state_value"].shape == (5, 1)
 
 
+def test_multiroom_network_starts_from_dcds_initialization():
+    """DCD's MultigridNetwork: orthogonal LSTM weights with zero biases, Xavier-uniform conv with
+    zero bias, heads Linear(256→32) orthogonal with gain √2 (``init_tanh_``)."""
+    obs, act = _multiroom_specs()
+    agent = build_policy("multiroom", obs, act)
+    for name, param in agent.modules["lstm"].lstm.named_parameters():
+        if "bias" in name:
+            assert torch.count_nonzero(param) == 0, name
+        else:  # (4·256) × n with n ≤ 1024: orthonormal columns
+            gram = param.detach().T @ param.detach()
+            assert torch.allclose(gram, torch.eye(gram.shape[0]), atol=1e-4), name
+    conv = agent.modules["encoder"].module.conv
+    fan_in, fan_out = 3 * 9, 16 * 9
+    assert conv.weight.abs().max() <= (6 / (fan_in + fan_out)) ** 0.5 and conv.weight.std() > 0.1
+    assert torch.count_nonzero(conv.bias) == 0
+    for head in ("actor_head", "critic_head"):
+        first = agent.modules[head][0].weight.detach()  # 32 × 256: orthonormal rows scaled by √2
+        assert torch.allclose(first @ first.T, 2 * torch.eye(32), atol=1e-4)
+
+
+def test_value_loss_is_half_the_squared_error_times_value_coef(tmp_path):
+    """PPO's value loss is value_coef · ½·max((V − R)², (V_clip − R)²) (baselines, DCD, CleanRL);
+    TorchRL's l2 distance has no ½, so the updater must pass half the coefficient."""
+    from torchrl.collectors import Collector
+    from torchrl.modules import set_recurrent_mode
+
+    trainer = Trainer(tiny_config(tmp_path / "vloss", teacher="dr"))
+    try:
+        collector = Collector(trainer.env, trainer.agent.policy, frames_per_batch=4 * 32, total_frames=-1)
+        batch = next(iter(collector))
+        collector.shutdown()
+        updater = trainer.updater
+        items = updater.split_items(updater.prepare(batch))
+        with torch.no_grad():
+            for p in trainer.agent.modules.parameters():  # move V away from the stored values
+                p.add_(0.05 * torch.randn_like(p))
+            losses = updater.minibatch_losses(items.clone())
+            with set_recurrent_mode(True):
+                value = trainer.agent.value(items.clone())["state_value"]
+        target, old = items["value_target"], items["state_value"]
+        clip = trainer.ppo.clip_epsilon
+        clipped = old + (value - old).clamp(-clip, clip)
+        expected = trainer.ppo.value_coef * 0.5 * torch.max((value - target) ** 2, (clipped - target) ** 2).mean()
+        assert torch.allclose(losses["loss_critic"], expected, rtol=1e-5)
+    finally:
+        trainer.close()
+
+
 def _random_procgen_batch(envs: int, steps: int) -> TensorDict:
     def frame():
         return {"pixels": torch.randint(0, 256, (envs, steps, 64, 64, 3), dtype=torch.uint8)}
