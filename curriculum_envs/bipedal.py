@@ -10,73 +10,12 @@
   domain and its "easy" starting region, as pure functions of (θ, generator).
 * :data:`ZERO_SHOT_SUITE`, :func:`evaluate_zero_shot` — the seven test envs of the paper's
   Fig. 6 and the mean return on each plus their composite.
-* :func:`register_bipedal_envs` — every Gymnasium id of this domain, registered idempotently.
+* :func:`make_zero_shot_env` — the entry point of the zero-shot ids (registered as data in
+  :mod:`curriculum_envs.env_ids`); :func:`register_bipedal_envs` returns this domain's ids.
 
-The task space is ACCEL's (Parker-Holder et al., 2022), in this order, each larger = harder:
-
-====================  =========  ================================================
-axis                  bounds     meaning (sizes in terrain steps, 14/30 m each)
-====================  =========  ================================================
-ground_roughness      [0, 10]    multiplier of the grass height changes
-pit_gap_low/high      [0, 10]    open width of a pit, drawn U(low, high)
-stump_height_low/high [0, 5]     height of a stump, drawn U(low, high)
-stair_height_low/high [0, 5]     rise of each stair step, drawn U(low, high)
-stair_steps           {1..9}     number of steps drawn from {0, ..., stair_steps − 1}
-====================  =========  ================================================
-
-Each low/high pair is sorted before use, so every θ in the box is playable. θ_e (all lows) is
-flat grass with no obstacle; θ_t (all highs) is ``BipedalWalkerMax``.
-
-Terrain (what :meth:`ParametricBipedalWalker._generate_terrain` builds; everything else —
-observation (24-D), action (4-D in [−1, 1]), reward, the walker, lidar and rendering — is
-gymnasium's own, inherited unchanged):
-
-* An obstacle kind is **enabled** only if its high bound reaches a minimum: pits when
-  pit high ≥ 0.8, stumps when stump high ≥ 0.2, stairs when stair high ≥ 0.2. The terrain starts
-  with gymnasium's 20-step start pad of grass; after each grass run the next segment is uniform
-  over the enabled kinds (grass again when none is), and every obstacle is followed by a grass
-  run of 5 to 9 steps (``integers(5, 10)``, gymnasium's ``TERRAIN_GRASS // 2 .. TERRAIN_GRASS``).
-* **Grass**: ``velocity = 0.8·velocity + 0.01·sign(TERRAIN_HEIGHT − y)``, plus ``U(−1, 1)/SCALE``
-  past the start pad, then ``y += ground_roughness·velocity`` (roughness 0 is flat; roughness 1
-  is gymnasium's normal terrain). As in gymnasium, the first point of a run keeps the height, so
-  an obstacle always meets flat ground.
-* **Pit**: ``gap = 1 + U(low, high)`` steps between the left edges of two wall boxes one step
-  wide and 4 steps deep, so the opening between the walls is ``U(low, high)`` steps wide. The
-  pit floor lies 4 steps down; the terrain point that climbs out of the pit is shifted back by
-  ``ceil(gap) − gap`` steps so it meets the far wall (the fractional part of the gap).
-* **Stump**: a box of height ``U(low, high)`` steps on the ground. Its width is the range [1, 2)
-  with exclusive high, read as a whole number of terrain steps: the only one is 1, so every stump
-  is one step wide (and one terrain point long). Its float (gap below it) is fixed at 0. A stump
-  lower than 0.01 steps creates no box (Box2D rejects degenerate polygons), but is still logged.
-* **Stairs**: rise ``h = U(low, high)`` steps, slope ±1 with p = 0.5, width 4 steps,
-  ``integers(0, stair_steps)`` steps (so ``stair_steps = 1`` always gives an empty staircase,
-  logged with ``steps == 0``). Step ``s`` is a box 4 steps wide whose top lies ``(s + 1)·h``
-  steps above (or below) the ground it started from; the ground continues at the last step's
-  level. Boxes are made only when ``h > 0.01``. The terrain line follows the step tops and takes
-  the lower level at each riser, so it always lies on or inside the boxes; a descending staircase
-  adds a one-step landing box at the original level so its first drop is a riser, not a ramp.
-
-Decisions beyond the issue's facts:
-
-* **no module-level state** — gymnasium's module constants (``TERRAIN_STEP``,
-  ``TERRAIN_LENGTH``, ...) are only read; θ lives in ``env.terrain_config`` per instance, so any
-  number of envs with different tasks share a process.
-* **time limit** — like gymnasium's own BipedalWalker, the class never truncates; the 2000-step
-  limit (:data:`MAX_EPISODE_STEPS`, gymnasium's hardcore horizon) comes from the ``TimeLimit``
-  that registration adds. Construct the class directly only with your own limit.
-* **finished** — every ``step`` reports ``info["finished"]``: gymnasium's own end-of-terrain
-  condition ``hull.x > (TERRAIN_LENGTH − TERRAIN_GRASS)·TERRAIN_STEP``. ``reset`` reports False.
-* **reading the terrain back** — ``env.terrain_log`` lists the episode's segments (kind, first
-  point, length, sizes in steps), and every obstacle body carries ``userData = (kind, index)``
-  with ``index`` into ``terrain_log``.
-* **CURATE defaults** — the paper's Table 2 has no BipedalWalker column. The space declares
-  N_s = 16 samples per round (an 8-D continuous space needs more samples per REPS round than
-  MultiRoom's 1-D one; 16 is the paper's Leaper value), a window of one ACCEL PPO rollout
-  (16 envs × 2048 steps = 32768 frames) and Δf_sync = 2^22 frames (Table 2's Leaper value), with
-  Table 2's N_r = 4/2, ε = 0.75, η_min = 0.05. Each axis's ``step`` (the incremental
-  curriculum's Δ_θ) is ACCEL's edit size on that axis.
-* **Box2D optional** — this module imports without ``gymnasium[box2d]`` (task space, mutation,
-  registration work); constructing the env then raises ``DependencyNotInstalled``.
+θ_e (all lows) is flat grass with no obstacle; θ_t (all highs) is ``BipedalWalkerMax``. The
+terrain each axis drives, the obstacle rules and the choices beyond the paper (time limit,
+CURATE defaults, optional Box2D) are written out in ``docs/bipedal-terrain.md``.
 
 Example:
     >>> env = ParametricBipedalWalker()

@@ -105,7 +105,7 @@ def plot_run(space: TaskSpace, run: CurriculumRun, path: Path) -> Path:
         mean, std = run.mean_tasks[:, k], run.std_tasks[:, k]
         top.plot(updates, mean, label=f"mean {name}")
         top.fill_between(updates, mean - std, mean + std, alpha=0.25)
-        top.axhline(space.theta_t[k], color="grey", linestyle=":", linewidth=1)
+        top.axhline(space.target_task[k], color="grey", linestyle=":", linewidth=1)
     top.set_ylabel("task θ")
     top.set_title(f"{run.teacher} on {space.name or 'task space'} (simulated student)")
     top.legend(loc="lower right")

@@ -41,13 +41,13 @@ __all__ = [
     "resolve_level_generator",
     "probe",
     "MutationFn",
-    "LevelGenerator",
+    "TaskSampler",
 ]
 
 MutationFn = Callable[[np.ndarray, np.random.Generator, int], tuple[np.ndarray, int | None]]
 """A resolved operator: (θ, rng, n_edits) → (θ' in the space, level seed or None for a fresh one)."""
 
-LevelGenerator = Callable[[np.random.Generator], np.ndarray]
+TaskSampler = Callable[[np.random.Generator], np.ndarray]
 """A resolved new-level source: rng → θ in the space."""
 
 
@@ -155,7 +155,7 @@ def resolve_mutation(space: TaskSpace, spec: str | Callable[..., Any] | None) ->
     return mutate, name
 
 
-def resolve_level_generator(space: TaskSpace, spec: str | Callable[..., Any] | None) -> tuple[LevelGenerator, str]:
+def resolve_level_generator(space: TaskSpace, spec: str | Callable[..., Any] | None) -> tuple[TaskSampler, str]:
     """An ACCEL ``new_levels=`` setting → (generator rng → θ, name for checkpoints).
 
     ``"easiest"`` (or None): θ_e, the analogue of ACCEL's empty rooms; ``"uniform"``: domain

@@ -275,9 +275,8 @@ class TaskSpace:
         """θ_t, the target task (declared, or max(Θ))."""
         return self.high if self.target is None else np.array(self.target, dtype=np.float64)
 
-    # ``target`` is the declaration field; the array view is the common need.
+    # ``target`` is the declaration (None: the hardest task); ``target_task`` is the task itself
     theta_e = easiest
-    theta_t = target_task
 
     @property
     def effective_train_threshold(self) -> float | None:

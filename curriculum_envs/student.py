@@ -9,37 +9,10 @@
 * :func:`simulated_teacher_kwargs` — window and sync sizes that fit the simulated update size.
 * :func:`summarize_updates` — success rate, mean ± std, median ± IQR, min, max of updates-to-solve.
 
-Why a model and what it must reproduce (App. H.1, Fig. 12): training on tasks near what the
-agent can already do raises its returns on nearby harder tasks, and the gain falls with their
-difficulty; tasks far beyond its competence return nothing and teach nothing (sparse rewards). This
-is the structure CURATE exploits and the reason a target-only curriculum (NC) fails where an
-easiest-to-hardest curriculum succeeds. The model keeps exactly that and nothing else.
-
-The model, on normalized axes x = ``space.normalize(θ)`` ∈ [0, 1]^dim:
-
-* skill s ∈ ℝ^dim (one frontier per axis, starting at ``initial_skill``);
-* expected return R(θ) = R_max · Π_k σ((s_k − x_k) / w), σ the logistic function, over the axes of
-  non-zero extent; a played episode adds noise of standard deviation up to ``noise`` (largest on
-  half-solved tasks, zero on impossible or mastered ones, see :meth:`SimulatedStudent.returns`)
-  and is clipped to [0, R_max];
-* one update on a batch of tasks moves s by η · mean over the batch of
-
-      L(x) · p(x_k − s_k),    L(x) = Π_j exp(−(max(x_j − s_j, 0) / δ_0)²),
-      p(δ) = 1 for δ ≥ 0,  exp(−(δ / δ_in)²) for δ < 0,
-
-  where L is the task's learnability (largest at and inside the frontier, Gaussian decay beyond
-  it, so a task δ_0 beyond the frontier teaches e⁻¹ as much and one 4 δ_0 beyond ≈ 10⁻⁷) and p
-  makes tasks already well inside the frontier teach little.
-
-The defaults (w = 0.1, η = 0.02, δ_0 = 0.25, δ_in = 0.15, noise = 0.05) were chosen so that the
-paper's qualitative ordering holds with a margin and runs stay short. w makes one MultiRoom room
-(1/3 of the axis) the difference between half-solved and out of reach; δ_0 = 0.25 lets a student
-that just solved n rooms (s ≈ x_n + 0.085) still learn on n + 1 (e⁻¹ ≈ 0.37 of full speed) but
-not on n + 3 (≈ 10⁻⁶); η puts an easiest-to-hardest run at about 70 updates. Measured with 32
-episodes per update: on the 1-D MultiRoom-like space the incremental curriculum solves θ_t in
-≈ 71 updates, CURATE in 75-95, uniform tasks (DR) in ≈ 210; on a 2-D box IC ≈ 140, CURATE
-130-250, DR ≈ 470. Training on θ_t alone (NC) moves s by η·e⁻¹⁶ ≈ 2·10⁻⁹ per update: it does
-not solve θ_t in any budget.
+The model keeps only what CURATE exploits (App. H.1, Fig. 12): training near the agent's
+frontier raises its returns on nearby harder tasks, and tasks far beyond it return nothing and
+teach nothing. Its equations and the measured effect of its defaults are in
+``docs/simulated-student.md``.
 
 Example:
     >>> from curriculum_envs.spaces import Axis, TaskSpace
@@ -271,7 +244,7 @@ def run_curriculum(
         teacher.set_evaluator(student.returns)
     if replay_updates_only is None:
         replay_updates_only = teacher.replay_updates_only
-    target = space.theta_t[None, :]
+    target = space.target_task[None, :]
     tasks_log: list[np.ndarray] = []
     target_returns: list[float] = []
     train_returns: list[float] = []

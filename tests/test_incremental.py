@@ -189,7 +189,7 @@ def test_integer_axes_give_valid_tasks():
     for stage in teacher.stages:
         space.validate(stage)
     np.testing.assert_array_equal(teacher.stages[0], space.theta_e)
-    np.testing.assert_array_equal(teacher.stages[-1], space.theta_t)
+    np.testing.assert_array_equal(teacher.stages[-1], space.target_task)
 
 
 def test_describe():

@@ -239,7 +239,7 @@ def test_curate_stays_near_the_line_to_the_target_in_2d(use_evaluator):
         assert not _cached("target", "square", seed, BUDGET_2D, use_evaluator)[0].solved
         assert _cached("incremental", "square", seed, BUDGET_2D, use_evaluator)[0].solved
         # θ_i lies in the easier half of the box ...
-        theta_i, theta_t = teacher.theta_i, SQUARE.theta_t
+        theta_i, theta_t = teacher.theta_i, SQUARE.target_task
         assert SQUARE.normalize(theta_i).sum() < 1.0, f"seed {seed}: θ_i = {theta_i}"
         # ... and the curriculum mean stays near the straight line θ_i → θ_t: its mean distance
         # from the line (L_dist's own measure, Eq. 7) is small against the box's diagonal. A

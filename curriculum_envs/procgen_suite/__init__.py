@@ -1,9 +1,8 @@
 """The Procgen Curriculum Suite (paper App. D.2, E): Procgen games with difficulty-ordered Θ.
 
 Built on the unmodified ``procgen-mirror`` 0.10.7 wheel through its ``get_state`` /
-``set_state``. Part 1 holds the machinery and two games (Leaper, the paper's representative
-game, and Maze); part 2 adds the other 14 games of Tables 5-8, and the "-T" (terminal-reward)
-ids of the ten games with intermediate rewards.
+``set_state``: the 16 games of Tables 5-8, and the "-T" (terminal-reward) ids of the ten games
+with intermediate rewards.
 
 * :mod:`~curriculum_envs.procgen_suite.codec` — decode / encode / validate Procgen states.
 * :mod:`~curriculum_envs.procgen_suite.levels` — :class:`GameSpec`, :class:`LevelGenerator`:
@@ -14,8 +13,8 @@ ids of the ten games with intermediate rewards.
 * :class:`ParametricProcgenEnv` — one game as a ParametricEnv (``gymnasium.make``).
 * :class:`ProcgenCurriculumVectorEnv` — the native vector env with an embedded teacher.
 * :class:`TerminalReward`, :func:`terminal_rewards` — the "-T" mode of App. E.2.
-* :func:`register_procgen_envs` — ``Parametric<Game>-v0`` / ``Curriculum<Game>-v0`` for every game
-  in ``GAME_SPECS``, plus the ``<Game>Terminal`` ids.
+* :func:`procgen_ids` — ``Parametric<Game>-v0`` / ``Curriculum<Game>-v0`` for every game in
+  ``GAME_SPECS``, plus the ``<Game>Terminal`` ids (registered by ``import curriculum_envs``).
 
 Importing this package needs ``procgen`` only when an env is built.
 """

@@ -83,6 +83,9 @@ Predict = Callable[[int, np.ndarray, str], bool]
 class GameSpec:
     """How one Procgen game becomes a parametric domain.
 
+    The rules the machinery relies on (determinism, validation, entities, step hooks) are in
+    ``docs/procgen/game-modules.md``.
+
     Args:
         name: the domain name used in env ids (``"Leaper"`` → ``ParametricLeaper-v0``).
         game: Procgen's env name (``"leaper"``).

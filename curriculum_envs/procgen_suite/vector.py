@@ -5,71 +5,14 @@
 * :func:`make_procgen_curriculum_vector_env` — the vector entry point of ``Curriculum<Game>-v0``
   (``gymnasium.make_vec("CurriculumLeaper-v0", num_envs=64, teacher="curate")``).
 
-The teacher is embedded exactly as in :class:`~curriculum_envs.curriculum.CurriculumVectorEnv`:
-``make_teacher(teacher, space, **teacher_kwargs)``; ``teacher.sample_level()`` gives (θ, level
-seed) (a level seed is drawn when the teacher gives none); every finished episode is reported
-as ``teacher.observe(Episode(θ, return, length, level_seed, episode_id))``; episodes cut short
-by a reset go back through ``teacher.abandon(θ)``; ``teacher.is_replay_level(seed)`` is asked
-right after each ``sample_level`` and reported as ``info["replay"]``; learner scores come back
-through :meth:`ProcgenCurriculumVectorEnv.report_scores`; ``reset(seed=s)`` reseeds the teacher
-and the level seeds and restarts the episode numbering. A teacher that pins a level seed (Robust
-PLR, ACCEL) always gets the same level back: (θ, level seed) fixes the state bytes.
-
-How a level reaches a slot: its state bytes go in with the single-index C call
-``set_state(i, bytes)`` (other slots untouched). Reward, ``first`` and Procgen's info are read
-before a swap (it overwrites them). The bytes come from one of two routes, which give identical
-bytes for the same (θ, level seed):
-
-* a :class:`~curriculum_envs.procgen_suite.levels.LevelGenerator` (its own ``num=1`` Procgen
-  env: seed jump + do(θ)) for levels the teacher pins (replays), seed-conditioned games (Maze)
-  and explicit resets; a few of these are built ahead (``prefetch``) while Procgen's threads step
-  the slots (a teacher that pins fresh seeds on new levels, Robust PLR and ACCEL, is first
-  offered the seed of a reset that is ready, :meth:`Teacher.offer_fresh_seed`, so its new
-  levels take the next route too);
-* for a fresh level of a state-editing game (Leaper), a vanilla level Procgen itself reset a
-  finished slot to, edited in place (``adopt_resets``, no seed jump). Every loaded level fixes
-  that reset in advance: a level seed is drawn from this env's seeded generator and the reset
-  goes to its base seed (``LevelGenerator.base_seed``: the seed itself for most games, a
-  lane-free vanilla level for Leaper), so the seeds differ between slots and repeat with
-  ``reset(seed=)``.
-  The edit runs while Procgen's threads step: a finished slot gets a level already built (from
-  an earlier slot's reset, or by seed jumps on a full reset) and its own fresh reset is kept as
-  a spare, edited into the next queued level during the next step. Only when more episodes end
-  in one step than levels are queued is a level edited from the slot's own reset on the spot.
-
-Autoreset modes (``autoreset_mode=``):
-
-* ``SAME_STEP`` (default): Procgen itself resets inside the step that ends an episode, so this
-  is its native behaviour. The step that ends an episode returns the new θ-level's first
-  observation, the final reward, ``terminated``/``truncated``, and
-  ``info["episode_task"]`` / ``info["episode_return"]`` / ``info["episode_length"]`` for the
-  finished episode, and ``info["final_info"]`` (the finished episodes' own infos: task,
-  measured_task, level_seed, episode_id, replay, prev_level_complete). Procgen never shows the
-  last frame of an episode, so there is no ``info["final_obs"]`` (the integrations treat it as
-  missing).
-* ``DISABLED`` (TorchRL): a finished slot is held until ``reset(options={"reset_mask": mask})``,
-  which gives exactly the masked slots new teacher tasks; stepping before that raises. The
-  observation returned for a finished slot on its last step is Procgen's auto-reset frame.
-* ``NEXT_STEP`` is not supported (Procgen has already reset by then).
-
-Games with a per-step rule (``GameSpec.step_hook``, :mod:`~curriculum_envs.procgen_suite.hooks`:
-Plunder's juice penalty, FruitBot-T's health) get one hook for all slots, called after every
-``act`` before anything else reads the step: it may correct rewards, replace a slot's step by a
-replay from a corrected state (a private ``num=1`` env), end a slot's episode Procgen keeps
-running (the slot then gets the teacher's next level by a seed jump, since there is no fresh
-reset to adopt; with ``DISABLED`` the masked reset does the same), paint the frames and add info
-keys (in ``final_info`` as they were when the episode ended). A game without a hook pays one
-``is None`` test per step.
-
-Infos on every step and reset (the keys of CurriculumVectorEnv, plus Procgen's): ``task``
-(N, dim) — the task of the episode each returned observation belongs to; ``measured_task`` — θ
-read back from that level's state; ``level_seed``; ``episode_id``; ``replay``;
-``prev_level_complete`` — Procgen's success flag of the step's finished episode. On a step that
-ends episodes also ``episode_task``, ``episode_return``, ``episode_length``,
-``episode_measured_task``, ``episode_level_seed``, ``episode_replay`` and ``finished_episode_id``
-(masked by ``_key``).
-Terminated vs truncated: Procgen reports one ``done``; an episode that reaches the game's
-timeout without completing the level is ``truncated``, every other end is ``terminated``.
+The teacher is embedded through the curriculum core (:class:`~curriculum_envs.episodes.Curriculum`),
+as in every curriculum env; the info keys are those of :mod:`curriculum_envs.episodes` plus
+``measured_task`` (θ read back from the level's state), ``episode_measured_task`` and
+``prev_level_complete`` (Procgen's success flag). A level reaches a slot as state bytes through
+Procgen's single-index ``set_state``, built ahead while Procgen's threads step, or edited from the
+vanilla level Procgen itself reset a finished slot to (no seed jump). Autoreset is ``SAME_STEP``
+(Procgen's own) or ``DISABLED``. The level routes, the prefetch, the step hooks and the
+terminated/truncated rule are written out in ``docs/procgen/vector-env.md``.
 
 Example:
     >>> envs = ProcgenCurriculumVectorEnv("Leaper", num_envs=4, teacher="dr", seed=0)

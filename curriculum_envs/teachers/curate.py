@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -451,7 +451,7 @@ class CurriculumUpdate:
     tasks: np.ndarray
     handed_out: int = 0
     returns: list[float | None] | None = None
-    episode_ids: list[int | None] | None = None  # not saved: a resumed run starts new episodes
+    episode_ids: list[int | None] | None = field(default=None, compare=False)  # not saved: a resumed run starts new episodes
 
     def to_dict(self) -> dict[str, Any]:
         return {

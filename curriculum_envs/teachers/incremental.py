@@ -261,7 +261,7 @@ class IncrementalCurriculum(Teacher):
         discretization (clip, round integer axes) and the removal of consecutive duplicates it
         could create are a safety net for any other declaration.
         """
-        raw = generate_incremental_curriculum(space.theta_e, space.theta_t, space.steps if increment is None else increment)
+        raw = generate_incremental_curriculum(space.theta_e, space.target_task, space.steps if increment is None else increment)
         points = space.discretize(raw)
         keep = np.ones(len(points), dtype=bool)
         keep[1:] = np.any(points[1:] != points[:-1], axis=1)
