@@ -665,3 +665,6 @@ def register_bipedal_envs() -> list[str]:
 
     register_envs()
     return ["ParametricBipedalWalker-v0", "CurriculumBipedalWalker-v0", *BIPEDAL_ZERO_SHOT_IDS.values()]
+
+
+make_zero_shot_env.metadata = ParametricBipedalWalker.metadata  # what gymnasium.make reads for render modes
