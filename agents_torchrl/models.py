@@ -16,8 +16,8 @@
 
 Key names are TorchRL's defaults: the policy reads observation keys and writes ``logits`` (or
 ``loc``/``scale``), ``action`` and its log-prob; the critic writes ``state_value``. The
-MultiRoom agent's LSTM is a :class:`~torchrl.modules.LSTMModule` (keys ``recurrent_state_h``
-/ ``recurrent_state_c``) that resets its state where ``is_init`` is set, so the env must carry
+MultiRoom agent's LSTM is a :class:`~agents_torchrl.recurrent.GroupedLSTMModule` (TorchRL's
+``LSTMModule`` with a faster replay; keys ``recurrent_state_h`` / ``recurrent_state_c``) that resets its state where ``is_init`` is set, so the env must carry
 :class:`~torchrl.envs.InitTracker` and the primers of :attr:`Agent.primers`. Run the policy or
 critic on ``[env, time]`` batches inside ``torchrl.modules.set_recurrent_mode(True)`` to
 replay whole sequences (training); outside it they step one frame at a time (collection).
@@ -46,12 +46,13 @@ from torch import nn
 from torch.nn import functional as F
 from torchrl.data import Composite, TensorSpec
 from torchrl.envs.transforms import Transform
-from torchrl.modules import IndependentNormal, LSTMModule, ProbabilisticActor
+from torchrl.modules import IndependentNormal, ProbabilisticActor
 from torchrl.modules.utils import get_primers_from_module
 
 from curriculum_envs.errors import UnknownNameError
 
 from agents_torchrl.presets import Preset, get_preset
+from agents_torchrl.recurrent import GroupedLSTMModule
 
 __all__ = [
     "Agent",
@@ -94,6 +95,16 @@ class Agent:
 
     def num_parameters(self) -> int:
         return sum(p.numel() for p in self.modules.parameters())
+
+    def acting_policy(self) -> TensorDictSequential:
+        """The policy followed by the critic, for collection: each step also records ``state_value``.
+
+        With a shared trunk the critic is only the value head on the features the policy has just
+        computed, so the value costs one small layer per step; GAE then uses these values instead
+        of replaying the critic over the whole batch (:meth:`agents_torchrl.ppo.PPOUpdater.compute_advantages`).
+        """
+        critic = self.loss_value if self.loss_value is not None else self.value
+        return TensorDictSequential(self.policy, critic)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -242,7 +253,7 @@ def _build_multiroom(observation_spec: Composite, action_spec: TensorSpec, recur
     encoder = TensorDictModule(
         MultiRoomEncoder(image_shape, num_directions), in_keys=["image", "direction"], out_keys=["embedding"]
     )
-    lstm = LSTMModule(
+    lstm = GroupedLSTMModule(
         input_size=encoder.module.out_features,
         hidden_size=MULTIROOM_HIDDEN,
         in_key="embedding",

@@ -235,6 +235,8 @@ class PPOUpdater:
             )
         else:
             self.gae = GAE(gamma=config.gamma, lmbda=config.gae_lambda, value_network=agent.value, average_gae=False)
+        # GAE over values recorded during collection (Agent.acting_policy): no critic replay.
+        self.gae_recorded = GAE(gamma=config.gamma, lmbda=config.gae_lambda, value_network=None, average_gae=False)
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=config.lr, eps=config.adam_eps)
         # Items are sequences [sequence_length] for a recurrent agent, single transitions otherwise.
         items = config.num_sequences if self.recurrent else config.frames_per_batch
@@ -262,12 +264,37 @@ class PPOUpdater:
 
     @torch.no_grad()
     def compute_advantages(self, batch: TensorDictBase) -> TensorDictBase:
-        """GAE over an ``[env, time]`` batch (writes ``advantage``, ``value_target``, ``state_value``)."""
+        """GAE over an ``[env, time]`` batch (writes ``advantage``, ``value_target``, ``state_value``).
+
+        A batch collected with :meth:`~agents_torchrl.models.Agent.acting_policy` carries the
+        critic's ``state_value`` of every step; the value of each next observation is then the
+        next step's recorded value, and only the observations no later step saw (each row's last
+        one and the last observation of every finished episode) are evaluated here. Otherwise the
+        critic is replayed over the whole batch and its next observations.
+        """
         if self.normalizer is not None:
             self.normalizer(batch)
+        if "state_value" in batch.keys():
+            batch.set(("next", "state_value"), self.next_values(batch))
+            self.gae_recorded(batch)
+            return batch
         with set_recurrent_mode(self.recurrent):
             self.gae(batch)
         return batch
+
+    def next_values(self, batch: TensorDictBase) -> torch.Tensor:
+        """V of every step's next observation, from the recorded values where the next step is its successor."""
+        values = batch.get("state_value")
+        done = batch.get(("next", "done")).squeeze(-1)
+        following = torch.zeros_like(done)
+        following[:, :-1] = ~done[:, :-1]  # the next observation is the next step's own observation
+        next_values = torch.empty_like(values)
+        next_values[:, :-1] = values[:, 1:]
+        unseen = ~following
+        if unseen.any():
+            last = batch.get("next")[unseen]  # final observations, with the states after their step
+            next_values[unseen] = self.agent.value(last.clone(False)).get("state_value")
+        return next_values
 
     def split_items(self, batch: TensorDictBase) -> TensorDictBase:
         """The buffer's items: ``[sequences, sequence_length]`` (recurrent) or ``[transitions]``."""

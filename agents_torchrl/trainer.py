@@ -553,7 +553,7 @@ class Trainer:
                 # No ("collector", "traj_ids"): nothing reads them (episodes are keyed by the env's
                 # episode_id), and tracking them is per-step work on the collection hot path.
                 self.collector = Collector(
-                    self.env, self.agent.policy, frames_per_batch=self.ppo.frames_per_batch, total_frames=-1,
+                    self.env, self.agent.acting_policy(), frames_per_batch=self.ppo.frames_per_batch, total_frames=-1,
                     device=self.device, track_traj_ids=False,
                 )
                 started = time.perf_counter()

@@ -155,6 +155,27 @@ def test_value_loss_is_half_the_squared_error_times_value_coef(tmp_path):
         trainer.close()
 
 
+@pytest.mark.parametrize("teacher", ["dr", "target"])
+def test_advantages_from_collection_values_equal_the_critic_replay(tmp_path, teacher):
+    """GAE over the values the acting policy recorded (next values from the following step, the
+    critic run only on final and last observations) gives the advantages of the full recurrent
+    replay of the critic, up to the rounding of a step-by-step LSTM against a sequence one."""
+    from torchrl.collectors import Collector
+
+    trainer = Trainer(tiny_config(tmp_path / "gae", teacher=teacher))
+    try:
+        collector = Collector(trainer.env, trainer.agent.acting_policy(), frames_per_batch=4 * 32, total_frames=-1)
+        batch = next(iter(collector))
+        collector.shutdown()
+        assert "state_value" in batch.keys() and batch.get(("next", "done")).any()
+        replayed = trainer.updater.compute_advantages(batch.clone().exclude("state_value"))
+        recorded = trainer.updater.compute_advantages(batch.clone())
+        for key in ("advantage", "value_target", "state_value", ("next", "state_value")):
+            assert torch.allclose(recorded.get(key), replayed.get(key), atol=1e-5), key
+    finally:
+        trainer.close()
+
+
 def _random_procgen_batch(envs: int, steps: int) -> TensorDict:
     def frame():
         return {"pixels": torch.randint(0, 256, (envs, steps, 64, 64, 3), dtype=torch.uint8)}
