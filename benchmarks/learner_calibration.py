@@ -11,6 +11,8 @@ teacher look bad. Learners:
   direction, separate actor and critic.
 * ``minimal-lstm`` — the same loop with the reference learner's network (DCD's encoder,
   LSTM(256), 32-unit heads) and ``--bptt``-step truncated backpropagation.
+* ``minimal-lstm-separate`` — the same, but actor and critic each with their own encoder and
+  LSTM (the reference and DCD share them).
 
 All use Table 2's MultiRoom settings unless overridden: 32 envs × 256 steps, lr 1e-4, 5 epochs,
 1 minibatch, γ 0.995, λ 0.95, clip 0.2 (value clipping too), no entropy bonus, grad norm 0.5,
@@ -164,6 +166,28 @@ class LstmAgent(nn.Module):
         return self.actor(features), self.critic(features).squeeze(-1), (h, c)
 
 
+class SeparateLstmAgent(nn.Module):
+    """Actor and critic each with their own encoder and LSTM(256) (the reference shares them, as DCD)."""
+
+    recurrent = True
+
+    def __init__(self, num_actions: int = 7) -> None:
+        super().__init__()
+        self.actor_net, self.critic_net = LstmAgent(num_actions), LstmAgent(num_actions)
+
+    def initial_state(self, batch: int) -> tuple[torch.Tensor, torch.Tensor]:
+        h, c = self.actor_net.initial_state(batch)
+        return torch.cat([h, h], -1), torch.cat([c, c], -1)
+
+    def forward(self, image: torch.Tensor, direction: torch.Tensor, starts: torch.Tensor, state: Any):
+        h, c = state
+        actor_state = (h[..., :MULTIROOM_HIDDEN], c[..., :MULTIROOM_HIDDEN])
+        critic_state = (h[..., MULTIROOM_HIDDEN:], c[..., MULTIROOM_HIDDEN:])
+        logits, _, (ha, ca) = self.actor_net(image, direction, starts, actor_state)
+        _, value, (hc, cc) = self.critic_net(image, direction, starts, critic_state)
+        return logits, value, (torch.cat([ha, hc], -1), torch.cat([ca, cc], -1))
+
+
 def _fixed_task_envs(rooms: int, envs: int, seed: int) -> gym.vector.VectorEnv:
     def make() -> gym.Env:
         return FixedTask(gym.make(ENV_ID), [float(rooms)])
@@ -243,8 +267,8 @@ def minimal_ppo(agent_cls: type[nn.Module], rooms: int, seed: int, max_frames: i
                     hs.append(st[0]), cs.append(st[1])
                     _, _, st = agent(data["image"][:, begin:begin + length], data["direction"][:, begin:begin + length],
                                      data["start"][:, begin:begin + length], st)
-            seq_states = (torch.stack(hs, 2).reshape(1, -1, MULTIROOM_HIDDEN),
-                          torch.stack(cs, 2).reshape(1, -1, MULTIROOM_HIDDEN))
+            width = hs[0].shape[-1]
+            seq_states = (torch.stack(hs, 2).reshape(1, -1, width), torch.stack(cs, 2).reshape(1, -1, width))
 
         def items(x: torch.Tensor) -> torch.Tensor:
             return x.reshape(s.envs, s.rollout // length, length, *x.shape[2:]).reshape(-1, length, *x.shape[2:])
@@ -328,6 +352,8 @@ LEARNERS: dict[str, Callable[..., Curve]] = {
         MlpAgent, rooms, seed, max_frames, s, stop_at),
     "minimal-lstm": lambda rooms, seed, max_frames, s, stop_at, overrides=(): minimal_ppo(
         LstmAgent, rooms, seed, max_frames, s, stop_at),
+    "minimal-lstm-separate": lambda rooms, seed, max_frames, s, stop_at, overrides=(): minimal_ppo(
+        SeparateLstmAgent, rooms, seed, max_frames, s, stop_at),
 }
 
 
