@@ -42,7 +42,7 @@ import numpy as np
 from gymnasium.error import DependencyNotInstalled
 from gymnasium.utils import EzPickle
 
-from curriculum_envs.parametric import LEVEL_SEED_KEY, TASK_KEY, ParametricEnv
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND, LEVEL_SEED_KEY, TASK_KEY, ParametricEnv
 from curriculum_envs.spaces import Axis, TaskLike, TaskSpace
 
 try:
@@ -273,8 +273,6 @@ MUTATION_STEPS: dict[str, float] = {
 }
 """ACCEL's edit size per axis; roughness moves by U(0, 0.6), every other axis by exactly this."""
 
-_SEED_BOUND = 2**31 - 1
-
 
 def _check_generator(rng: Any, caller: str) -> None:
     """An int seed (the usual slip) would fail deep inside as ``'int' object has no attribute
@@ -328,7 +326,7 @@ def mutate(theta: TaskLike, rng: np.random.Generator, n_edits: int = 3) -> tuple
         name = space.names[axis]
         size = rng.uniform(0.0, MUTATION_STEPS[name]) if name == "ground_roughness" else MUTATION_STEPS[name]
         child[axis] = np.clip(child[axis] + direction * size, space.axes[axis].low, space.axes[axis].high)
-    return space.validate(child), int(rng.integers(_SEED_BOUND))
+    return space.validate(child), int(rng.integers(LEVEL_SEED_DRAW_BOUND))
 
 
 # ------------------------------------------------------------------------------------ environment

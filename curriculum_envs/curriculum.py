@@ -26,7 +26,6 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 
 from curriculum_envs.episodes import Curriculum, Draw
 from curriculum_envs.parametric import (
-    LEVEL_SEED_DRAW_BOUND,
     LEVEL_SEED_KEY,
     TASK_KEY,
     check_level_seed,
@@ -36,10 +35,7 @@ from curriculum_envs.slots import SlotVectorEnv, VectorSlots, merge_infos, read_
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers import Teacher
 
-__all__ = ["CurriculumEnv", "CurriculumVectorEnv", "LEVEL_SEED_BOUND"]
-
-LEVEL_SEED_BOUND = LEVEL_SEED_DRAW_BOUND
-"""Level seeds are drawn in [0, LEVEL_SEED_BOUND) (:data:`~curriculum_envs.parametric.LEVEL_SEED_DRAW_BOUND`)."""
+__all__ = ["CurriculumEnv", "CurriculumVectorEnv"]
 
 
 class CurriculumVectorEnv(VectorEnv):

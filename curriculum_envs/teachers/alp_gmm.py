@@ -55,6 +55,7 @@ from typing import Any
 import numpy as np
 
 from curriculum_envs.errors import CheckpointError
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers.base import Episode, Teacher, register_teacher
 
@@ -357,7 +358,7 @@ class ALPGMM(Teacher):
         if self.episodes_observed >= config.bootstrap and self.episodes_observed % config.fit_rate == 0:
             start = max(0, self._n - config.fit_rate)
             points = np.column_stack([self._x[start : self._n], self._alp[start : self._n]])
-            seed = int(self.rng.integers(2**31 - 1))
+            seed = int(self.rng.integers(LEVEL_SEED_DRAW_BOUND))
             self.mixture = fit_alp_gmm(
                 points,
                 config.components,

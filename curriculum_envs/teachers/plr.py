@@ -85,7 +85,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from curriculum_envs.errors import CheckpointError
-from curriculum_envs.parametric import LEVEL_SEED_LIMIT
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND, LEVEL_SEED_LIMIT
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers.base import Episode, Teacher, register_teacher
 from curriculum_envs.teachers.plr_weights import (
@@ -116,8 +116,6 @@ For a Procgen task space's ``teacher_defaults["robust_plr"]`` (and ``["accel"]``
 probability and buffer size keep the defaults (0.5, 4000).
 """
 
-LEVEL_SEED_BOUND = 2**31 - 1
-"""New level seeds are drawn in [0, LEVEL_SEED_BOUND), as the wrappers draw theirs."""
 
 MAX_OUTSTANDING = 65536
 """Handed-out levels remembered while their episodes run (the oldest are forgotten beyond this)."""
@@ -625,7 +623,7 @@ class RobustPLR(Teacher):
         )
 
     def _fresh_seed(self) -> int:
-        return int(self.rng.integers(LEVEL_SEED_BOUND))
+        return int(self.rng.integers(LEVEL_SEED_DRAW_BOUND))
 
     def _offer(self, level: Level) -> bool:
         """Step 4: enter while there is room, else replace the least-supported slot if S ≥ its S."""
