@@ -473,7 +473,7 @@ class CurriculumUpdate:
         """Parse and check a saved update; raises :class:`CheckpointError` naming the bad entry."""
         if not isinstance(data, Mapping):
             raise _bad("update", f"must be a mapping or null, got {data!r}")
-        expected = {field.name for field in fields(cls)}
+        expected = {field.name for field in fields(cls)} - {"episode_ids"}  # episode_ids are not saved
         if set(data) != expected:
             raise _bad("update", f"has keys {sorted(data)}; expected {sorted(expected)}")
         if data["kind"] not in _KINDS:
