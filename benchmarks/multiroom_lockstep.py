@@ -97,12 +97,12 @@ def lockstep(
     def start(slots: np.ndarray) -> None:
         rooms = rng.integers(1, 5, len(slots))
         seeds = rng.integers(0, 2**31 - 1, len(slots))
-        obs = batched.start_slots(slots, rooms[:, None], seeds)
+        obs, infos = batched.start_slots(slots, rooms[:, None], seeds)
         for k, i in enumerate(slots.tolist()):
             first, info = twins[i].reset(options={"task": [int(rooms[k])], "level_seed": int(seeds[k])})
             label[i] = (int(rooms[k]), int(seeds[k]))
             where = f"slot {i}, first observation, rooms {label[i][0]}, level seed {label[i][1]}"
-            assert info["rooms"] == rooms[k], where
+            assert info["rooms"] == rooms[k] == infos["rooms"][i] and infos["level_seed"][i] == seeds[k], where
             assert np.array_equal(obs["image"][k], first["image"]), where
             assert obs["direction"][k] == first["direction"], where
             dists[i] = distances_to_goal(twins[i]) if policy == "scripted" else None

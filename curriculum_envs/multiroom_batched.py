@@ -49,7 +49,8 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import functools
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -85,63 +86,144 @@ NUM_ACTIONS = 7
 """MiniGrid's actions: left, right, forward, pickup, drop, toggle, done."""
 
 _LEFT, _RIGHT, _FORWARD, _TOGGLE = 0, 1, 2, 5
-_PAD = VIEW_SIZE - 1  # walls around the grid: the farthest cell of a view is 6 cells away
+_ROWS = VIEW_SIZE + 1  # rows of a view by distance ahead, plus one that is never shown (rows go in pairs)
+_PAD = _ROWS - 1  # walls around the grid: the farthest cell gathered is 7 cells away
 _SIDE = GRID_SIZE + 2 * _PAD
 _CELLS = _SIDE * _SIDE
-_AGENT_I, _AGENT_J = VIEW_SIZE // 2, VIEW_SIZE - 1  # the agent's cell in its own view
+_AGENT_I = VIEW_SIZE // 2  # the agent's column in its own view (it stands in the nearest row)
+_ROW_BITS = (1 << VIEW_SIZE) - 1
 
 
 def visibility_table(width: int = VIEW_SIZE) -> np.ndarray:
     """MiniGrid's ``process_vis`` for one row of the view, as a table.
 
-    ``process_vis`` walks the view's rows from the agent's (bottom) row up. In row j, a visible
-    cell that can be seen through makes its neighbour visible, sweeping left to right (over i <
-    width − 1) and then right to left (over i > 0), and makes the two cells above it (i and the
-    neighbour) visible in row j − 1. A row's outcome depends only on which of its cells are
+    ``process_vis`` walks the view's rows from the agent's (nearest) row outward. In a row, a
+    visible cell that can be seen through makes its neighbour visible, sweeping left to right (over
+    i < width − 1) and then right to left (over i > 0), and makes the two cells beyond it (i and the
+    neighbour) visible in the next row. A row's outcome depends only on which of its cells are
     visible when it is reached (7 bits) and which can be seen through (7 bits), so the table is
     indexed by ``visible | clear << width`` and holds ``row_visible | next_row_visible << width``.
     """
     index = np.arange(1 << (2 * width), dtype=np.int64)
     visible = index & ((1 << width) - 1)
     clear = index >> width
-    above = np.zeros_like(index)
+    beyond = np.zeros_like(index)
     for i in range(width - 1):  # left to right: cell i opens cell i + 1
         spreads = (visible >> i) & (clear >> i) & 1
         visible |= spreads << (i + 1)
-        above |= (spreads << i) | (spreads << (i + 1))
+        beyond |= (spreads << i) | (spreads << (i + 1))
     for i in range(width - 1, 0, -1):  # right to left: cell i opens cell i − 1
         spreads = (visible >> i) & (clear >> i) & 1
         visible |= spreads << (i - 1)
-        above |= (spreads << (i - 1)) | (spreads << i)
-    table = (visible | (above << width)).astype(np.uint16)
+        beyond |= (spreads << (i - 1)) | (spreads << i)
+    table = (visible | (beyond << width)).astype(np.uint16)
     table.flags.writeable = False
     return table
 
 
-_VISIBILITY = visibility_table()
+@functools.cache
+def _pair_tables() -> tuple[np.ndarray, np.ndarray]:
+    """:func:`visibility_table` two rows at a time (half the sequential steps of a view).
+
+    ``pairs[c]`` for a pair of rows' clear bits ``c = clear_a | clear_b << 8`` (the two bytes of
+    the packed view) is ``clear_a << 7 | clear_b << 14``; ``table[visible | pairs[c]]`` holds
+    row a's visible bits in its first byte, row b's in its second and the next row's in its
+    third (8 MiB, built once).
+    """
+    single = visibility_table().astype(np.uint32)
+    index = np.arange(1 << (3 * VIEW_SIZE), dtype=np.uint32)
+    first = single[index & ((1 << (2 * VIEW_SIZE)) - 1)]
+    second = single[(first >> VIEW_SIZE) | ((index >> (2 * VIEW_SIZE)) << VIEW_SIZE)]
+    table = (first & _ROW_BITS) | ((second & _ROW_BITS) << 8) | ((second >> VIEW_SIZE) << 16)
+    packed = np.arange(1 << 16, dtype=np.uint32)
+    pairs = ((packed & _ROW_BITS) << VIEW_SIZE) | (((packed >> 8) & _ROW_BITS) << (2 * VIEW_SIZE))
+    table.flags.writeable = pairs.flags.writeable = False
+    return table, pairs
 
 
 def _offsets() -> tuple[np.ndarray, np.ndarray]:
-    """Per direction: the flat offset of the cell ahead, and of each view cell ``[i, j]``.
+    """Per direction: the flat offset of the cell ahead, and of each gathered view cell ``[a, i]``.
 
-    View cell (i, j) lies ``6 − j`` cells ahead of the agent and ``i − 3`` to its right, the
-    layout ``gen_obs_grid`` reaches by slicing the grid and rotating it ``dir + 1`` times.
+    Row a of the gathered view lies a cells ahead of the agent and column i is ``i − 3`` cells to
+    its right: MiniGrid's view cell ``(i, 6 − a)``, the layout ``gen_obs_grid`` reaches by slicing
+    the grid and rotating it ``dir + 1`` times.
     """
     forward = np.zeros(4, dtype=np.int64)
-    view = np.zeros((4, VIEW_SIZE * VIEW_SIZE), dtype=np.int64)
-    i, j = np.meshgrid(np.arange(VIEW_SIZE), np.arange(VIEW_SIZE), indexing="ij")
+    view = np.zeros((4, _ROWS * VIEW_SIZE), dtype=np.int64)
+    ahead, i = np.meshgrid(np.arange(_ROWS), np.arange(VIEW_SIZE), indexing="ij")
+    right = i - _AGENT_I
     for direction, (dx, dy) in enumerate(DIR_TO_VEC):
         rx, ry = -dy, dx  # MiniGrid's right_vec
         forward[direction] = dy * _SIDE + dx
-        ahead, right = _AGENT_J - j, i - _AGENT_I
         view[direction] = ((dy * ahead + ry * right) * _SIDE + (dx * ahead + rx * right)).reshape(-1)
     return forward, view
 
 
 _FORWARD_OFFSET, _VIEW_OFFSETS = _offsets()
-_TURN = np.tile(np.arange(4), (NUM_ACTIONS, 1))
+_SEEN_BYTES = np.array([0, 1, 4, 5, 8, 9, 12])  # the visible-row bytes of the four pair outcomes
+
+_MOVES, _TOGGLES, _REACHES = 1, 2, 4
+
+
+def _effects() -> np.ndarray:
+    """What an action does given the code of the cell in front, indexed ``action << 4 | code``."""
+    codes = len(CELL_ENCODING)
+    assert codes <= 16
+    effect = np.zeros((NUM_ACTIONS, 16), dtype=np.uint8)
+    effect[_FORWARD, :codes] = np.where(CELL_PASSABLE, _MOVES, 0)
+    effect[_FORWARD, GOAL] |= _REACHES
+    effect[_TOGGLE, :codes] = np.where(CELL_DOOR, _TOGGLES, 0)
+    return effect.reshape(-1)
+
+
+_EFFECT = _effects()
+_TURN = np.tile(np.arange(4), (NUM_ACTIONS, 1))  # indexed action << 2 | direction
 _TURN[_LEFT] = (np.arange(4) + 3) % 4
 _TURN[_RIGHT] = (np.arange(4) + 1) % 4
+_TURN = _TURN.reshape(-1)
+
+
+def _views(flat: np.ndarray, at: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """MiniGrid's ``gen_obs()["image"]`` of agents at flat cells ``at`` facing ``direction``."""
+    k = len(at)
+    table, pairs = _pair_tables()
+    cells = np.take(flat, at[:, None] + np.take(_VIEW_OFFSETS, direction, axis=0)).reshape(k, _ROWS, VIEW_SIZE)
+    clear = np.packbits(np.take(CELL_TRANSPARENT, cells), axis=-1, bitorder="little").reshape(k, _ROWS)
+    clear = np.take(pairs, clear.view(np.uint16))  # [slot, pair of rows]
+    outcomes = np.empty((k, _ROWS // 2), dtype=np.uint32)
+    visible = np.full(k, 1 << _AGENT_I, dtype=np.uint32)  # process_vis starts from the agent's cell
+    for pair in range(_ROWS // 2):
+        outcome = np.take(table, clear[:, pair] | visible)
+        outcomes[:, pair] = outcome
+        visible = outcome >> 16
+    seen = np.take(outcomes.view(np.uint8), _SEEN_BYTES, axis=1)  # [slot, a]
+    cells = cells[:, :VIEW_SIZE] * np.unpackbits(seen[:, :, None], axis=-1, count=VIEW_SIZE, bitorder="little")
+    cells[:, 0, _AGENT_I] = EMPTY  # the agent's cell shows what it carries: nothing
+    return np.take(CELL_ENCODING, cells[:, ::-1].transpose(0, 2, 1), axis=0)  # MiniGrid's [i, j], j = 6 − a
+
+
+def _advance(
+    flat: np.ndarray, at: np.ndarray, direction: np.ndarray, steps: np.ndarray, horizon: np.ndarray, actions: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One MiniGrid step of agents at flat cells ``at``: toggles doors in ``flat`` in place and
+    returns ``(at, direction, reward, terminated, truncated)``; ``steps`` is incremented in place."""
+    step = np.take(_FORWARD_OFFSET, direction)
+    ahead = at + step
+    effect = np.take(_EFFECT, (actions << 4) | np.take(flat, ahead))
+    at = at + step * (effect & _MOVES)
+    direction = np.take(_TURN, (actions << 2) | direction)
+    toggles = effect & _TOGGLES
+    if toggles.any():
+        flat[ahead[toggles != 0]] ^= 1  # open ↔ closed
+    steps += 1
+    truncated = steps >= horizon
+    terminated = effect >= _REACHES
+    if terminated.any():
+        reward = np.where(terminated, 1 - 0.9 * (steps / horizon), 0.0)  # MiniGrid's _reward
+    else:
+        reward = np.zeros(len(at))
+    return at, direction, reward, terminated, truncated
+
 
 _MINIGRID_STATE = frozenset({"grid", "agent_pos", "agent_dir", "step_count", "carrying", "rooms", "goal_pos"})
 """Slot attributes held in the arrays: ``set_attr`` refuses them (a copy would be set and lost)."""
@@ -220,7 +302,7 @@ class BatchedMultiRoom(VectorEnv):
         self._cells = np.full((n, _CELLS), WALL, dtype=np.uint8)  # padded grids, flat [y * side + x]
         self._flat = self._cells.reshape(-1)
         self._base = np.arange(n, dtype=np.int64) * _CELLS
-        self._pos = np.full(n, (_PAD + 1) * _SIDE + _PAD + 1, dtype=np.int64)  # flat index in its grid
+        self._at = self._base + (_PAD + 1) * _SIDE + _PAD + 1  # the agent's cell, flat over all grids
         self._dir = np.zeros(n, dtype=np.int64)
         self._steps = np.zeros(n, dtype=np.int64)
         self._horizon = np.full(n, self.max_steps, dtype=np.int64)
@@ -230,41 +312,41 @@ class BatchedMultiRoom(VectorEnv):
         self._level_seed = np.full(n, -1, dtype=np.int64)
         self._rooms = np.zeros(n, dtype=np.int64)
         self._goal = np.zeros((n, 2), dtype=np.int64)
-        self._image = np.zeros((n, VIEW_SIZE, VIEW_SIZE, 3), dtype=np.uint8)
+        self._image = np.zeros((n, VIEW_SIZE, VIEW_SIZE, 3), dtype=np.uint8)  # replaced, never written in place
         self._slot_attrs: list[dict[str, Any]] = [{} for _ in range(n)]
         self._level_rng = np.random.default_rng(seed)
         self._mirror_env: ParametricMultiRoom | None = None
         self._all = np.arange(n, dtype=np.int64)
         self.episodes_started = 0
+        _pair_tables()  # built once per process (8 MiB), before the first step is timed
 
     # ------------------------------------------------------------- observation
-    def _views(self, slots: np.ndarray) -> np.ndarray:
-        """MiniGrid's ``gen_obs()["image"]`` of the given slots, ``(k, 7, 7, 3)``."""
-        k = len(slots)
-        cells = self._flat[(self._base[slots] + self._pos[slots])[:, None] + _VIEW_OFFSETS[self._dir[slots]]]
-        cells = cells.reshape(k, VIEW_SIZE, VIEW_SIZE)  # [slot, i, j]
-        clear = np.packbits(CELL_TRANSPARENT[cells], axis=1, bitorder="little")[:, 0, :].astype(np.uint16) << VIEW_SIZE
-        seen = np.empty((k, VIEW_SIZE), dtype=np.uint8)
-        row = np.full(k, 1 << _AGENT_I, dtype=np.uint16)  # process_vis starts from the agent's cell
-        for j in range(VIEW_SIZE - 1, -1, -1):
-            outcome = _VISIBILITY[row | clear[:, j]]
-            seen[:, j] = outcome & ((1 << VIEW_SIZE) - 1)
-            row = outcome >> VIEW_SIZE
-        visible = np.unpackbits(seen[:, None, :], axis=1, count=VIEW_SIZE, bitorder="little")
-        cells *= visible  # unseen cells are code 0
-        cells[:, _AGENT_I, _AGENT_J] = EMPTY  # the agent's cell shows what it carries: nothing
-        return CELL_ENCODING[cells]
-
     def _observation(self) -> dict[str, np.ndarray]:
-        return {"image": self._image.copy(), "direction": self._dir.copy()}
+        return {"image": self._image, "direction": self._dir.copy()}
+
+    def _set_images(self, slots: np.ndarray | None, images: np.ndarray) -> None:
+        """Replace the current images (of ``slots``, all when None) without touching arrays
+        already handed out."""
+        if slots is None:
+            self._image = images
+        else:
+            self._image = self._image.copy()
+            self._image[slots] = images
 
     # ------------------------------------------------------------- slot protocol
-    def start_slots(self, slots: Any, tasks: Any, level_seeds: Any) -> dict[str, np.ndarray]:
+    def start_slots(self, slots: Any, tasks: Any, level_seeds: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Begin episodes in ``slots`` on ``tasks`` (``[k, 1]``, rooms) and ``level_seeds`` (``[k]``;
-        −1 draws one); return their first observations, batched over the ``k`` slots in order."""
+        −1 draws one). Returns their first observations, batched over the ``k`` slots in the order
+        given, and their reset infos (``task``, ``level_seed``, ``rooms``) over all N slots, masked."""
         slots, tasks, seeds = self._check_starts(slots, tasks, level_seeds)
         self._start(slots, tasks, seeds)
-        return {"image": self._image[slots], "direction": self._dir[slots]}
+        return {"image": self._image[slots], "direction": self._dir[slots]}, self._reset_infos(slots)
+
+    def seed_slots(self, seed: int | None) -> None:
+        """Seed the generator of the level seeds drawn for slots started with level seed −1."""
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
+            raise ValueError(f"seed must be a non-negative integer or None, got {seed!r}")
+        self._level_rng = np.random.default_rng(seed)
 
     def step_slots(
         self, actions: Any, active: np.ndarray | None = None
@@ -276,40 +358,39 @@ class BatchedMultiRoom(VectorEnv):
         (:meth:`start_slots`) before it is stepped.
         """
         self._check_open()
-        slots = self._all if active is None else self._check_active(active)
+        slots = None if active is None else self._check_active(active)
         actions = self._check_actions(actions, slots)
-        stopped = slots[~self._running[slots]]
-        if stopped.size:
+        running = self._running if slots is None else self._running[slots]
+        if not running.all():
+            stopped = (self._all if slots is None else slots)[~running]
             raise RuntimeError(
                 f"slots {stopped.tolist()} have no episode running (never started, or ended): "
                 "start them with start_slots(...) before stepping them"
             )
-        reward, terminated, truncated = self._advance(slots, actions)
+        reward, terminated, truncated = self._step(slots, actions)
         return self._observation(), reward, terminated, truncated, {}
 
-    def _advance(self, slots: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One MiniGrid step of ``slots`` (all running); rewards and ends over all N slots."""
+    def _step(self, slots: np.ndarray | None, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One MiniGrid step of ``slots`` (all when None; all running); rewards and ends over all N."""
+        if slots is None:
+            self._at, self._dir, reward, terminated, truncated = _advance(
+                self._flat, self._at, self._dir, self._steps, self._horizon, actions
+            )
+            ended = terminated | truncated
+            if ended.any():
+                self._running[ended] = False
+            self._set_images(None, _views(self._flat, self._at, self._dir))
+            return reward, terminated, truncated
+        steps = self._steps[slots]
+        at, direction, part_reward, part_terminated, part_truncated = _advance(
+            self._flat, self._at[slots], self._dir[slots], steps, self._horizon[slots], actions
+        )
+        self._at[slots], self._dir[slots], self._steps[slots] = at, direction, steps
+        self._running[slots] = ~(part_terminated | part_truncated)
+        self._set_images(slots, _views(self._flat, at, direction))
         n = self.num_envs
-        direction, pos = self._dir[slots], self._pos[slots]
-        ahead = pos + _FORWARD_OFFSET[direction]
-        ahead_flat = self._base[slots] + ahead
-        front = self._flat[ahead_flat]
-        forward = actions == _FORWARD
-        self._pos[slots] = np.where(forward & CELL_PASSABLE[front], ahead, pos)
-        self._dir[slots] = _TURN[actions, direction]
-        toggled = ahead_flat[(actions == _TOGGLE) & CELL_DOOR[front]]
-        self._flat[toggled] ^= 1  # open ↔ closed
-        steps = self._steps[slots] + 1
-        self._steps[slots] = steps
-        reached = forward & (front == GOAL)
-        reward = np.zeros(n, dtype=np.float64)
-        terminated = np.zeros(n, dtype=bool)
-        truncated = np.zeros(n, dtype=bool)
-        reward[slots] = np.where(reached, 1 - 0.9 * (steps / self._horizon[slots]), 0.0)  # MiniGrid's _reward
-        terminated[slots] = reached
-        truncated[slots] = steps >= self._horizon[slots]
-        self._running[slots] = ~(reached | truncated[slots])
-        self._image[slots] = self._views(slots)
+        reward, terminated, truncated = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+        reward[slots], terminated[slots], truncated[slots] = part_reward, part_terminated, part_truncated
         return reward, terminated, truncated
 
     def _start(self, slots: np.ndarray, tasks: np.ndarray, seeds: np.ndarray) -> None:
@@ -322,14 +403,14 @@ class BatchedMultiRoom(VectorEnv):
             self._load(slot, self.levels.make(int(task[0]), seed), task, seed)
         self._running[slots] = True
         self._autoreset[slots] = False
-        self._image[slots] = self._views(slots)
+        self._set_images(slots, _views(self._flat, self._at[slots], self._dir[slots]))
         self.episodes_started += len(slots)
 
     def _load(self, slot: int, level: MultiRoomLevel, task: np.ndarray, seed: int) -> None:
         grid = self._cells[slot].reshape(_SIDE, _SIDE)
         grid[_PAD : _PAD + GRID_SIZE, _PAD : _PAD + GRID_SIZE] = level.cells
         x, y = level.agent_pos
-        self._pos[slot] = (y + _PAD) * _SIDE + x + _PAD
+        self._at[slot] = self._base[slot] + (y + _PAD) * _SIDE + x + _PAD
         self._dir[slot] = level.agent_dir
         self._steps[slot] = 0
         self._task[slot] = task
@@ -342,30 +423,33 @@ class BatchedMultiRoom(VectorEnv):
         if self.closed:
             raise RuntimeError(f"{self!r} is closed; make a new env")
 
-    def _check_actions(self, actions: Any, slots: np.ndarray) -> np.ndarray:
-        """The actions as int64 ``[N]``, or a clear error; only the entries of ``slots`` are checked."""
+    def _check_actions(self, actions: Any, slots: np.ndarray | None) -> np.ndarray:
+        """The actions of ``slots`` (all when None) as int64, or a clear error naming the bad one."""
         array = np.asarray(actions)
         if array.shape != (self.num_envs,):
             raise ValueError(
                 f"actions must have shape ({self.num_envs},), one MiniGrid action (0 to {NUM_ACTIONS - 1}) per slot, "
                 f"got shape {array.shape}"
             )
-        if not np.issubdtype(array.dtype, np.integer):
-            whole = np.issubdtype(array.dtype, np.floating) and bool(np.all(np.isfinite(array[slots]) & (array[slots] == np.round(array[slots]))))
-            if not whole:
+        picked = array if slots is None else array[slots]
+        if picked.dtype != np.int64:
+            if picked.dtype.kind == "f" and np.isfinite(picked).all() and (picked == np.round(picked)).all():
+                picked = picked.astype(np.int64)
+            elif picked.dtype.kind in "iu":
+                picked = picked.astype(np.int64)
+            else:
                 raise ValueError(
                     f"actions are whole numbers 0 to {NUM_ACTIONS - 1} (left, right, forward, pickup, drop, toggle, done), "
-                    f"got {array.dtype} values {array[slots][:4].tolist()}"
+                    f"got {array.dtype} values {picked[:4].tolist()}"
                 )
-        picked = array[slots]
-        bad = (picked < 0) | (picked >= NUM_ACTIONS)
-        if bad.any():
-            where = int(slots[np.argmax(bad)])
+        if (picked.view(np.uint64) >= NUM_ACTIONS).any():  # a negative action is a huge unsigned one
+            bad = np.flatnonzero((picked < 0) | (picked >= NUM_ACTIONS))[0]
+            where = int(bad if slots is None else slots[bad])
             raise ValueError(
                 f"action {array[where]!r} of slot {where} is not a MiniGrid action; expected 0 to {NUM_ACTIONS - 1} "
                 "(left, right, forward, pickup, drop, toggle, done)"
             )
-        return picked.astype(np.int64, copy=False)
+        return picked
 
     def _check_active(self, active: Any) -> np.ndarray:
         mask = np.asarray(active)
@@ -459,7 +543,7 @@ class BatchedMultiRoom(VectorEnv):
         tasks = self._check_tasks(options.get(TASK_KEY), self.num_envs)[slots]
         seeds = self._check_level_seeds(options.get(LEVEL_SEED_KEY), self.num_envs)[slots]
         if seed is not None:
-            self._level_rng = np.random.default_rng(int(seed))
+            self.seed_slots(int(seed))
         self._start(slots, tasks, seeds)
         return self._observation(), self._reset_infos(slots)
 
@@ -478,38 +562,41 @@ class BatchedMultiRoom(VectorEnv):
         """Step every slot, autoresetting ended episodes as ``autoreset_mode`` says (with θ_t)."""
         self._check_open()
         mode = self.autoreset_mode
-        checked = self._check_actions(actions, self._all)
-        if mode == AutoresetMode.NEXT_STEP:
-            restarting = np.flatnonzero(self._autoreset)
-            stopped = np.flatnonzero(~self._running & ~self._autoreset)
+        checked = self._check_actions(actions, None)
+        restarting = self._autoreset.any() if mode == AutoresetMode.NEXT_STEP else False
+        if not self._running.all():
+            stopped = np.flatnonzero(~self._running & ~self._autoreset) if restarting else np.flatnonzero(~self._running)
+            if stopped.size:
+                hint = (
+                    "with autoreset DISABLED call reset(options={'reset_mask': mask}) for ended slots"
+                    if mode == AutoresetMode.DISABLED and self.episodes_started
+                    else "call reset() first"
+                )
+                raise RuntimeError(f"slots {stopped.tolist()} have no episode running: {hint}")
+        if restarting:  # NEXT_STEP: slots that ended last step start over instead of stepping
+            restarted = np.flatnonzero(self._autoreset)
+            stepped = np.flatnonzero(~self._autoreset)
+            reward, terminated, truncated = self._step(stepped, checked[stepped])
+            self._start(restarted, self._target_tasks(len(restarted)), np.full(len(restarted), -1))
+            infos = self._reset_infos(restarted)
         else:
-            restarting, stopped = np.zeros(0, dtype=np.int64), np.flatnonzero(~self._running)
-        if stopped.size:
-            hint = (
-                "with autoreset DISABLED call reset(options={'reset_mask': mask}) for ended slots"
-                if mode == AutoresetMode.DISABLED and self.episodes_started
-                else "call reset() first"
-            )
-            raise RuntimeError(f"slots {stopped.tolist()} have no episode running: {hint}")
-        slots = self._all if not restarting.size else np.flatnonzero(self._running)
-        reward, terminated, truncated = self._advance(slots, checked[slots])
-        ended = np.flatnonzero(terminated | truncated)
-        infos: dict[str, Any] = {}
+            reward, terminated, truncated = self._step(None, checked)
+            infos = {}
+        ended = terminated | truncated
         if mode == AutoresetMode.NEXT_STEP:
-            if restarting.size:
-                self._start(restarting, np.tile(self.task_space.target_task, (len(restarting), 1)), np.full(len(restarting), -1))
-                infos = self._reset_infos(restarting)
-            self._autoreset[ended] = True
-        elif mode == AutoresetMode.SAME_STEP and ended.size:
-            finished = np.zeros(self.num_envs, dtype=bool)
-            finished[ended] = True
+            self._autoreset = ended
+        elif mode == AutoresetMode.SAME_STEP and ended.any():
+            finished = np.flatnonzero(ended)
             final_obs = np.full(self.num_envs, None, dtype=object)
-            for i in ended.tolist():
-                final_obs[i] = {"image": self._image[i].copy(), "direction": self._dir[i].copy()}
-            self._start(ended, np.tile(self.task_space.target_task, (len(ended), 1)), np.full(len(ended), -1))
-            infos = {"final_obs": final_obs, "_final_obs": finished, "final_info": {}, "_final_info": finished.copy()}
-            infos.update(self._reset_infos(ended))
+            for i in finished.tolist():
+                final_obs[i] = {"image": self._image[i], "direction": self._dir[i].copy()}
+            self._start(finished, self._target_tasks(len(finished)), np.full(len(finished), -1))
+            infos = {"final_obs": final_obs, "_final_obs": ended, "final_info": {}, "_final_info": ended.copy()}
+            infos.update(self._reset_infos(finished))
         return self._observation(), reward, terminated, truncated, infos
+
+    def _target_tasks(self, count: int) -> np.ndarray:
+        return np.tile(self.task_space.target_task, (count, 1))
 
     # ----------------------------------------------------------- minigrid's face
     def _mirror(self, slot: int) -> ParametricMultiRoom:
@@ -519,8 +606,8 @@ class BatchedMultiRoom(VectorEnv):
         env = self._mirror_env
         grid = self._cells[slot].reshape(_SIDE, _SIDE)[_PAD : _PAD + GRID_SIZE, _PAD : _PAD + GRID_SIZE]
         env.grid, _ = Grid.decode(decode_cells(grid))
-        pos = int(self._pos[slot])
-        env.agent_pos = (pos % _SIDE - _PAD, pos // _SIDE - _PAD)
+        cell = int(self._at[slot] - self._base[slot])
+        env.agent_pos = (cell % _SIDE - _PAD, cell // _SIDE - _PAD)
         env.agent_dir = int(self._dir[slot])
         env.step_count = int(self._steps[slot])
         env.max_steps = int(self._horizon[slot])
