@@ -85,7 +85,7 @@ VIEW_SIZE = 7
 NUM_ACTIONS = 7
 """MiniGrid's actions: left, right, forward, pickup, drop, toggle, done."""
 
-_LEFT, _RIGHT, _FORWARD, _TOGGLE = 0, 1, 2, 5
+_LEFT, _RIGHT, _FORWARD, _TOGGLE, _DONE = 0, 1, 2, 5, 6
 _ROWS = VIEW_SIZE + 1  # rows of a view by distance ahead, plus one that is never shown (rows go in pairs)
 _PAD = _ROWS - 1  # walls around the grid: the farthest cell gathered is 7 cells away
 _SIDE = GRID_SIZE + 2 * _PAD
@@ -187,36 +187,47 @@ def _views(flat: np.ndarray, at: np.ndarray, direction: np.ndarray) -> np.ndarra
     """MiniGrid's ``gen_obs()["image"]`` of agents at flat cells ``at`` facing ``direction``."""
     k = len(at)
     table, pairs = _pair_tables()
-    cells = np.take(flat, at[:, None] + np.take(_VIEW_OFFSETS, direction, axis=0)).reshape(k, _ROWS, VIEW_SIZE)
-    clear = np.packbits(np.take(CELL_TRANSPARENT, cells), axis=-1, bitorder="little").reshape(k, _ROWS)
-    clear = np.take(pairs, clear.view(np.uint16))  # [slot, pair of rows]
-    outcomes = np.empty((k, _ROWS // 2), dtype=np.uint32)
+    cells = flat.take(at[:, None] + _VIEW_OFFSETS.take(direction, axis=0)).reshape(k, _ROWS, VIEW_SIZE)
+    clear = np.packbits(CELL_TRANSPARENT.take(cells), axis=-1, bitorder="little").reshape(k, _ROWS)
+    clear = pairs.take(clear.view("<u2"))  # [slot, pair of rows]
+    outcomes = np.empty((k, _ROWS // 2), dtype="<u4")
     visible = np.full(k, 1 << _AGENT_I, dtype=np.uint32)  # process_vis starts from the agent's cell
     for pair in range(_ROWS // 2):
-        outcome = np.take(table, clear[:, pair] | visible)
+        outcome = table.take(clear[:, pair] | visible)
         outcomes[:, pair] = outcome
         visible = outcome >> 16
-    seen = np.take(outcomes.view(np.uint8), _SEEN_BYTES, axis=1)  # [slot, a]
+    seen = outcomes.view(np.uint8).take(_SEEN_BYTES, axis=1)  # [slot, a]
     cells = cells[:, :VIEW_SIZE] * np.unpackbits(seen[:, :, None], axis=-1, count=VIEW_SIZE, bitorder="little")
     cells[:, 0, _AGENT_I] = EMPTY  # the agent's cell shows what it carries: nothing
-    return np.take(CELL_ENCODING, cells[:, ::-1].transpose(0, 2, 1), axis=0)  # MiniGrid's [i, j], j = 6 − a
+    return CELL_ENCODING.take(cells[:, ::-1].transpose(0, 2, 1), axis=0)  # MiniGrid's [i, j], j = 6 − a
 
 
 def _advance(
-    flat: np.ndarray, at: np.ndarray, direction: np.ndarray, steps: np.ndarray, horizon: np.ndarray, actions: np.ndarray
+    flat: np.ndarray,
+    at: np.ndarray,
+    direction: np.ndarray,
+    steps: np.ndarray,
+    horizon: np.ndarray,
+    actions: np.ndarray,
+    active: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One MiniGrid step of agents at flat cells ``at``: toggles doors in ``flat`` in place and
-    returns ``(at, direction, reward, terminated, truncated)``; ``steps`` is incremented in place."""
-    step = np.take(_FORWARD_OFFSET, direction)
+    returns ``(at, direction, reward, terminated, truncated)``; ``steps`` is incremented in place.
+    Where ``active`` is False the action must be the no-op ``done`` and nothing changes."""
+    step = _FORWARD_OFFSET.take(direction)
     ahead = at + step
-    effect = np.take(_EFFECT, (actions << 4) | np.take(flat, ahead))
+    effect = _EFFECT.take((actions << 4) | flat.take(ahead))
     at = at + step * (effect & _MOVES)
-    direction = np.take(_TURN, (actions << 2) | direction)
+    direction = _TURN.take((actions << 2) | direction)
     toggles = effect & _TOGGLES
     if toggles.any():
         flat[ahead[toggles != 0]] ^= 1  # open ↔ closed
-    steps += 1
-    truncated = steps >= horizon
+    if active is None:
+        steps += 1
+        truncated = steps >= horizon
+    else:  # the idle slots were given the no-op "done": only their step count must not move
+        steps += active
+        truncated = (steps >= horizon) & active
     terminated = effect >= _REACHES
     if terminated.any():
         reward = np.where(terminated, 1 - 0.9 * (steps / horizon), 0.0)  # MiniGrid's _reward
@@ -358,39 +369,29 @@ class BatchedMultiRoom(VectorEnv):
         (:meth:`start_slots`) before it is stepped.
         """
         self._check_open()
-        slots = None if active is None else self._check_active(active)
-        actions = self._check_actions(actions, slots)
-        running = self._running if slots is None else self._running[slots]
-        if not running.all():
-            stopped = (self._all if slots is None else slots)[~running]
+        mask = None if active is None else self._check_active(active)
+        actions = self._check_actions(actions, mask)
+        if not (self._running.all() or (mask is not None and self._running[mask].all())):
+            stopped = np.flatnonzero(~self._running if mask is None else ~self._running & mask)
             raise RuntimeError(
                 f"slots {stopped.tolist()} have no episode running (never started, or ended): "
                 "start them with start_slots(...) before stepping them"
             )
-        reward, terminated, truncated = self._step(slots, actions)
+        reward, terminated, truncated = self._step(mask, actions)
         return self._observation(), reward, terminated, truncated, {}
 
-    def _step(self, slots: np.ndarray | None, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One MiniGrid step of ``slots`` (all when None; all running); rewards and ends over all N."""
-        if slots is None:
-            self._at, self._dir, reward, terminated, truncated = _advance(
-                self._flat, self._at, self._dir, self._steps, self._horizon, actions
-            )
-            ended = terminated | truncated
-            if ended.any():
-                self._running[ended] = False
-            self._set_images(None, _views(self._flat, self._at, self._dir))
-            return reward, terminated, truncated
-        steps = self._steps[slots]
-        at, direction, part_reward, part_terminated, part_truncated = _advance(
-            self._flat, self._at[slots], self._dir[slots], steps, self._horizon[slots], actions
+    def _step(self, active: np.ndarray | None, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One MiniGrid step of the ``active`` slots (all when None; all running), computed for
+        every slot with the idle ones given a no-op; rewards and ends over all N slots."""
+        if active is not None:
+            actions = np.where(active, actions, _DONE)
+        self._at, self._dir, reward, terminated, truncated = _advance(
+            self._flat, self._at, self._dir, self._steps, self._horizon, actions, active
         )
-        self._at[slots], self._dir[slots], self._steps[slots] = at, direction, steps
-        self._running[slots] = ~(part_terminated | part_truncated)
-        self._set_images(slots, _views(self._flat, at, direction))
-        n = self.num_envs
-        reward, terminated, truncated = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
-        reward[slots], terminated[slots], truncated[slots] = part_reward, part_terminated, part_truncated
+        ended = terminated | truncated
+        if ended.any():
+            self._running[ended] = False
+        self._set_images(None, _views(self._flat, self._at, self._dir))
         return reward, terminated, truncated
 
     def _start(self, slots: np.ndarray, tasks: np.ndarray, seeds: np.ndarray) -> None:
@@ -423,14 +424,16 @@ class BatchedMultiRoom(VectorEnv):
         if self.closed:
             raise RuntimeError(f"{self!r} is closed; make a new env")
 
-    def _check_actions(self, actions: Any, slots: np.ndarray | None) -> np.ndarray:
-        """The actions of ``slots`` (all when None) as int64, or a clear error naming the bad one."""
+    def _check_actions(self, actions: Any, active: np.ndarray | None) -> np.ndarray:
+        """The actions as int64 ``[N]``, or a clear error naming the bad one (only the ``active``
+        slots' entries are read, all when None; the others may hold anything)."""
         array = np.asarray(actions)
         if array.shape != (self.num_envs,):
             raise ValueError(
                 f"actions must have shape ({self.num_envs},), one MiniGrid action (0 to {NUM_ACTIONS - 1}) per slot, "
                 f"got shape {array.shape}"
             )
+        slots = None if active is None else np.flatnonzero(active)
         picked = array if slots is None else array[slots]
         if picked.dtype != np.int64:
             if picked.dtype.kind == "f" and np.isfinite(picked).all() and (picked == np.round(picked)).all():
@@ -449,13 +452,18 @@ class BatchedMultiRoom(VectorEnv):
                 f"action {array[where]!r} of slot {where} is not a MiniGrid action; expected 0 to {NUM_ACTIONS - 1} "
                 "(left, right, forward, pickup, drop, toggle, done)"
             )
-        return picked
+        if slots is None:
+            return picked
+        full = np.full(self.num_envs, _DONE, dtype=np.int64)
+        full[slots] = picked
+        return full
 
-    def _check_active(self, active: Any) -> np.ndarray:
+    def _check_active(self, active: Any) -> np.ndarray | None:
+        """The ``active`` mask, or None when every slot is active."""
         mask = np.asarray(active)
         if mask.dtype != np.bool_ or mask.shape != (self.num_envs,):
             raise ValueError(f"active must be a boolean array of shape ({self.num_envs},), got {mask.dtype} of shape {mask.shape}")
-        return np.flatnonzero(mask)
+        return None if mask.all() else mask
 
     def _check_slots(self, slots: Any) -> np.ndarray:
         array = np.asarray(slots)
@@ -484,10 +492,21 @@ class BatchedMultiRoom(VectorEnv):
                 return np.tile(space.validate(array.reshape(-1)), (count, 1))
             if array.ndim != 2:
                 raise InvalidTaskError(f"tasks must have shape ({count}, {space.dim}) or ({space.dim},), got {array.shape}")
+            if array.shape == (count, space.dim) and array.dtype.kind in "iuf" and self._valid_tasks(array):
+                return array.astype(np.float64)
             rows = [space.validate(row) for row in array]
         if len(rows) != count:
             raise InvalidTaskError(f"got {len(rows)} tasks for {count} slots; expected one task per slot, or one for all")
         return np.stack(rows)
+
+    def _valid_tasks(self, tasks: np.ndarray) -> bool:
+        """Whether every row of a numeric ``[k, d]`` array is a task of the space (the vectorized
+        check of the slot protocol's hot path; a row that fails is then named by ``validate``)."""
+        space = self.task_space
+        whole = tasks[:, space.integer_mask]
+        return bool(
+            np.isfinite(tasks).all() and (tasks >= space.low).all() and (tasks <= space.high).all() and (whole == np.round(whole)).all()
+        )
 
     def _check_level_seeds(self, level_seeds: Any, count: int) -> np.ndarray:
         """``count`` level seeds (−1 = draw one) from one seed, ``[count]`` or None."""
@@ -500,6 +519,8 @@ class BatchedMultiRoom(VectorEnv):
             array = np.full(count, array.item(), dtype=array.dtype)
         if array.shape != (count,):
             raise InvalidTaskError(f"got {array.size} level seeds for {count} slots; expected one per slot, or one for all")
+        if array.dtype.kind == "i" and ((array >= 0) | (array == -1)).all():
+            return array.astype(np.int64, copy=False)
         for seed in array.tolist():
             if seed == -1:
                 continue
@@ -575,8 +596,7 @@ class BatchedMultiRoom(VectorEnv):
                 raise RuntimeError(f"slots {stopped.tolist()} have no episode running: {hint}")
         if restarting:  # NEXT_STEP: slots that ended last step start over instead of stepping
             restarted = np.flatnonzero(self._autoreset)
-            stepped = np.flatnonzero(~self._autoreset)
-            reward, terminated, truncated = self._step(stepped, checked[stepped])
+            reward, terminated, truncated = self._step(~self._autoreset, checked)
             self._start(restarted, self._target_tasks(len(restarted)), np.full(len(restarted), -1))
             infos = self._reset_infos(restarted)
         else:

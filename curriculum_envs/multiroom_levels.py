@@ -132,7 +132,8 @@ class ExactIntegers:
 
     __slots__ = ("_bits", "_words", "_next")
 
-    _BLOCK = 256  # 64-bit outputs drawn at once (a four-room level needs about 400 words)
+    _FIRST_BLOCK = 32  # 64-bit outputs drawn first; each refill draws twice as many as the last
+    # (a one-room level takes about 20 words, a four-room one about 600)
 
     def __init__(self, seed: int) -> None:
         self._bits = np.random.PCG64(np.random.SeedSequence(seed))
@@ -140,8 +141,9 @@ class ExactIntegers:
         self._next = 0
 
     def _refill(self) -> None:
-        raw = self._bits.random_raw(self._BLOCK)
-        words = np.empty(2 * self._BLOCK, dtype=np.uint64)
+        block = max(self._FIRST_BLOCK, len(self._words))
+        raw = self._bits.random_raw(block)
+        words = np.empty(2 * block, dtype=np.uint64)
         words[0::2] = raw & 0xFFFFFFFF
         words[1::2] = raw >> 32
         self._words, self._next = words.tolist(), 0
@@ -243,7 +245,11 @@ class MultiRoomLevels:
         env.minNumRooms = env.maxNumRooms = env.rooms_target = key[0]
         env.agent_pos, env.agent_dir = (-1, -1), -1  # as MiniGridEnv.reset leaves them before _gen_grid
         env._gen_grid(env.width, env.height)  # ParametricMultiRoom's: checks the room count too
-        cells = np.array([_code_of(obj) for obj in env.grid.grid], dtype=np.uint8).reshape(GRID_SIZE, GRID_SIZE)
+        codes: dict[int, int] = {}  # per object: MultiRoom draws every wall with one Wall instance
+        cells = np.array(
+            [EMPTY if obj is None else codes.get(id(obj)) or codes.setdefault(id(obj), _code_of(obj)) for obj in env.grid.grid],
+            dtype=np.uint8,
+        ).reshape(GRID_SIZE, GRID_SIZE)
         cells.flags.writeable = False
         x, y = env.agent_pos
         gx, gy = env.goal_pos
