@@ -53,9 +53,11 @@ import functools
 from collections.abc import Mapping
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv, VectorEnv
+from gymnasium.wrappers import TimeLimit
 from gymnasium.vector.utils import batch_space
 from minigrid.core.constants import DIR_TO_VEC
 from minigrid.core.grid import Grid
@@ -77,7 +79,7 @@ from curriculum_envs.multiroom_levels import (
 )
 from curriculum_envs.parametric import LEVEL_SEED_KEY, TASK_KEY, parse_reset_options
 
-__all__ = ["BatchedMultiRoom", "visibility_table", "VIEW_SIZE", "NUM_ACTIONS"]
+__all__ = ["BatchedMultiRoom", "make_multiroom_vector_env", "BACKENDS", "visibility_table", "VIEW_SIZE", "NUM_ACTIONS"]
 
 VIEW_SIZE = 7
 """MiniGrid's default ``agent_view_size``: the agent sees a 7×7 square, itself at its bottom middle."""
@@ -686,3 +688,56 @@ class BatchedMultiRoom(VectorEnv):
 
     def __repr__(self) -> str:
         return f"BatchedMultiRoom(num_envs={self.num_envs}, max_steps={self.max_steps}, autoreset={self.autoreset_mode.value})"
+
+
+BACKENDS = ("batched", "minigrid")
+"""What ``gymnasium.make_vec("ParametricMultiRoom-v0", backend=...)`` builds: the batched env
+(default), or gymnasium's Sync/Async vector env of MiniGrid ``ParametricMultiRoom`` envs."""
+
+
+def make_multiroom_vector_env(
+    num_envs: int = 1,
+    *,
+    backend: str = "batched",
+    asynchronous: bool = False,
+    autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+    max_episode_steps: int | None = None,
+    **kwargs: Any,
+) -> VectorEnv:
+    """Vector entry point of ``ParametricMultiRoom-v0``.
+
+    ``backend="batched"`` (default): one :class:`BatchedMultiRoom` stepping all slots in numpy;
+    ``backend="minigrid"``: gymnasium's ``SyncVectorEnv`` (``AsyncVectorEnv`` with
+    ``asynchronous=True``) of ``num_envs`` MiniGrid ``ParametricMultiRoom`` envs, each wrapped in
+    a ``TimeLimit`` when ``max_episode_steps`` is given. Other keyword arguments go to the env
+    (``max_steps``, ``render_mode``, MiniGrid's rendering options, ...). Both play the same
+    episodes for the same tasks, level seeds and actions.
+
+    Example:
+        >>> import gymnasium as gym, curriculum_envs
+        >>> gym.make_vec("ParametricMultiRoom-v0", num_envs=8)
+        BatchedMultiRoom(num_envs=8, max_steps=80, autoreset=NextStep)
+        >>> type(gym.make_vec("ParametricMultiRoom-v0", num_envs=2, backend="minigrid")).__name__
+        'SyncVectorEnv'
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "minigrid":
+
+        def make_one() -> gym.Env:
+            env = ParametricMultiRoom(**kwargs)
+            return TimeLimit(env, max_episode_steps) if max_episode_steps is not None else env
+
+        vector_cls = AsyncVectorEnv if asynchronous else SyncVectorEnv
+        return vector_cls([make_one] * _check_count("num_envs", num_envs), autoreset_mode=AutoresetMode(autoreset_mode))
+    if asynchronous:
+        raise ValueError(
+            "backend='batched' steps every slot in this process with numpy (no worker processes); "
+            "drop asynchronous=True, or use backend='minigrid' for MiniGrid envs in worker processes"
+        )
+    if max_episode_steps is not None:
+        raise ValueError(
+            f"backend='batched' takes the horizon as max_steps (MiniGrid's truncation, which also scales the reward), "
+            f"not max_episode_steps={max_episode_steps!r}; use backend='minigrid' for a TimeLimit wrapper"
+        )
+    return BatchedMultiRoom(num_envs, autoreset_mode=autoreset_mode, **kwargs)

@@ -148,7 +148,12 @@ def curriculum_ids() -> list[str]:
     return list(_REGISTERED)
 
 
-register_domain("MultiRoom", "curriculum_envs.multiroom:ParametricMultiRoom")
+# make_vec of the parametric id: the batched MultiRoom (backend="minigrid": Sync/Async MiniGrid envs)
+register_domain(
+    "MultiRoom",
+    "curriculum_envs.multiroom:ParametricMultiRoom",
+    vector_entry_point="curriculum_envs.multiroom_batched:make_multiroom_vector_env",
+)
 
 # BipedalWalker (8-D terrain space) and its zero-shot suite; imports lazily, needs the box2d extra
 # only when an env is made.

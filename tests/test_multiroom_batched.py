@@ -300,3 +300,21 @@ def test_cell_codes_are_minigrids_encoding():
     ]
     assert CELL_TRANSPARENT[door_code("red", True)] and not CELL_TRANSPARENT[door_code("red", False)]
     assert gym.spaces.Dict(BatchedMultiRoom(1).single_observation_space.spaces) == ParametricMultiRoom().observation_space
+
+
+def test_make_vec_of_the_parametric_id_builds_the_batched_env_and_backend_minigrid_keeps_sync():
+    envs = gym.make_vec("ParametricMultiRoom-v0", num_envs=3, max_steps=20)
+    assert isinstance(envs, BatchedMultiRoom) and envs.max_steps == 20 and envs.spec.id == "ParametricMultiRoom-v0"
+    minigrid = gym.make_vec("ParametricMultiRoom-v0", num_envs=3, backend="minigrid", max_steps=20)
+    assert isinstance(minigrid, SyncVectorEnv)
+    options = {"task": [3], "level_seed": 12}
+    np.testing.assert_array_equal(envs.reset(options=options)[0]["image"], minigrid.reset(options=options)[0]["image"])
+    actions = np.array([2, 1, 5])
+    for _ in range(5):
+        np.testing.assert_array_equal(envs.step(actions)[0]["image"], minigrid.step(actions)[0]["image"])
+    for bad, message in (({"backend": "procgen"}, "backend must be one of"), ({"asynchronous": True}, "no worker processes"),
+                         ({"max_episode_steps": 9}, "takes the horizon as max_steps")):
+        with pytest.raises(ValueError, match=message):
+            gym.make_vec("ParametricMultiRoom-v0", num_envs=2, **bad)
+    envs.close()
+    minigrid.close()
