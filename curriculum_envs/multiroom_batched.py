@@ -324,7 +324,7 @@ class BatchedMultiRoom(VectorEnv):
         self._task = np.tile(MULTIROOM_TASK_SPACE.target_task, (n, 1))
         self._level_seed = np.full(n, -1, dtype=np.int64)
         self._rooms = np.zeros(n, dtype=np.int64)
-        self._goal = np.zeros((n, 2), dtype=np.int64)
+        self._levels: list[MultiRoomLevel | None] = [None] * n  # what each slot is playing
         self._image = np.zeros((n, VIEW_SIZE, VIEW_SIZE, 3), dtype=np.uint8)  # replaced, never written in place
         self._slot_attrs: list[dict[str, Any]] = [{} for _ in range(n)]
         self._level_rng = np.random.default_rng(seed)
@@ -419,7 +419,7 @@ class BatchedMultiRoom(VectorEnv):
         self._task[slot] = task
         self._level_seed[slot] = seed
         self._rooms[slot] = level.rooms
-        self._goal[slot] = level.goal_pos
+        self._levels[slot] = level
 
     # ------------------------------------------------------------------ checks
     def _check_open(self) -> None:
@@ -634,7 +634,9 @@ class BatchedMultiRoom(VectorEnv):
         env.step_count = int(self._steps[slot])
         env.max_steps = int(self._horizon[slot])
         env.carrying = None
-        env.goal_pos = tuple(int(v) for v in self._goal[slot])
+        level = self._levels[slot]
+        if level is not None:
+            env.goal_pos, env.rooms = level.goal_pos, list(level.room_layout)
         env.rooms_target = int(self._rooms[slot])
         env.current_task = self._task[slot].copy()
         env.current_level_seed = int(self._level_seed[slot])

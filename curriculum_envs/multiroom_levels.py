@@ -112,13 +112,15 @@ def decode_cells(cells: np.ndarray) -> np.ndarray:
 class MultiRoomLevel:
     """One MultiRoom level: ``cells`` (GRID_SIZE × GRID_SIZE codes, indexed ``[y, x]``, read-only),
     the agent's start ``agent_pos`` (x, y) and ``agent_dir`` (0 = east, clockwise), the goal's
-    ``goal_pos`` (x, y) and the number of ``rooms``."""
+    ``goal_pos`` (x, y), the number of ``rooms`` and MiniGrid's room records (``MultiRoom``
+    objects: top, size, doors) as ``room_layout``."""
 
     cells: np.ndarray
     agent_pos: tuple[int, int]
     agent_dir: int
     goal_pos: tuple[int, int]
     rooms: int
+    room_layout: tuple[Any, ...] = ()
 
 
 class ExactIntegers:
@@ -253,7 +255,7 @@ class MultiRoomLevels:
         cells.flags.writeable = False
         x, y = env.agent_pos
         gx, gy = env.goal_pos
-        level = MultiRoomLevel(cells, (int(x), int(y)), int(env.agent_dir), (int(gx), int(gy)), len(env.rooms))
+        level = MultiRoomLevel(cells, (int(x), int(y)), int(env.agent_dir), (int(gx), int(gy)), len(env.rooms), tuple(env.rooms))
         self.generated += 1
         if self.cache_size:
             self._cache[key] = level

@@ -239,6 +239,8 @@ def test_render_get_attr_call_and_set_attr_speak_minigrid():
     assert len(envs.render()) == 2 and envs.render(slot=1).ndim == 3
     assert envs.get_attr("agent_pos")[0] == tuple(twin.agent_pos) and envs.get_attr("step_count") == (5, 5)
     assert envs.call("grid")[0] == twin.grid  # MiniGrid's own Grid equality (encodings)
+    assert [room.top for room in envs.get_attr("rooms")[0]] == [room.top for room in twin.rooms]
+    assert envs.get_attr("goal_pos")[0] == tuple(int(v) for v in twin.goal_pos)
     np.testing.assert_array_equal(envs.call("gen_obs")[0]["image"], twin.gen_obs()["image"])
     envs.set_attr("probe", [1, 2])
     assert envs.get_attr("probe") == (1, 2)
