@@ -238,7 +238,10 @@ class PolicyEvaluator:
         if num_envs < 1 or episodes_per_task < 1:
             raise ValueError(f"num_envs and episodes_per_task must be positive, got {num_envs}, {episodes_per_task}")
         self.env_id = env_id
-        self.envs = [gym.make(env_id, **dict(env_kwargs or {})) for _ in range(num_envs)]
+        self.env_kwargs = dict(env_kwargs or {})
+        self.envs = [gym.make(env_id, **self.env_kwargs) for _ in range(num_envs)]
+        self.batched = _has_slot_vector_env(env_id)
+        self._slot_envs: dict[int, gym.vector.VectorEnv] = {}
         try:
             self.task_space: TaskSpace | None = task_space_of(self.envs[0])
         except TypeError:
@@ -321,6 +324,11 @@ class PolicyEvaluator:
             )
         n = len(tasks) if tasks is not None else int(count or 0)
         returns = np.zeros(n, dtype=np.float64)
+        if self.batched and tasks is not None and n:
+            with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+                returns[:] = self._play_slots(tasks, on_episode_end)
+            self.episodes_played += n
+            return returns
         wave = len(self.envs)
         with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
             for start in range(0, n, wave):
@@ -373,6 +381,56 @@ class PolicyEvaluator:
                 on_episode_end(len(active))
         return totals
 
+    def _play_slots(self, tasks: np.ndarray, on_episode_end: Callable[[int], Any] | None = None) -> np.ndarray:
+        """Every episode at once on a vector env of the slot protocol (the batched MultiRoom).
+
+        The same episodes as the one-env-per-episode waves: level seeds drawn in the same order,
+        finished episodes dropped from the policy's batch in the same order, so with the same
+        torch seed the sampled actions and returns are the same (tested).
+        """
+        n = len(tasks)
+        env = self._slot_envs.get(n)
+        if env is None:
+            env = self._slot_envs[n] = gym.make_vec(self.env_id, num_envs=n, **self.env_kwargs)
+        level_seeds = np.array([int(self.rng.integers(2**31 - 1)) for _ in range(n)], dtype=np.int64)
+        observations, _ = env.start_slots(np.arange(n), np.asarray(tasks, dtype=np.float64), level_seeds)
+        running = np.ones(n, dtype=bool)
+        active = np.arange(n)  # slots still playing, in order
+        totals = np.zeros(n, dtype=np.float64)
+        states = self._initial_states(n)
+        is_init = torch.ones(n, 1, dtype=torch.bool, device=self.device)
+        actions = np.zeros(n, dtype=np.int64)
+        assert self.agent is not None
+        for _ in range(self.max_episode_steps):
+            td = self._batched_observation_td(observations, active)
+            td.set("is_init", is_init)
+            for key, value in states.items():
+                td.set(key, value)
+            td = self.agent.policy(td)
+            actions[active] = td.get("action").cpu().numpy()
+            observations, rewards, terminated, truncated, _ = env.step_slots(actions, running)
+            totals[active] += rewards[active]
+            self.frames_played += len(active)
+            ended = (terminated | truncated)[active]
+            if on_episode_end is not None and ended.any():
+                on_episode_end(int(ended.sum()))
+            running[active[ended]] = False
+            if ended.all():
+                break
+            still = torch.as_tensor(np.flatnonzero(~ended), dtype=torch.long, device=self.device)
+            states = {key: td.get(("next", key)).index_select(0, still) for key in states}
+            is_init = torch.zeros(len(still), 1, dtype=torch.bool, device=self.device)
+            active = active[~ended]
+        else:  # max_episode_steps cut the rest short: they are over too
+            if on_episode_end is not None:
+                on_episode_end(len(active))
+        return totals
+
+    def _batched_observation_td(self, observations: Mapping[str, np.ndarray], rows: np.ndarray) -> TensorDict:
+        data = {key: torch.as_tensor(observations[key][rows], dtype=dtype)
+                for key, dtype in self._observation_entries(observations)}
+        return TensorDict(data, batch_size=[len(rows)], device=self.device)
+
     # --------------------------------------------------------------- checkpoint
     def state_dict(self) -> dict[str, Any]:
         return {"rng": rng_state(self.rng), "calls": self.calls, "episodes_played": self.episodes_played,
@@ -387,6 +445,23 @@ class PolicyEvaluator:
     def close(self) -> None:
         for env in self.envs:
             env.close()
+        for vector_env in self._slot_envs.values():
+            vector_env.close()
+        self._slot_envs.clear()
+
+
+def _has_slot_vector_env(env_id: str) -> bool:
+    """Whether ``gym.make_vec(env_id)`` builds a vector env of the slot protocol (start any episode in any slot)."""
+    try:
+        probe = gym.make_vec(env_id, num_envs=1)
+    except Exception:  # noqa: BLE001  (no vector entry point, or one that needs arguments: play env by env)
+        return False
+    try:
+        return all(hasattr(probe, name) for name in ("start_slots", "step_slots")) and bool(
+            getattr(probe, "can_idle_slots", False)
+        )
+    finally:
+        probe.close()
 
 
 def unbatched_observation_spec(env: GymWrapper | TransformedEnv) -> Composite:

@@ -391,6 +391,32 @@ def test_real_evaluator_plays_the_policy(tmp_path):
         trainer.close()
 
 
+def test_evaluator_plays_all_episodes_at_once_on_the_batched_multiroom_as_env_by_env(tmp_path):
+    """On the batched MultiRoom the evaluator starts every episode in its own slot and steps them
+    together; with the same torch seed it plays exactly the episodes the env-by-env waves play."""
+    trainer = Trainer(tiny_config(tmp_path / "ev", teacher="dr"))
+    evaluator = trainer.evaluator
+    try:
+        assert evaluator.batched and len(evaluator.envs) == 4  # the env-by-env waves hold 4 episodes
+        successes = 0
+        for round_ in range(6):  # one wave each, so both paths sample actions for the same batches
+            tasks = np.random.default_rng(round_).integers(1, 5, size=(4, 1)).astype(float)
+            played = {}
+            for batched in (True, False):
+                evaluator.batched = batched
+                evaluator.rng = np.random.default_rng(round_)
+                frames = evaluator.frames_played
+                torch.manual_seed(round_)
+                played[batched] = (evaluator.play(tasks), evaluator.frames_played - frames)
+            assert np.array_equal(played[True][0], played[False][0]) and played[True][1] == played[False][1]
+            successes += int((played[True][0] > 0).sum())
+        assert successes > 0  # some episodes reached the goal
+        evaluator.batched = True
+        assert evaluator.play(np.ones((9, 1))).shape == (9,) and len(evaluator._slot_envs) == 2  # 9 at once
+    finally:
+        trainer.close()
+
+
 def test_time_limit_stops_after_the_update_that_crosses_it_and_threads_are_restored(tmp_path):
     threads = torch.get_num_threads()
     trainer = Trainer(tiny_config(tmp_path / "tl", teacher="dr", max_updates=5, time_limit=1e-3, threads=1))
