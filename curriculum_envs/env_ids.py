@@ -94,9 +94,9 @@ def domain(
 MULTIROOM = domain(
     "MultiRoom",
     "curriculum_envs.multiroom:ParametricMultiRoom",
-    # the batched MultiRoom registers here as ParametricMultiRoom-v0's vector_entry_point
-    # ("module:Class" of a SlotVectorEnv); CurriculumMultiRoom-v0's make_vec then runs over it
-    vector_entry_point=None,
+    # the batched MultiRoom (a SlotVectorEnv); make_vec("CurriculumMultiRoom-v0", batched=True) runs
+    # the curriculum over it (registry._SUB_ENV_DEFAULT keeps MiniGrid sub-envs the default for now)
+    vector_entry_point="curriculum_envs.multiroom_batched:make_multiroom_vector_env",
 )
 
 # -------------------------------------------------------------------------- BipedalWalker

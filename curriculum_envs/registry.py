@@ -37,6 +37,11 @@ __all__ = [
 
 _REGISTERED: list[str] = []  # ids of domains registered with register_domain
 
+_SUB_ENV_DEFAULT = frozenset({"ParametricMultiRoom-v0"})
+"""Parametric ids with a batched vector env whose curriculum id still runs over gymnasium's vector
+env of single envs unless ``make_vec(..., batched=True)`` asks for the batched one (their MiniGrid
+sub-envs are what ``call`` / ``get_attr`` users reach today)."""
+
 
 class IndependentCurriculaWarning(UserWarning):
     """A vector env was built from single curriculum envs: each sub-env has its own teacher."""
@@ -123,7 +128,9 @@ def make_curriculum_vector_env(
         raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
     if max_episode_steps is not None:
         env_kwargs["max_episode_steps"] = max_episode_steps
-    if gym.spec(base_id).vector_entry_point is not None:  # a batched env of the domain's own
+    batched = env_kwargs.pop("batched", None)
+    if gym.spec(base_id).vector_entry_point is not None and batched is not False and (batched or base_id not in _SUB_ENV_DEFAULT):
+        # a batched slot env of the domain's own
         slots = gym.make_vec(base_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **env_kwargs)
         return CurriculumVectorEnv(
             slots, teacher, teacher_kwargs=teacher_kwargs, autoreset_mode=autoreset_mode, seed=seed
