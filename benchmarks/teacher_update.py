@@ -42,7 +42,8 @@ from threadpoolctl import threadpool_limits
 import curriculum_envs  # noqa: F401  (registers ParametricMultiRoom-v0)
 from curriculum_envs import Axis, TaskSpace
 from curriculum_envs.teachers import Episode
-from curriculum_envs.teachers.curate import Curate, automatic_hyperparameters, curriculum_reward, discretized_gaussian_sample
+from curriculum_envs.teachers.curate import Curate
+from curriculum_envs.teachers.curate_maths import automatic_hyperparameters, curriculum_reward, discretized_gaussian_sample
 from curriculum_envs.teachers.reps import reps_update
 
 

@@ -1,4 +1,4 @@
-"""CURATE (curriculum_envs.teachers.curate): Eq. 4-7 and App. B.1 by hand, and the teacher's behaviour."""
+"""CURATE (curriculum_envs.teachers.curate and .curate_maths): Eq. 4-7 and App. B.1 by hand, and the teacher's behaviour."""
 
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ from curriculum_envs.errors import CheckpointError
 from curriculum_envs.spaces import Axis, TaskSpace
 from curriculum_envs.teachers import make_teacher, teacher_names
 from curriculum_envs.teachers.base import Episode
-from curriculum_envs.teachers.curate import (
-    Curate,
+from curriculum_envs.teachers.curate import Curate
+from curriculum_envs.teachers.curate_maths import (
     automatic_hyperparameters,
     competence_reward,
     curriculum_reward,
