@@ -311,13 +311,17 @@ def run_outcome(result: Mapping[str, Any]) -> Outcome:
     """A trial's outcome from its ``result.json``.
 
     Table 1: "trials that do not solve the task still count towards summary statistics" — an
-    unsolved trial counts with the updates and frames it ran (up to f_max).
+    unsolved trial counts with the updates and frames it ran (up to f_max). Updates are PPO
+    updates that took a gradient step (``gradient_updates``): a Robust PLR or ACCEL rollout that
+    explored new levels makes none, as in the reference code's count; a result without that
+    entry counts every rollout.
     """
     solved = bool(result.get("solved"))
     if solved:
-        updates, frames = result.get("updates_to_solve"), result.get("frames_to_solve")
+        updates = result.get("gradient_updates_to_solve", result.get("updates_to_solve"))
+        frames = result.get("frames_to_solve")
     else:
-        updates, frames = result.get("updates"), result.get("frames")
+        updates, frames = result.get("gradient_updates", result.get("updates")), result.get("frames")
     if updates is None or frames is None:
         raise ValueError(f"result.json lacks updates/frames for a {'solved' if solved else 'finished'} run: {dict(result)}")
     return Outcome(solved, int(updates), int(frames))

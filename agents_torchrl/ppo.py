@@ -10,13 +10,15 @@
 * :func:`standardize`, :func:`masked_mean` — advantage normalization and loss reduction over the
   steps that may carry gradient (pure functions).
 
-Gradient masking (Robust PLR's "learn only on replayed levels"): a batch may carry a boolean
-``gradient_mask`` entry (``[env, time]``). Where it is False a step gives no policy-gradient and
-no entropy term: the policy loss and the entropy bonus are means over the masked-in steps only,
-and advantages are normalized over those steps. The value loss still averages over every step,
-so the critic (whose errors are PLR's scores) keeps learning on new levels. Without the entry
-every step counts (the ordinary PPO update). The loss is TorchRL's :class:`ClipPPOLoss` with
-``reduction="none"``; only the reduction is done here.
+Gradient masking (PLR⊥: "gradient updates only occur on replayed levels"): a batch may carry a
+boolean ``gradient_mask`` entry (``[env, time]``). Where it is False a step changes no parameter:
+the policy loss, the entropy bonus and the value loss are means over the masked-in steps only,
+and advantages are normalized over those steps (an actor and critic that share an encoder and an
+LSTM would otherwise still learn from new levels through the critic). A batch whose mask is False
+everywhere makes no optimizer step at all, so parameters and Adam's state stay as they were (the
+reference code discards the step of an exploration rollout). Without the entry every step counts
+(the ordinary PPO update). The loss is TorchRL's :class:`ClipPPOLoss` with ``reduction="none"``;
+only the reduction is done here.
 
 A recurrent agent: GAE runs on the whole ``[env, time]`` rows, then each row is cut into
 sequences of ``sequence_length`` steps (see :class:`~agents_torchrl.presets.PPOConfig`); the
@@ -97,7 +99,9 @@ class UpdateStats:
     clip_fraction: float
     grad_norm: float
     gradient_fraction: float = 1.0
-    """Fraction of the batch's steps that carried policy gradient (1 without a gradient mask)."""
+    """Fraction of the batch's steps that carried gradient (1 without a gradient mask)."""
+    gradient_steps: int = 0
+    """Optimizer steps taken (0 when the gradient mask is False everywhere: no update)."""
 
     def to_dict(self) -> dict[str, float]:
         return dict(self.__dict__)
@@ -272,7 +276,7 @@ class PPOUpdater:
 
         Returns ``loss_objective`` (policy), ``loss_critic``, ``loss_entropy`` and their sum
         ``loss_total`` (scalars with gradients), plus TorchRL's logged diagnostics. Steps where
-        the minibatch's ``gradient_mask`` is False count in the critic's mean only.
+        the minibatch's ``gradient_mask`` is False count in no mean.
         """
         mask = minibatch.get(GRADIENT_MASK_KEY, None)
         if self.config.normalize_advantage:
@@ -282,7 +286,7 @@ class PPOUpdater:
             per_step = self.loss(minibatch)
         losses = {key: per_step.get(key) for key in per_step.keys() if isinstance(key, str)}
         losses["loss_objective"] = masked_mean(per_step.get("loss_objective"), mask)
-        losses["loss_critic"] = per_step.get("loss_critic").mean()
+        losses["loss_critic"] = masked_mean(per_step.get("loss_critic"), mask)
         losses["loss_total"] = losses["loss_objective"] + losses["loss_critic"]
         if "loss_entropy" in losses:
             losses["loss_entropy"] = masked_mean(per_step.get("loss_entropy"), mask)
@@ -298,6 +302,9 @@ class PPOUpdater:
         gradient_fraction = 1.0
         if GRADIENT_MASK_KEY in batch.keys():
             gradient_fraction = float(batch.get(GRADIENT_MASK_KEY).float().mean())
+            if gradient_fraction == 0.0:  # no step may change a parameter: no update at all
+                nothing = {name: math.nan for name in UpdateStats.__dataclass_fields__}
+                return UpdateStats(**{**nothing, "gradient_fraction": 0.0, "gradient_steps": 0})
         items = self.split_items(batch)
         self.buffer.empty()
         with quiet_storage_info():  # the storage is allocated (and says so at INFO) on the first extend
@@ -306,7 +313,11 @@ class PPOUpdater:
         steps = 0
         for _ in range(self.config.epochs):
             for _ in range(self.config.minibatches):
-                losses = self.minibatch_losses(self.buffer.sample())
+                minibatch = self.buffer.sample()
+                mask = minibatch.get(GRADIENT_MASK_KEY, None)
+                if mask is not None and not bool(mask.any()):
+                    continue  # Adam's momentum would still move the parameters on a zero gradient
+                losses = self.minibatch_losses(minibatch)
                 total = losses["loss_total"]
                 self.optimizer.zero_grad(set_to_none=True)
                 total.backward()
@@ -324,8 +335,9 @@ class PPOUpdater:
                     if key in losses:
                         sums[name] = sums.get(name, 0.0) + float(losses[key].detach().mean())
                 sums["grad_norm"] = sums.get("grad_norm", 0.0) + float(grad_norm)
-        means = {name: sums.get(name, 0.0) / steps for name in UpdateStats.__dataclass_fields__}
+        means = {name: sums.get(name, 0.0) / max(steps, 1) for name in UpdateStats.__dataclass_fields__}
         means["gradient_fraction"] = gradient_fraction
+        means["gradient_steps"] = steps
         return UpdateStats(**means)
 
     # ------------------------------------------------------------------ checkpoint

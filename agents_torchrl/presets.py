@@ -2,7 +2,9 @@
 
 * :class:`PPOConfig` — every PPO hyperparameter the trainer reads (frozen dataclass, JSON-safe).
 * :data:`PRESETS` — ``multiroom`` (Table 2, MiniGrid column), ``procgen`` (Table 2, Procgen
-  column), ``bipedal`` (the BipedalWalker agent of the CURATE code base), ``mlp`` (small Tanh
+  column: Leaper and Maze, T = 500), ``procgen-t1000`` / ``-t4000`` / ``-t6000`` (the other
+  Procgen games: App. D.3's rollout of the nearest power of two of T with minibatches of 2048
+  samples, picked from the game's name, -T variants included), ``bipedal`` (the BipedalWalker agent of the CURATE code base), ``mlp`` (small Tanh
   MLPs for your own env with flat observations and Discrete or Box actions; ``--preset mlp``).
 * :func:`get_preset`, :func:`preset_for_env` — look a preset up by name or by gym id.
 
@@ -29,7 +31,16 @@ from typing import Any, Literal
 
 from curriculum_envs.errors import UnknownNameError
 
-__all__ = ["PPOConfig", "Preset", "PRESETS", "get_preset", "preset_for_env", "preset_names"]
+__all__ = [
+    "PPOConfig",
+    "Preset",
+    "PRESETS",
+    "PROCGEN_EPISODE_LENGTHS",
+    "PROCGEN_MINIBATCH_SAMPLES",
+    "get_preset",
+    "preset_for_env",
+    "preset_names",
+]
 
 ValueLoss = Literal["l2", "smooth_l1", "l1"]
 
@@ -168,6 +179,25 @@ def _as_bool(value: Any, name: str) -> bool:
     raise ValueError(f"PPO hyperparameter {name} must be a boolean, got {value!r}")
 
 
+PROCGEN_EPISODE_LENGTHS: dict[str, int] = {
+    "Maze": 500, "Leaper": 500,
+    "CaveFlyer": 1000, "Chaser": 1000, "Climber": 1000, "CoinRun": 1000, "Dodgeball": 1000, "FruitBot": 1000,
+    "Heist": 1000, "Jumper": 1000, "Miner": 1000, "Ninja": 1000, "StarPilot": 1000,
+    "BossFight": 4000, "Plunder": 4000,
+    "BigFish": 6000,
+}  # fmt: skip
+"""Each Procgen game's maximum episode length T (the paper's Table 4; the -T variants keep it)."""
+
+PROCGEN_MINIBATCH_SAMPLES = 2048
+"""App. D.3: "we select minibatches per epoch such that each minibatch has 2048 samples"."""
+
+
+def _power_of_two(steps: int) -> int:
+    """The power of two nearest to ``steps`` (the lower one on a tie): App. D.3's PPO rollout."""
+    lower = 1 << (int(steps).bit_length() - 1)
+    return lower if steps - lower <= 2 * lower - steps else 2 * lower
+
+
 @dataclass(frozen=True)
 class Preset:
     """A network (``model``, a name known to :func:`agents_torchrl.models.build_policy`) and its PPO settings.
@@ -237,9 +267,29 @@ PRESETS: dict[str, Preset] = {
             recurrent=False,
         ),
         env_patterns=("procgen", "leaper", "maze"),
-        description="IMPALA-CNN 16/32/32, Table 2 Procgen column",
+        description="IMPALA-CNN 16/32/32, Table 2 Procgen column (T = 500: Leaper, Maze)",
         score_function="l1_value_loss",
     ),
+    # App. D.3 for the other games: rollout = the nearest power of two of the game's episode
+    # length T (Table 4), minibatches of 2048 samples; everything else as Table 2's Procgen column.
+    **{
+        f"procgen-t{length}": Preset(
+            name=f"procgen-t{length}",
+            model="procgen",
+            ppo=PPOConfig(
+                gamma=0.999, gae_lambda=0.95, rollout_length=_power_of_two(length), epochs=3,
+                minibatches=64 * _power_of_two(length) // PROCGEN_MINIBATCH_SAMPLES, clip_epsilon=0.2,
+                clip_value_loss=True, num_envs=64, lr=5e-4, adam_eps=1e-5, entropy_coef=0.01, value_coef=0.5,
+                max_grad_norm=0.5, normalize_advantage=True, normalize_returns=True, value_loss="l2",
+                recurrent=False,
+            ),
+            env_patterns=tuple(game.lower() for game, steps in PROCGEN_EPISODE_LENGTHS.items() if steps == length),
+            description=f"IMPALA-CNN 16/32/32, Table 2 Procgen column with App. D.3's rollout for T = {length}: "
+                        f"{_power_of_two(length)} steps, minibatches of {PROCGEN_MINIBATCH_SAMPLES}",
+            score_function="l1_value_loss",
+        )
+        for length in sorted(set(PROCGEN_EPISODE_LENGTHS.values()) - {500})
+    },
     # BipedalWalker agent (not in Table 2): separate Tanh MLPs, state-independent log-std.
     "bipedal": Preset(
         name="bipedal",

@@ -14,8 +14,11 @@ things pass through the env, both only for replay-based teachers (Robust PLR, AC
   (``positive_value_loss``) or |Â_t| (``l1_value_loss``), the preset's ``score_function``, go
   back through ``env.report_scores(episode_ids, scores)`` (see :mod:`agents_torchrl.scores`);
 * gradient masking — when the teacher asks for it (:func:`teacher_wants_replay_mask`), steps of
-  episodes that are not replays (``info["replay"]`` False) get no policy gradient
-  (:data:`~agents_torchrl.ppo.GRADIENT_MASK_KEY`); the critic still learns from every step.
+  episodes that are not replays (``info["replay"]`` False) change no parameter
+  (:data:`~agents_torchrl.ppo.GRADIENT_MASK_KEY`), and a rollout the teacher decided to explore
+  makes no update at all (``teacher.begin_rollout()`` before each rollout; PLR⊥'s "gradient
+  updates only occur on replayed levels"). ``gradient_updates`` counts the updates that took an
+  optimizer step: the "PPO updates" of the paper's Table 1.
 
 Worker processes (``workers`` = N = ``ppo.num_envs``): the curriculum vector env runs its
 sub-envs in gymnasium's ``AsyncVectorEnv`` while its one teacher stays in this process, so
@@ -230,6 +233,8 @@ class Trainer:
         self.best_target_return = read.number("best_target_return", float("-inf"))
         self.wall_time = read.number("wall_time", 0.0)
         self.scores_reported = read.count("scores_reported")
+        self.gradient_updates = read.count("gradient_updates")
+        self.gradient_updates_to_solve = read.count("gradient_updates_to_solve", optional=True)
 
         self._previous_threads: int | None = None
         if config.threads is not None:
@@ -328,10 +333,18 @@ class Trainer:
         wants_scores = episodic and score_function != "none" and teacher_score not in (None, "maxmc")
         return bool(mask), EpisodeScores(score_function) if wants_scores else None
 
+    def _begin_rollout(self) -> None:
+        """Tell the teacher a rollout starts (Robust PLR and ACCEL decide replay for all of it)."""
+        if self.teacher is not None:
+            self.teacher.begin_rollout()
+
     def _feed_back(self, batch: TensorDictBase) -> int:
         """Report the finished episodes' scores of a prepared batch; mark its gradient mask. Returns scores matched."""
         if self.mask_replays:
-            batch.set(GRADIENT_MASK_KEY, batch.get("replay").clone())
+            mask = batch.get("replay").clone()
+            if getattr(self.teacher, "rollout_replay", None) is False:
+                mask.zero_()  # an exploration rollout: no update, whatever episodes ran into it
+            batch.set(GRADIENT_MASK_KEY, mask)
         if self.episode_scores is None:
             return 0
         ids, scores = self.episode_scores.add(
@@ -378,6 +391,8 @@ class Trainer:
             "best_target_return": self.best_target_return,
             "wall_time": self.wall_time,
             "scores_reported": self.scores_reported,
+            "gradient_updates": self.gradient_updates,
+            "gradient_updates_to_solve": self.gradient_updates_to_solve,
             "evaluator": self.evaluator.state_dict(),
             "return_normalizer": None if self.updater.normalizer is None else self.updater.normalizer.state_dict(),
             "rng": {
@@ -480,6 +495,8 @@ class Trainer:
             "updates_to_solve": self.updates_to_solve,
             "frames_to_solve": self.frames_to_solve,
             "updates": self.update_count,
+            "gradient_updates": self.gradient_updates,
+            "gradient_updates_to_solve": self.gradient_updates_to_solve,
             "frames": self.frames,
             "target_return": self.target_return,
             "best_target_return": self.best_target_return if math.isfinite(self.best_target_return) else None,
@@ -552,6 +569,7 @@ class Trainer:
             if not self._done():
                 # No ("collector", "traj_ids"): nothing reads them (episodes are keyed by the env's
                 # episode_id), and tracking them is per-step work on the collection hot path.
+                self._begin_rollout()
                 self.collector = Collector(
                     self.env, self.agent.policy, frames_per_batch=self.ppo.frames_per_batch, total_frames=-1,
                     device=self.device, track_traj_ids=False,
@@ -567,6 +585,8 @@ class Trainer:
                     self.collector.update_policy_weights_()
                     self.frames += int(batch.numel())
                     self.update_count += 1
+                    self.gradient_updates += stats.gradient_steps > 0
+                    self._begin_rollout()  # before the collector gathers the next batch
                     # Evaluate agent on target task (EVALUATEAGENT) → Determine whether to continue.
                     if self.update_count % cfg.eval_every == 0:
                         self.target_return = self.evaluator.evaluate_target(cfg.eval_episodes)
@@ -574,6 +594,7 @@ class Trainer:
                         if self.solved_threshold is not None and self.target_return >= self.solved_threshold:
                             self.solved = True
                             self.updates_to_solve, self.frames_to_solve = self.update_count, self.frames
+                            self.gradient_updates_to_solve = self.gradient_updates
                     elapsed = time.perf_counter() - started
                     started += elapsed
                     self.wall_time += elapsed

@@ -100,13 +100,16 @@ def test_resolve_mutation_checks_what_the_operator_returns():
 
 
 # ------------------------------------------------------------------------------ easy bases
-def test_easiness_and_choice_of_the_highest():
+def test_easiness_and_choice_of_the_lowest_as_the_reference_code_or_the_highest():
     values = easiness([0.9, 0.95, 0.3, 0.5], [0.1, 3.0, 0.0, -2.0])
     np.testing.assert_allclose(values, [0.8, -0.05, 0.3, 1.5])  # |GAE| clamped to [−1, 1]
-    assert choose_easy_bases(values, 2).tolist() == [3, 0]
-    assert choose_easy_bases([0.1, 0.9, 0.5, 0.9], 2).tolist() == [1, 3]
+    assert choose_easy_bases(values, 2).tolist() == [1, 2]  # DCD: argsort(...)[:4], ascending
+    assert choose_easy_bases(values, 2, order="highest").tolist() == [3, 0]
+    assert choose_easy_bases([0.1, 0.9, 0.5, 0.9], 2, order="highest").tolist() == [1, 3]
     with pytest.raises(ValueError, match="positive integer"):
         choose_easy_bases(values, 0)
+    with pytest.raises(ValueError, match="'top'"):
+        choose_easy_bases(values, 1, order="top")
 
 
 def _warm_accel(seed: int = 0, **kwargs) -> ACCEL:
@@ -118,27 +121,35 @@ def _warm_accel(seed: int = 0, **kwargs) -> ACCEL:
     return teacher
 
 
-def test_bases_are_the_easiest_levels_of_the_whole_batch():
+@pytest.mark.parametrize("bases", ["lowest", "highest"])
+def test_bases_are_chosen_across_the_whole_batch(bases):
     """Returns and |GAE| per level: 2 → 0.9 − 0.1 = 0.8, 5 → 0.95 − 1 = −0.05, 8 → 0.3 − 0 = 0.3.
 
-    The easiest is θ = 2 wherever it sits in the batch; the reference bugs would pick the first
-    env's level or θ = 5 (the lowest value).
+    By default the base is the batch's level of lowest value (θ = 5 when it was replayed), as
+    the reference code takes it; with ``bases="highest"`` the highest (θ = 2 when replayed);
+    either wherever the level sits in the batch (never simply the first env's level).
     """
     returns, gae = {2.0: 0.9, 5.0: 0.95, 8.0: 0.3}, {2.0: 0.1, 5.0: 3.0, 8.0: 0.0}
-    for seed in range(5):
-        teacher = _warm_accel(seed)
-        episode_id = 0
+    value = {task: returns[task] - min(gae[task], 1.0) for task in returns}
+    bases_seen = set()
+    for seed in range(8):
+        teacher = _warm_accel(seed, bases=bases)
+        episode_id, replayed = 0, []
         while teacher.accel.edits == 0:
             task, level_seed = teacher.sample_level()
             assert teacher.is_replay_level(level_seed)
             episode = Episode(task, returns[task[0]], 10, level_seed=level_seed, episode_id=episode_id)
             teacher.observe(episode)
             teacher.observe_score(episode, gae[task[0]])
+            replayed.append(float(task[0]))
             episode_id += 1
         assert episode_id == 6
+        pick = min if bases == "lowest" else max
+        base = pick(set(replayed), key=value.get)
+        bases_seen.add(base)
         children = teacher.accel.children
         assert len(children) == 6
-        assert all(child[0][0] in (1.0, 3.0) for child in children)  # one edit of θ = 2
+        assert all(abs(child[0][0] - base) == 1.0 for child in children)  # one edit of the base
         parent_seeds = {20, 50, 80}
         child_seeds = [child[1] for child in children]
         assert len(set(child_seeds)) == 6 and not parent_seeds & set(child_seeds)
@@ -147,6 +158,7 @@ def test_bases_are_the_easiest_levels_of_the_whole_batch():
             task, level_seed = teacher.sample_level()
             assert (task.tolist(), level_seed) == (child_task, child_seed)
             assert not teacher.is_replay_level(level_seed)
+    assert (5.0 if bases == "lowest" else 2.0) in bases_seen
 
 
 def test_base_values_group_by_level_and_fall_back_to_returns():
@@ -200,6 +212,8 @@ def test_state_dict_json_round_trip_and_determinism():
     assert _drive(ACCEL(MIXED, seed=4, **kwargs), 50) == _drive(ACCEL(MIXED, seed=4, **kwargs), 50)
     with pytest.raises(CheckpointError, match="settings"):
         ACCEL(MIXED, seed=0, **{**kwargs, "num_edits": 2}).load_state_dict(state)
+    with pytest.raises(CheckpointError, match="settings"):
+        ACCEL(MIXED, seed=0, **{**kwargs, "bases": "highest"}).load_state_dict(state)
 
 
 @pytest.mark.parametrize(
@@ -209,6 +223,7 @@ def test_state_dict_json_round_trip_and_determinism():
         ({"num_edits": -1}, "num_edits"),
         ({"num_bases": 0}, "num_bases"),
         ({"replay_batch": 0}, "replay_batch"),
+        ({"bases": "easy"}, "bases must be one of"),
         ({"mutation": "curriculum_envs.nothing:here"}, "cannot import"),
         ({"new_levels": 3}, "new_levels"),
         ({"temperature": -1}, "temperature"),

@@ -569,3 +569,21 @@ def test_a_space_of_one_task_gets_a_curate_teacher_that_plays_it():
         np.testing.assert_array_equal(task, [3.0, 0.5])
         teacher.observe(Episode(task, float(k % 3), 100))
     assert teacher.updates >= 1
+
+
+def test_lambda_readings_of_app_b1():
+    """B.1 prints products; the bounded readings make the largest penalties 0.1 (L_diff at θ_t)
+    and 0.5 (L_dist at θ_d). Defaults: printed λ_θ, bounded λ_d."""
+    space = box_space()
+    length, off_line = 3 * math.sqrt(2), 3 / math.sqrt(2)
+    bounded = automatic_hyperparameters(space, theta_reading="bounded", d_reading="bounded")
+    printed = automatic_hyperparameters(space, theta_reading="printed", d_reading="printed")
+    assert bounded.lambda_theta * length == pytest.approx(0.1) and bounded.lambda_d * off_line == pytest.approx(0.5)
+    assert printed.lambda_theta == pytest.approx(0.1 * length) and printed.lambda_d == pytest.approx(0.5 * off_line)
+    teacher = Curate(space, seed=0, lambda_theta_reading="bounded", lambda_d_reading="printed")
+    assert teacher.hyperparameters.lambda_theta == pytest.approx(bounded.lambda_theta)
+    assert teacher.hyperparameters.lambda_d == pytest.approx(printed.lambda_d)
+    default = Curate(space, seed=0).hyperparameters
+    assert (default.lambda_theta, default.lambda_d) == (printed.lambda_theta, bounded.lambda_d)
+    with pytest.raises(ValueError, match="lambda_theta_reading must be one of"):
+        Curate(space, lambda_theta_reading="reciprocal")

@@ -162,7 +162,57 @@ def test_buffer_replaces_lowest_support_only_with_a_score_at_least_its_own():
     assert [level.level_seed for level in teacher.levels] == [1, 3]
     teacher.observe_score(Episode(np.array([4.0]), 1.0, 10, level_seed=4), 0.19)
     assert [level.level_seed for level in teacher.levels] == [1, 3]
-    assert teacher.state.rejections == 2
+    assert teacher.state.rejections == 1  # level 3 waited for its learner score: no early refusal
+
+
+def test_admission_waits_for_the_learner_score_once_a_learner_reports_them():
+    """A level returning 0.9 (return-based score 0.9 − V̂ high) with learner score 0 must not
+    evict a buffer level whose learner score is 0.05: both are compared on the learner's scale."""
+    teacher = RobustPLR(INTEGER, seed=0, buffer_size=2, staleness_coef=0.0, min_fill=1.0)
+    _fill(teacher, [(1, 1, 0.0), (2, 2, 0.0)])
+    teacher.observe_score(Episode(np.array([1.0]), 0.0, 10, level_seed=1), 0.5)
+    teacher.observe_score(Episode(np.array([2.0]), 0.0, 10, level_seed=2), 0.05)
+    newcomer = Episode(np.array([3.0]), 0.9, 10, level_seed=3)
+    teacher.observe(newcomer)
+    assert [level.level_seed for level in teacher.levels] == [1, 2]  # not offered on its return score
+    teacher.observe_score(newcomer, 0.0)
+    assert [level.level_seed for level in teacher.levels] == [1, 2]  # 0 < 0.05: refused
+    better = Episode(np.array([4.0]), 0.0, 10, level_seed=4)
+    teacher.observe(better)
+    teacher.observe_score(better, 0.06)
+    assert [level.level_seed for level in teacher.levels] == [1, 4]
+    # without any learner score, the return-based score decides at once (a plain gym.make user)
+    plain = RobustPLR(INTEGER, seed=0, buffer_size=2, min_fill=1.0)
+    _fill(plain, [(1, 1, 0.0), (2, 2, 0.5)])
+    assert len(plain.levels) == 2 and plain.state.learner_scores == 0
+
+
+def test_replay_is_decided_once_per_rollout_when_the_learner_announces_rollouts():
+    teacher = RobustPLR(INTEGER, seed=5, buffer_size=8, min_fill=0.5, replay_prob=0.5)
+    rng = np.random.default_rng(0)
+    teacher.begin_rollout()
+    assert teacher.rollout_replay is False  # cold buffer: an exploration rollout
+    decisions = []
+    for rollout in range(200):
+        kinds = []
+        for _ in range(6):
+            task, seed = teacher.sample_level()
+            kinds.append(teacher.is_replay_level(seed))
+            teacher.observe(Episode(task, float(rng.random()), 10, level_seed=seed))
+        assert len(set(kinds)) == 1 and kinds[0] == teacher.rollout_replay  # all-replay or all-new
+        decisions.append(teacher.rollout_replay)
+        teacher.begin_rollout()
+    warm = decisions[2:]
+    assert 0.35 < np.mean(warm) < 0.65  # replay_prob 0.5 per rollout (± 3σ over 198 rollouts)
+    state = json.loads(json.dumps(teacher.state_dict()))
+    restored = RobustPLR(INTEGER, seed=5, buffer_size=8, min_fill=0.5, replay_prob=0.5)
+    restored.load_state_dict(state)
+    assert restored.rollout_replay == teacher.rollout_replay
+    assert _drive(restored, 20) == _drive(teacher, 20)
+    # "episode": begin_rollout changes nothing, every level is decided on its own
+    per_episode = RobustPLR(INTEGER, seed=5, buffer_size=8, min_fill=0.5, replay_decision="episode")
+    per_episode.begin_rollout()
+    assert per_episode.rollout_replay is None
 
 
 def test_return_based_score_without_learner():
@@ -283,6 +333,7 @@ def test_determinism_by_seed():
         ({"buffer_size": 2.5}, "buffer_size"),
         ({"min_fill": 2}, "min_fill"),
         ({"score_function": "value"}, "score_function"),
+        ({"replay_decision": "batch"}, "replay_decision must be one of"),
     ],
 )
 def test_bad_hyperparameters(kwargs, message):

@@ -104,10 +104,11 @@ def test_domain_randomization_masks_nothing_and_gets_no_scores(tmp_path):
 
 
 # ------------------------------------------------------------------------- Robust PLR
-def plr_trainer(out: Path) -> Trainer:
-    # a tiny buffer that is warm after one level, so replays start within the first update
-    return Trainer(tiny(out, teacher="robust_plr", max_updates=3,
-                        teacher_kwargs={"buffer_size": 8, "min_fill": 0.125, "replay_prob": 0.5}))
+def plr_trainer(out: Path, **teacher_kwargs) -> Trainer:
+    # a tiny buffer that is warm after one level, so replays start within the first update;
+    # replay decided per episode, so that every batch mixes replayed and new episodes
+    kwargs = {"buffer_size": 8, "min_fill": 0.125, "replay_prob": 0.5, "replay_decision": "episode", **teacher_kwargs}
+    return Trainer(tiny(out, teacher="robust_plr", max_updates=3, teacher_kwargs=kwargs))
 
 
 def test_robust_plr_masks_non_replayed_steps_and_receives_scores(tmp_path):
@@ -153,6 +154,19 @@ def test_robust_plr_masks_non_replayed_steps_and_receives_scores(tmp_path):
         control["advantage"] = torch.where(keep, noise, control["advantage"])
         assert not all(torch.allclose(a, b, atol=1e-6) for a, b in zip(base, policy_grads(control)))
         assert any(g.abs().sum() > 0 for g in base)
+
+        # No gradient of any loss from masked steps: the critic shares the encoder and the LSTM
+        # with the actor, so value targets of new levels must not move them either.
+        def all_grads(td):
+            updater.optimizer.zero_grad(set_to_none=True)
+            updater.minibatch_losses(td)["loss_total"].backward()
+            return [p.grad.clone() if p.grad is not None else torch.zeros_like(p) for p in updater.parameters()]
+
+        base = all_grads(items)
+        shifted = items.clone()
+        targets = shifted["value_target"]
+        shifted["value_target"] = torch.where(keep, targets, targets + 50.0)
+        assert all(torch.allclose(a, b, atol=1e-5) for a, b in zip(base, all_grads(shifted)))
         reported = trainer.scores_reported
     finally:
         trainer.close()
@@ -167,6 +181,75 @@ def test_robust_plr_masks_non_replayed_steps_and_receives_scores(tmp_path):
     fractions = [float(r["gradient_fraction"]) for r in rows]
     assert all(0.0 <= f < 1.0 for f in fractions) and max(fractions) > 0.0
     assert sum(int(r["scores_reported"]) for r in rows) == reported
+
+
+def _snapshot(trainer: Trainer) -> tuple[dict, dict]:
+    import copy
+
+    return copy.deepcopy(trainer.agent.modules.state_dict()), copy.deepcopy(trainer.updater.optimizer.state_dict())
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, torch.Tensor):
+        return torch.equal(a, b)
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    return a == b
+
+
+def test_a_batch_without_replay_steps_changes_no_parameter_and_no_optimizer_state(tmp_path):
+    trainer = plr_trainer(tmp_path / "none")
+    try:
+        batches = run_capturing_batches(trainer)  # three real updates: Adam has moments by now
+        batch = batches[-1].clone()
+        batch.set(GRADIENT_MASK_KEY, torch.zeros_like(batch[GRADIENT_MASK_KEY]))
+        parameters, optimizer = _snapshot(trainer)
+        assert optimizer["state"], "Adam must hold state for the check to mean something"
+        stats = trainer.updater.update(batch)
+        after_parameters, after_optimizer = _snapshot(trainer)
+    finally:
+        trainer.close()
+    assert stats.gradient_steps == 0 and stats.gradient_fraction == 0.0
+    assert _same(parameters, after_parameters)
+    assert _same(optimizer, after_optimizer)
+
+
+def test_robust_plr_rollouts_are_all_replay_or_all_exploration(tmp_path):
+    """DCD's PLR⊥: one replay decision per rollout; an exploration rollout makes no gradient update."""
+    trainer = Trainer(tiny(tmp_path / "cycles", teacher="robust_plr", max_updates=6,
+                           teacher_kwargs={"buffer_size": 8, "min_fill": 0.125, "replay_prob": 0.5}))
+    records = []
+    update = trainer.updater.update
+
+    def recording(batch):
+        decision = trainer.teacher.rollout_replay
+        before = _snapshot(trainer)[0]
+        stats = update(batch)
+        records.append((decision, batch.clone(), stats, _same(before, _snapshot(trainer)[0])))
+        return stats
+
+    trainer.updater.update = recording
+    try:
+        result = trainer.run()
+    finally:
+        trainer.close()
+    decisions = [decision for decision, _, _, _ in records]
+    assert decisions[0] is False  # the buffer is cold before the first rollout
+    assert True in decisions and False in decisions[1:], decisions
+    for decision, batch, stats, unchanged in records:
+        started = batch["is_init"].squeeze(-1)[:, 1:]  # episodes started inside this rollout
+        replay = batch["replay"].squeeze(-1)[:, 1:]
+        if decision:
+            assert replay[started].all()
+            assert stats.gradient_steps > 0 and not unchanged
+        else:
+            assert not replay[started].any()
+            assert stats.gradient_steps == 0 and unchanged
+            assert not batch[GRADIENT_MASK_KEY].any()
+    replay_rollouts = sum(bool(d) for d in decisions)
+    assert trainer.gradient_updates == result["gradient_updates"] == replay_rollouts < result["updates"] == 6
 
 
 def test_replay_mask_can_be_forced_off(tmp_path):

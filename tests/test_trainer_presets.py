@@ -18,6 +18,7 @@ import pytest
 
 pytest.importorskip("torchrl")
 
+import curriculum_envs  # noqa: E402
 from curriculum_envs.spaces import TaskSpace  # noqa: E402
 
 from agents_torchrl.config import TrainConfig  # noqa: E402
@@ -138,3 +139,23 @@ def test_mlp_preset_builds_a_gaussian_policy_for_box_actions():
 
     td = agent.policy(TensorDict({"observation": torch.zeros(5, 3)}, [5]))
     assert agent.preset == "mlp" and td["action"].shape == (5, 1) and {"loc", "scale"} <= set(td.keys())
+
+
+def test_every_procgen_game_and_its_terminal_variant_gets_app_d3s_rollout_without_a_preset():
+    """App. D.3: rollout = the nearest power of two of the game's episode length, 2048-sample minibatches."""
+    from curriculum_envs.procgen_suite import GAME_SPECS
+
+    from agents_torchrl.presets import PROCGEN_EPISODE_LENGTHS, preset_for_env
+
+    assert len(GAME_SPECS) == 16
+    nearest = {500: 512, 1000: 1024, 4000: 4096, 6000: 4096}
+    for game, spec in GAME_SPECS.items():
+        assert PROCGEN_EPISODE_LENGTHS[game] == spec.max_episode_steps, game
+        ids = [f"Curriculum{game}-v0"]
+        if f"Curriculum{game}Terminal-v0" in curriculum_envs.curriculum_ids():
+            ids.append(f"Curriculum{game}Terminal-v0")
+        for env_id in ids:
+            ppo = preset_for_env(env_id).ppo
+            assert ppo.rollout_length == nearest[spec.max_episode_steps], env_id
+            assert ppo.minibatch_size == 2048 and ppo.num_envs == 64, env_id
+            assert TrainConfig(env=env_id).resolve()["ppo"]["rollout_length"] == ppo.rollout_length

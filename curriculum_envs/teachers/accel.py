@@ -12,11 +12,13 @@ The algorithm, in the order of :meth:`ACCEL.sample_level` / :meth:`ACCEL.observe
    ``sample_easy``). Replays follow Robust PLR (rank + staleness, ``replay_prob`` 0.8).
 2. Replayed episodes fill a replay batch of ``replay_batch`` episodes (the parallel envs of one
    PPO rollout). When it is complete, with probability ``edit_prob`` (1.0) the batch is edited:
-3. Easy bases: every distinct level of the batch gets the value
+3. Bases: every distinct level of the batch gets the value
    mean return − clamp(mean |GAE|, −1, 1) over its episodes in the batch, and the ``num_bases``
-   levels of HIGHEST value are chosen across the whole batch. (One reference release edited
-   only the first env's level; another sorted ascending and took the lowest values against its
-   own "take top 4" comment. This does neither.)
+   levels of LOWEST value across the whole batch are edited (``bases="lowest"``). That is what
+   the code the paper ran does (DCD's ``adversarial_runner``: ``np.argsort(mean_return −
+   batched_value_loss)[:4]``, under a comment that says "take top 4"); the paper points to that
+   code for ACCEL's settings and states no rule of its own, so its behaviour is the default.
+   ``bases="highest"`` takes the top four, as the comment and the name "easy" read.
 4. Edits: ``replay_batch`` children, the bases taken in turn, each made by the domain's
    mutation operator with ``num_edits`` (3) random edits and a fresh level seed; the generic
    operator moves ± one ``axis.step`` on randomly chosen axes, clipped
@@ -63,7 +65,7 @@ from curriculum_envs.teachers.plr import (
     _record,
     _task,
 )
-from curriculum_envs.teachers.plr_weights import choose_easy_bases, easiness
+from curriculum_envs.teachers.plr_weights import BASE_ORDERS, choose_easy_bases, easiness
 
 __all__ = ["ReplayRecord", "AccelConfig", "AccelState", "ACCEL"]
 
@@ -89,6 +91,7 @@ class AccelConfig:
     replay_batch: int
     mutation: str
     new_levels: str
+    bases: str = "lowest"
 
     def __post_init__(self) -> None:
         owner = "accel"
@@ -96,6 +99,9 @@ class AccelConfig:
         object.__setattr__(self, "num_edits", _positive_int(self.num_edits, "num_edits", owner, minimum=0))
         object.__setattr__(self, "num_bases", _positive_int(self.num_bases, "num_bases", owner))
         object.__setattr__(self, "replay_batch", _positive_int(self.replay_batch, "replay_batch", owner))
+        if self.bases not in BASE_ORDERS:
+            raise ValueError(f"accel: bases must be one of {BASE_ORDERS} (which end of the easiness ranking is edited), "
+                             f"got {self.bases!r}")
 
 
 @dataclass
@@ -131,7 +137,8 @@ class ACCEL(RobustPLR):
         buffer_size, temperature, staleness_coef, min_fill, score_function: as :class:`RobustPLR`.
         edit_prob: probability that a complete replay batch is edited (edit rate, 1.0).
         num_edits: random edits per child (3).
-        num_bases: how many easy levels of a batch are edited (4, as the reference with ≥ 4 envs).
+        num_bases: how many levels of a batch are edited (4, as the reference with ≥ 4 envs).
+        bases: ``"lowest"`` (the reference code's choice) or ``"highest"`` easiness values; step 3.
         replay_batch: replayed episodes per batch, and children per edit (N_v, 32 on MultiRoom).
         mutation: ``"step"`` (:func:`~curriculum_envs.mutations.step_mutation`), an import path
             ``"package.module:mutate"`` or a callable ``(θ, rng, n_edits) -> θ' | (θ', seed)``.
@@ -171,6 +178,7 @@ class ACCEL(RobustPLR):
         replay_batch: int = 32,
         mutation: str | Callable[..., Any] | None = "step",
         new_levels: str | Callable[..., Any] | None = "easiest",
+        bases: str = "lowest",
     ) -> None:
         super().__init__(
             space,
@@ -193,6 +201,7 @@ class ACCEL(RobustPLR):
             replay_batch=replay_batch,
             mutation=mutation_name,
             new_levels=generator_name,
+            bases=bases,
         )
         self.accel = AccelState()
 
@@ -268,10 +277,12 @@ class ACCEL(RobustPLR):
         return keys, easiness(mean_returns, mean_gae)
 
     def _edit(self, batch: list[ReplayRecord]) -> None:
-        """Steps 3-4: the easiest levels of the whole batch, edited into ``replay_batch`` children."""
+        """Steps 3-4: the ``num_bases`` levels of the whole batch chosen by ``bases``, edited into
+        ``replay_batch`` children."""
         config = self.accel_config
         keys, values = self.base_values(batch)
-        bases = [keys[i] for i in choose_easy_bases(values, min(config.num_bases, len(keys)))]
+        chosen = choose_easy_bases(values, min(config.num_bases, len(keys)), order=config.bases)
+        bases = [keys[i] for i in chosen]
         for j in range(config.replay_batch):
             theta = np.array(bases[j % len(bases)][0], dtype=np.float64)
             child, level_seed = self._mutate(theta, self.rng, config.num_edits)

@@ -179,6 +179,13 @@ class Teacher(ABC):
         """
         return False
 
+    def begin_rollout(self) -> None:
+        """A learner is about to collect one rollout (the batch of one gradient update).
+
+        Called by learners that collect in rollouts, before each one. Robust PLR and ACCEL take
+        their replay decision here, once per rollout, as the reference code does; other teachers
+        ignore it."""
+
     def observe_score(self, episode: Episode, score: float) -> None:
         """The optional feedback channel: a learner's score for an episode already observed.
 

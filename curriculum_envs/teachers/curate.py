@@ -21,6 +21,7 @@ from curriculum_envs.errors import CheckpointError
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers.base import Episode, Teacher, register_teacher
 from curriculum_envs.teachers.curate_maths import (
+    LAMBDA_READINGS,
     automatic_hyperparameters,
     curriculum_reward,
     discretized_gaussian_sample,
@@ -74,6 +75,8 @@ class CurateConfig:
     off_curriculum: float
     lambda_theta: float | None
     lambda_d: float | None
+    lambda_theta_reading: str
+    lambda_d_reading: str
     ridge: float
     match_tolerance: float
     solved_memory: int
@@ -101,6 +104,11 @@ class CurateConfig:
             "match_tolerance": _check_float(self.match_tolerance, "match_tolerance"),
             "solved_memory": _check_int(self.solved_memory, "solved_memory", 0),
         }
+        for name in ("lambda_theta_reading", "lambda_d_reading"):
+            if getattr(self, name) not in LAMBDA_READINGS:
+                raise ValueError(
+                    f"curate: {name} must be one of {LAMBDA_READINGS} (App. B.1's λ formulas), got {getattr(self, name)!r}"
+                )
         for name in ("lambda_theta", "lambda_d"):
             value = getattr(self, name)
             checked[name] = None if value is None else _check_float(value, name)
@@ -291,6 +299,20 @@ class Curate(Teacher):
             task has been solved. Never replaces an update's samples.
         lambda_theta, lambda_d: override App. B.1's automatic λ_θ / λ_d (e.g. λ_d = 0 for the
             App. G ablation); None keeps the automatic value.
+        lambda_theta_reading: App. B.1 item 4 prints "λ_θ ← 0.1 ‖θ_t − θ_e‖" and says "the
+            penalty on the curriculum reward will be no worse than 0.1", which only the
+            reciprocal satisfies. ``"printed"`` (default) takes the product: it is the reading
+            that reproduces App. F.1's θ_i on MultiRoom (1.056 ± 0.073, median 1.000): with the
+            trainer's evaluator and an untrained policy the initial update ends at θ_i = 1.052
+            (1 episode per θ_j) and 1.17 (4 episodes) with the product, at 1.86 and 2.05 with
+            the reciprocal (seed 0, ``benchmarks/initial_update.py --mode direct``), and on the
+            simulated student at 1.055 ± 0.081 (median 1.000) against 1.250 ± 0.297 (20
+            seeds). ``"bounded"`` takes 0.1 / ‖θ_t − θ_e‖.
+        lambda_d_reading: App. B.1 item 5 prints "λ_d ← 0.5 ‖(θ_d − θ_e) ⊥ (θ_t − θ_e)‖".
+            ``"bounded"`` (default) takes 0.5 / D, so L_dist is 0.5 at the most off-line
+            corner; the paper reports no number that tells the readings apart, and the printed
+            product (``"printed"``) grows with the square of the space's extent (2.25 at
+            Leaper's corner, above R_comp ≤ 1).
         ridge: added to the diagonal of every fitted Σ to keep it positive definite.
         match_tolerance: 0 matches episodes to samples by exact equality; a positive value
             accepts an absolute difference up to it (for wrappers that round tasks to float32).
@@ -324,6 +346,8 @@ class Curate(Teacher):
         off_curriculum: float = 0.0,
         lambda_theta: float | None = None,
         lambda_d: float | None = None,
+        lambda_theta_reading: str = "printed",
+        lambda_d_reading: str = "bounded",
         ridge: float = 1e-6,
         match_tolerance: float = 0.0,
         solved_memory: int = 1024,
@@ -342,11 +366,15 @@ class Curate(Teacher):
             off_curriculum=off_curriculum,
             lambda_theta=lambda_theta,
             lambda_d=lambda_d,
+            lambda_theta_reading=lambda_theta_reading,
+            lambda_d_reading=lambda_d_reading,
             ridge=ridge,
             match_tolerance=match_tolerance,
             solved_memory=solved_memory,
         )
-        hyper = automatic_hyperparameters(space)
+        hyper = automatic_hyperparameters(
+            space, theta_reading=self.config.lambda_theta_reading, d_reading=self.config.lambda_d_reading
+        )
         if lambda_theta is not None:
             hyper = replace(hyper, lambda_theta=self.config.lambda_theta)
         if lambda_d is not None:

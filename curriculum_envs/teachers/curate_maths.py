@@ -31,10 +31,14 @@ __all__ = [
     "farthest_corner",
     "CurateHyperparameters",
     "automatic_hyperparameters",
+    "LAMBDA_READINGS",
     "gaussian_factor",
     "sample_gaussian",
     "discretized_gaussian_sample",
 ]
+
+LAMBDA_READINGS = ("bounded", "printed")
+"""The two readings of App. B.1's λ_θ and λ_d formulas (see :func:`automatic_hyperparameters`)."""
 
 _MAX_ENUMERATED_AXES = 16
 """Up to this many free axes, :func:`farthest_corner` checks all 2^k corners of the box."""
@@ -197,7 +201,9 @@ class CurateHyperparameters:
     corner: np.ndarray
 
 
-def automatic_hyperparameters(space: TaskSpace, min_variance: float = 1e-6) -> CurateHyperparameters:
+def automatic_hyperparameters(
+    space: TaskSpace, min_variance: float = 1e-6, *, theta_reading: str = "printed", d_reading: str = "bounded"
+) -> CurateHyperparameters:
     """App. B.1 with θ_e = ``space.easiest`` and θ_t = ``space.target_task``.
 
     1. INITIALIZERANDOMCURRICULUMPOLICY: μ_0 = the centre of the box and Σ_0 =
@@ -207,21 +213,21 @@ def automatic_hyperparameters(space: TaskSpace, min_variance: float = 1e-6) -> C
     2. Δμ = (θ_t − θ_e)/10, the advancement on solve.
     3. Σ_u = diag(((θ_t − θ_e)/5)²); axes where θ_t = θ_e get ``min_variance`` so Σ_u stays
        positive definite.
-    4. λ_θ = 0.1·‖θ_t − θ_e‖, as B.1 prints it. B.1 also says "the penalty on the curriculum
-       reward will be no worse than 0.1", which only the reciprocal 0.1 / ‖θ_t − θ_e‖ would
-       give; an earlier version implemented that reading. The printed product is the one that
-       reproduces the paper's own result for it (App. F: MultiRoom's initial curriculum θ_i =
-       1.056 ± 0.073, median 1.000, over 10 trials): an initial update on MultiRoom with a
-       student that completes 1 room 10 % of the time ends at θ_i = 1.055 ± 0.081 (median 1.000)
-       with the product and at 1.250 ± 0.297 (median 1.137) with the reciprocal (20 seeds each,
-       2026-12-15). λ_θ = 0 when θ_t = θ_e.
-    5. λ_d = 0.5 / ‖(θ_d − θ_e) ⊥ (θ_t − θ_e)‖, θ_d being the corner of Θ farthest from the
-       θ_e→θ_t line (:func:`farthest_corner`), so the orthogonal distance loss is 0.5 at the most
-       off-line corner. **Deviation from the printed formula:** B.1 prints a product here too.
-       Unlike λ_θ, the paper reports no number that tells the two readings apart, and the product
-       grows with the square of the space's extent (a penalty of 2.25 at Leaper's easy corner, far
-       above R_comp ≤ 1), so the bounded reading is kept. λ_d = 0 when no corner lies off the
-       line (e.g. any 1-D space, where L_dist is 0 anyway).
+    4. λ_θ, weight of L_diff = λ_θ ‖θ_j − θ_e‖. B.1 prints "λ_θ ← 0.1 ‖θ_t − θ_e‖" and adds
+       "this means that the penalty on the curriculum reward will be no worse than 0.1", which
+       only the reciprocal satisfies. ``theta_reading="bounded"`` takes λ_θ = 0.1 / ‖θ_t − θ_e‖ (the
+       penalty is 0.1 at θ_t, whatever the space's extent); ``"printed"`` takes the product,
+       whose largest penalty 0.1·‖θ_t − θ_e‖² grows with the square of the extent (0.9 on
+       MultiRoom, 1.8 on Leaper, ≈ 46 on BipedalWalker). λ_θ = 0 when θ_t = θ_e.
+    5. λ_d, weight of L_dist, with θ_d the corner of Θ farthest from the θ_e→θ_t line
+       (:func:`farthest_corner`) and D = ‖(θ_d − θ_e) ⊥ (θ_t − θ_e)‖ its distance: B.1 prints
+       "λ_d ← 0.5 D". ``d_reading="bounded"`` takes λ_d = 0.5 / D (L_dist is 0.5 at the most off-line
+       corner), ``"printed"`` the product (L_dist = 0.5 D² there: 2.25 at Leaper's corner,
+       above R_comp ≤ 1). λ_d = 0 when no corner lies off the line (e.g. any 1-D space, where
+       L_dist is 0 anyway).
+
+    The defaults are the printed λ_θ and the bounded λ_d; :class:`~curriculum_envs.teachers.curate.Curate`'s
+    docstring gives the evidence.
 
     >>> from curriculum_envs.spaces import Axis
     >>> box = TaskSpace([Axis("a", 0, 3, kind="int"), Axis("b", 0, 3, kind="int")])
@@ -230,18 +236,30 @@ def automatic_hyperparameters(space: TaskSpace, min_variance: float = 1e-6) -> C
     ([0.3, 0.3], [0.36, 0.36])
     >>> round(hp.lambda_theta, 5), round(hp.lambda_d, 5)
     (0.42426, 0.2357)
+    >>> other = automatic_hyperparameters(box, theta_reading="bounded", d_reading="printed")
+    >>> round(other.lambda_theta, 5), round(other.lambda_d, 5)
+    (0.02357, 1.06066)
     """
+    for name, reading in (("theta_reading", theta_reading), ("d_reading", d_reading)):
+        if reading not in LAMBDA_READINGS:
+            raise ValueError(f"{name} must be one of {LAMBDA_READINGS} (App. B.1's λ formulas), got {reading!r}")
     theta_e, theta_t = space.easiest, space.target_task
     span = theta_t - theta_e
     mean0, cov0 = space.uniform_gaussian(min_variance=min_variance)
     delta_mean = span / 10.0
     cov_update = np.diag(np.maximum((span / 5.0) ** 2, min_variance))
+    scale = max(1.0, float(np.linalg.norm(space.high - space.low)))
     length = float(np.linalg.norm(span))
-    lambda_theta = 0.1 * length
     corner = farthest_corner(space)
     off_line = float(orthogonal_distance(corner, theta_e, theta_t))
-    scale = max(1.0, float(np.linalg.norm(space.high - space.low)))
-    lambda_d = 0.5 / off_line if off_line > 1e-12 * scale else 0.0
+    if theta_reading == "printed":
+        lambda_theta = 0.1 * length
+    else:
+        lambda_theta = 0.1 / length if length > 1e-12 * scale else 0.0
+    if d_reading == "printed":
+        lambda_d = 0.5 * off_line
+    else:
+        lambda_d = 0.5 / off_line if off_line > 1e-12 * scale else 0.0
     return CurateHyperparameters(mean0, cov0, delta_mean, cov_update, lambda_theta, lambda_d, corner)
 
 

@@ -19,16 +19,22 @@ task unchanged.
 **Algorithm** (each step in the order of :meth:`RobustPLR.sample_level` / :meth:`RobustPLR.observe`):
 
 1. Replay decision: once the buffer holds at least ``min_fill`` × ``buffer_size`` levels, replay
-   with probability ``replay_prob``; otherwise draw a new level by domain randomization.
+   with probability ``replay_prob``; otherwise draw a new level by domain randomization. The
+   decision is taken once per learner rollout (:meth:`RobustPLR.begin_rollout`) when the learner
+   announces its rollouts, as the reference code does, else per level.
 2. Replay: sample level i from P_replay = (1 − ρ)·P_S + ρ·P_C, P_S the rank weights
    h_i = (1/rank_i)^(1/β) of the scores S_i, P_C the staleness c_i normalized; c_i is the number of
    levels handed out since level i was last handed out.
 3. Score: a finished episode updates its level's return statistics. S_i is the learner's score
    for that level if one was reported (the latest), else the return-based score below.
 4. Buffer: a level not in the buffer enters while it has room; once full it replaces the slot of
-   least replay support only if its score is at least that slot's score.
+   least replay support only if its score is at least that slot's score. Once a learner reports
+   scores, a new level is offered when its learner score arrives, so it is compared on the
+   buffer's scale (a return-based score is on another one).
 5. Gradient masking: the wrapper reports ``info["replay"]`` (from :meth:`is_replay_level`); a
-   PLR⊥ learner makes gradient updates only on episodes flagged as replays.
+   PLR⊥ learner makes gradient updates only on episodes flagged as replays ("gradient updates
+   only occur on replayed levels"): no parameter changes because of another episode's steps,
+   and a rollout without replays makes no update.
 
 **The learner feedback channel** (optional). PLR's scores need the learner's value estimates:
 positive value loss (MultiRoom, BipedalWalker) or L1 value loss (Procgen). A learner that has them
@@ -97,6 +103,7 @@ from curriculum_envs.teachers.plr_weights import (
 )
 
 __all__ = [
+    "REPLAY_DECISIONS",
     "SCORE_FUNCTIONS",
     "PROCGEN_PLR_DEFAULTS",
     "Level",
@@ -105,6 +112,9 @@ __all__ = [
     "PLRState",
     "RobustPLR",
 ]
+
+REPLAY_DECISIONS = ("rollout", "episode")
+"""When Robust PLR decides between replay and a new level: once per learner rollout, or per episode."""
 
 SCORE_FUNCTIONS = ("positive_value_loss", "l1_value_loss", "maxmc")
 """Scores a domain may ask its learner for; ``"maxmc"`` means "no learner score, returns only"."""
@@ -192,6 +202,8 @@ class PLRState:
         replays, new_levels: handouts of each kind (ACCEL's children count as new levels).
         insertions, rejections: levels that entered / were refused by the buffer.
         learner_scores: scores received through :meth:`RobustPLR.observe_score`.
+        rollout_replay: the current rollout's replay decision (:meth:`RobustPLR.begin_rollout`);
+            None until a learner starts one, and then levels are decided one by one.
     """
 
     levels: list[Level] = field(default_factory=list)
@@ -204,6 +216,7 @@ class PLRState:
     insertions: int = 0
     rejections: int = 0
     learner_scores: int = 0
+    rollout_replay: bool | None = None
 
 
 # ---------------------------------------------------------------------------- settings
@@ -235,9 +248,15 @@ class RobustPLRConfig:
     score_function: str
     baseline_window: int
     baseline_neighbours: int
+    replay_decision: str = "rollout"
 
     def __post_init__(self) -> None:
         owner = "robust_plr"
+        if self.replay_decision not in REPLAY_DECISIONS:
+            raise ValueError(
+                f"{owner}: replay_decision must be one of {REPLAY_DECISIONS} (replay decided once per learner "
+                f"rollout, or per episode), got {self.replay_decision!r}"
+            )
         beta = self.temperature
         if isinstance(beta, bool) or not isinstance(beta, (int, float, np.integer, np.floating)) or not (
             math.isfinite(beta) and beta > 0
@@ -296,6 +315,12 @@ def _task(space: TaskSpace, value: Any, what: str) -> list[float]:
     if array.shape != (space.dim,) or not space.contains(array):
         raise _bad(what, f"= {value!r} is not a task of the space")
     return [float(v) for v in array]
+
+
+def _optional_flag(value: Any, what: str) -> bool | None:
+    if value is not None and not isinstance(value, bool):
+        raise _bad(what, f"must be true, false or null, got {value!r}")
+    return value
 
 
 def _record(value: Any, cls: type, what: str) -> dict[str, Any]:
@@ -363,6 +388,14 @@ class RobustPLR(Teacher):
         baseline_window, baseline_neighbours: the return baseline V̂(θ) of the return-based
             score (used when no learner score arrives): the mean return of the
             ``baseline_neighbours`` (16) nearest of the last ``baseline_window`` (1000) episodes.
+        replay_decision: ``"rollout"`` (default): a learner that calls :meth:`begin_rollout`
+            before each rollout gets one decision per rollout, as the reference code (DCD's
+            ``AdversarialRunner.run``: ``level_replay = sample_replay_decision()`` once per
+            cycle): every level of a replay rollout is replayed, every level of an exploration
+            rollout is new, and the learner makes no gradient update on an exploration rollout,
+            so its "PPO updates" are the replay rollouts. Without such a learner (a plain
+            ``gym.make`` user) levels are still decided one by one. ``"episode"``: always one
+            decision per level handed out; updates then mix replayed and new episodes.
 
     Example:
         >>> from curriculum_envs.spaces import Axis, TaskSpace
@@ -391,6 +424,7 @@ class RobustPLR(Teacher):
         score_function: str = "positive_value_loss",
         baseline_window: int = 1000,
         baseline_neighbours: int = 16,
+        replay_decision: str = "rollout",
     ) -> None:
         super().__init__(space, seed=seed)
         self.config = RobustPLRConfig(
@@ -402,6 +436,7 @@ class RobustPLR(Teacher):
             score_function=score_function,
             baseline_window=baseline_window,
             baseline_neighbours=baseline_neighbours,
+            replay_decision=replay_decision,
         )
         self.state = PLRState()
         self._index: dict[tuple[tuple[float, ...], int], int] = {}
@@ -469,6 +504,12 @@ class RobustPLR(Teacher):
         filled = len(self.state.levels)
         return filled > 0 and filled >= self.config.min_fill * self.config.buffer_size
 
+    @property
+    def rollout_replay(self) -> bool | None:
+        """The current rollout's replay decision (:meth:`begin_rollout`); None while levels are
+        decided one by one."""
+        return self.state.rollout_replay
+
     def scores(self) -> np.ndarray:
         """S_i of the buffer's levels, shape (n,)."""
         return self._score_array[: len(self.state.levels)].copy()
@@ -516,6 +557,12 @@ class RobustPLR(Teacher):
         state.last_replay_seed = level_seed if kind == "replay" else None
         return np.array(task, dtype=np.float64), level_seed
 
+    def begin_rollout(self) -> None:
+        """A learner starts collecting one rollout: with ``replay_decision="rollout"``, draw its
+        replay decision now (replay with probability ``replay_prob`` once the buffer is warm)."""
+        if self.config.replay_decision == "rollout":
+            self.state.rollout_replay = bool(self.is_warm and self.rng.random() < self.config.replay_prob)
+
     def is_replay_level(self, level_seed: int | None) -> bool:
         return level_seed is not None and self.state.last_replay_seed == level_seed
 
@@ -537,10 +584,12 @@ class RobustPLR(Teacher):
             level.add_return(episode_return)
             level.return_score = self._return_score(task, level.max_return, level.mean_return)
             self._sync(slot)
-        else:
+        elif self.state.learner_scores == 0:  # no learner reports scores: the return-based one decides
             since = handout.sampled_at if handout is not None else self.state.samples
             score = self._return_score(task, episode_return, episode_return)
             self._offer(self._new_level(task, int(level_seed), episode_return, score, None, since))
+        # else: the level is offered when its learner score arrives (observe_score), on the scale
+        # of the buffer's learner-scored levels
         self._add_to_baseline(task, episode_return)  # after scoring: V̂ is the estimate before this episode
         self._observed_level(episode, handout, key, episode_return)
 
@@ -590,7 +639,10 @@ class RobustPLR(Teacher):
         return "new", task, self._fresh_seed() if self._offered_seed is None else self._offered_seed
 
     def _replay_decision(self) -> bool:
-        """Step 1: replay with probability ``replay_prob`` once the buffer is warm."""
+        """Step 1: the rollout's decision (:meth:`begin_rollout`), else replay with probability
+        ``replay_prob`` once the buffer is warm."""
+        if self.state.rollout_replay is not None:
+            return self.state.rollout_replay and self.is_warm
         return self.is_warm and self.rng.random() < self.config.replay_prob
 
     def _replay(self) -> tuple[str, list[float], int]:
@@ -747,6 +799,7 @@ class RobustPLR(Teacher):
             insertions=_int(raw["insertions"], "insertions"),
             rejections=_int(raw["rejections"], "rejections"),
             learner_scores=_int(raw["learner_scores"], "learner_scores"),
+            rollout_replay=_optional_flag(raw["rollout_replay"], "rollout_replay"),
         )
         if parsed.replays + parsed.new_levels != samples:
             raise _bad(

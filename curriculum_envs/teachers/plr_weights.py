@@ -8,7 +8,8 @@
   score is at least that slot's score.
 * :func:`maxmc_score` — the return-based score used when no learner score arrives.
 * :func:`neighbour_baseline` — its value estimate: the mean return of the nearest recent episodes.
-* :func:`easiness`, :func:`choose_easy_bases` — ACCEL's choice of the replayed levels to edit.
+* :func:`easiness`, :func:`choose_easy_bases` — ACCEL's choice of the replayed levels to edit
+  (:data:`BASE_ORDERS`).
 
 Jiang et al. (2021b, Eq. 1-3): levels are ranked by score S_i (rank 1 = highest score) and
 weighted by h(S_i) = (1/rank(S_i))^(1/β); the staleness term c_i counts the level samples since
@@ -40,6 +41,7 @@ __all__ = [
     "neighbour_baseline",
     "easiness",
     "choose_easy_bases",
+    "BASE_ORDERS",
 ]
 
 
@@ -208,17 +210,27 @@ def easiness(mean_returns: Sequence[float] | np.ndarray, mean_abs_gae: Sequence[
     return r - np.clip(g, -1.0, 1.0)
 
 
-def choose_easy_bases(values: Sequence[float] | np.ndarray, count: int) -> np.ndarray:
-    """Indices of the ``count`` levels with the HIGHEST easiness, best first (earlier on ties).
+BASE_ORDERS = ("lowest", "highest")
+"""Which end of ACCEL's easiness ranking :func:`choose_easy_bases` takes."""
 
-    One reference release sorted ascending and took the first four, i.e. the hardest levels,
-    against its own "take top 4" comment; this takes the top.
+
+def choose_easy_bases(values: Sequence[float] | np.ndarray, count: int, order: str = "lowest") -> np.ndarray:
+    """Indices of the ``count`` levels ACCEL edits: the LOWEST easiness first by default.
+
+    ``"lowest"`` is what the reference code the paper ran does (DCD's ``adversarial_runner``
+    sorts mean return − clamped mean |GAE| ascending and takes the first four, under a comment
+    that says "take top 4"); ``"highest"`` takes the top, as that comment and ACCEL's "easy"
+    name suggest. Ties keep the earlier level first.
 
     >>> choose_easy_bases([0.1, 0.9, 0.5, 0.9], 2).tolist()
+    [0, 2]
+    >>> choose_easy_bases([0.1, 0.9, 0.5, 0.9], 2, order="highest").tolist()
     [1, 3]
     """
     v = _vector(values, "easiness values")
     if isinstance(count, bool) or int(count) != count or count < 1:
         raise ValueError(f"the number of base levels must be a positive integer, got {count!r}")
-    order = np.argsort(-v, kind="stable")
-    return order[: int(count)]
+    if order not in BASE_ORDERS:
+        raise ValueError(f"order must be one of {BASE_ORDERS}, got {order!r}")
+    order_index = np.argsort(v if order == "lowest" else -v, kind="stable")
+    return order_index[: int(count)]
