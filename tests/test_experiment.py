@@ -67,6 +67,10 @@ def test_run_outcome_uses_updates_to_solve_or_the_updates_run():
     assert run_outcome(unsolved) == Outcome(False, 12208, 100_007_936)
     with pytest.raises(ValueError, match="lacks updates"):
         run_outcome({"solved": True, "updates_to_solve": None, "frames_to_solve": None})
+    # PLR⊥ / ACCEL: exploration rollouts make no gradient update and are not PPO updates
+    plr = {**solved, "gradient_updates_to_solve": 760, "gradient_updates": 760}
+    assert run_outcome(plr) == Outcome(True, 760, 12_533_760)
+    assert run_outcome({**unsolved, "gradient_updates_to_solve": None, "gradient_updates": 6100}).updates == 6100
 
 
 def test_format_table_matches_the_papers_layout():
