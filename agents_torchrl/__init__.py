@@ -7,7 +7,8 @@ Modules, one job each:
 * :mod:`~agents_torchrl.envs` — the TorchRL training env, evaluation envs, the evaluator hook.
 * :mod:`~agents_torchrl.ppo` — one PPO update (GAE, ClipPPOLoss, Adam, minibatches, gradient mask).
 * :mod:`~agents_torchrl.scores` — per-episode learner scores for replay-based teachers.
-* :mod:`~agents_torchrl.trainer` — the Algorithm 1 loop and the run directory.
+* :mod:`~agents_torchrl.trainer` — the Algorithm 1 loop.
+* :mod:`~agents_torchrl.run_dir` — the run directory's layout and its atomic reads and writes.
 * :mod:`~agents_torchrl.checkpoint` — atomic, verified checkpoints (:func:`load_checkpoint`).
 * :mod:`~agents_torchrl.config` / :mod:`~agents_torchrl.cli` — ``curate-train``.
 * :mod:`~agents_torchrl.demo` — ``make demo``'s few-minute CPU training.
@@ -24,4 +25,4 @@ from curriculum_envs.quiet_imports import silence_gym_notice as _silence_gym_not
 
 _silence_gym_notice()
 
-__all__ = ["presets", "models", "envs", "ppo", "scores", "trainer", "checkpoint", "config", "cli", "demo"]
+__all__ = ["presets", "models", "envs", "ppo", "scores", "trainer", "run_dir", "checkpoint", "config", "cli", "demo"]

@@ -27,9 +27,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import os
 import pickle
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -38,11 +36,11 @@ import torch
 
 from curriculum_envs.errors import CheckpointError
 
+from agents_torchrl.run_dir import RunDir, RunFormatError, atomic_write_bytes, atomic_write_json, decode_json_object
+
 __all__ = [
     "CHECKPOINT_DIR",
     "FORMAT_VERSION",
-    "atomic_write_bytes",
-    "atomic_write_json",
     "RESUMABLE_SETTINGS",
     "check_resume_config",
     "checkpoint_exists",
@@ -52,9 +50,9 @@ __all__ = [
     "save_checkpoint",
 ]
 
-CHECKPOINT_DIR = "checkpoint"
+CHECKPOINT_DIR = RunDir.CHECKPOINT
 FORMAT_VERSION = 1
-MODEL_FILE, TEACHER_FILE, TRAINER_FILE = "model.pt", "teacher.json", "trainer.json"
+MODEL_FILE, TEACHER_FILE, TRAINER_FILE = RunDir.MODEL, RunDir.TEACHER, RunDir.TRAINER
 
 # Config entries that may differ when a run is resumed (where it runs, how long, how it logs).
 RESUMABLE_SETTINGS = (
@@ -116,30 +114,8 @@ def _mismatch_error(folder: Path, trainer: Mapping[str, Any], saved: Any, curren
     )
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_json(path: Path, obj: Any) -> bytes:
-    data = json.dumps(obj, indent=1, sort_keys=True).encode()
-    atomic_write_bytes(path, data)
-    return data
-
-
 def checkpoint_exists(run_dir: str | Path) -> bool:
-    return (Path(run_dir) / CHECKPOINT_DIR / TRAINER_FILE).is_file()
+    return RunDir(run_dir).has_checkpoint()
 
 
 def save_checkpoint(
@@ -181,20 +157,11 @@ def _read(path: Path) -> bytes:
         raise CheckpointError(f"cannot read checkpoint file {path}: {exc}") from None
 
 
-def _parse_json(path: Path, data: bytes) -> Any:
-    # Decoded as UTF-8 first: json.loads(bytes) would guess UTF-16/32 from the first bytes of a
-    # binary file and report a codec error that names neither the file nor the problem.
+def _parse_json(path: Path, data: bytes) -> dict[str, Any]:
     try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise CheckpointError(
-            f"checkpoint file {path} is corrupt (not valid UTF-8 JSON: byte {data[exc.start]:#04x} at offset "
-            f"{exc.start} is not UTF-8)"
-        ) from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise CheckpointError(f"checkpoint file {path} is corrupt (not valid UTF-8 JSON: {exc})") from None
+        return decode_json_object(path, data)
+    except RunFormatError as exc:
+        raise CheckpointError(f"checkpoint file {exc} (corrupt)") from None
 
 
 def _read_trainer_record(folder: Path) -> dict[str, Any]:
@@ -209,7 +176,7 @@ def _saved_config(run_dir: Path, trainer: Mapping[str, Any]) -> Any:
     """The config the checkpoint was written with: trainer.json's copy, else the run's config.json."""
     if isinstance(trainer.get("config"), Mapping):
         return trainer["config"]
-    config_path = run_dir / "config.json"
+    config_path = RunDir(run_dir).config
     return _parse_json(config_path, _read(config_path)) if config_path.is_file() else None
 
 
@@ -275,7 +242,7 @@ def load_checkpoint(
     teacher = _parse_json(folder / TEACHER_FILE, blobs[TEACHER_FILE])
     if not isinstance(teacher, dict) or "teacher" not in teacher:
         raise CheckpointError(f"checkpoint file {folder / TEACHER_FILE} is corrupt (no 'teacher' entry)")
-    config_path = run_dir / "config.json"
+    config_path = RunDir(run_dir).config
     config = _parse_json(config_path, _read(config_path)) if config_path.is_file() else trainer.get("config")
     if expected_config_hash is not None and trainer.get("config_hash") != expected_config_hash:
         raise _mismatch_error(folder, trainer, _saved_config(run_dir, trainer), expected_config, expected_config_hash)

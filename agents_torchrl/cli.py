@@ -28,6 +28,7 @@ from typing import Any
 from curriculum_envs.errors import CurriculumEnvsError
 
 from agents_torchrl.config import TrainConfig, load_config_file, merge, parse_override
+from agents_torchrl.run_dir import RunDir, read_json_object
 
 __all__ = ["main", "build_parser", "config_from_args"]
 
@@ -80,15 +81,10 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
     """Merge the run's config.json (when resuming), --config, flags and --set into a TrainConfig."""
     data: dict[str, Any] = {}
     if args.resume is not None:
-        config_path = args.resume / "config.json"
+        config_path = RunDir(args.resume).config
         if not config_path.is_file():
-            raise ValueError(f"--resume {args.resume}: no config.json there (is it a run directory?)")
-        try:
-            data = json.loads(config_path.read_text(encoding="utf-8"))
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise ValueError(f"--resume {args.resume}: {config_path} is not valid UTF-8 JSON ({exc})") from None
-        if not isinstance(data, dict):
-            raise ValueError(f"--resume {args.resume}: {config_path} must hold a JSON object, got {type(data).__name__}")
+            raise ValueError(f"--resume {args.resume}: no {RunDir.CONFIG} there (is it a run directory?)")
+        data = read_json_object(config_path, error=ValueError)
         data["out"] = str(args.resume)
     if args.config is not None:
         data = merge(data, load_config_file(args.config))

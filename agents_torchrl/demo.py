@@ -54,13 +54,13 @@ def demo_config(out: str | Path = "demo_output/multiroom-curate", *, seed: int =
 
 def curriculum_trace(out: Path) -> list[tuple[int, list[float] | None]]:
     """(update, curriculum mean) of every update in ``out/curriculum.jsonl``."""
-    import json
+    from agents_torchrl.plots import read_curriculum
+    from agents_torchrl.run_dir import RunDir
 
-    path = out / "curriculum.jsonl"
+    path = RunDir(out).curriculum
     if not path.is_file():
         return []
-    entries = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-    return [(e["update"], e["mean"]) for e in entries]
+    return [(e["update"], e["mean"]) for e in read_curriculum(path)]
 
 
 def thin_trace(trace: Sequence[tuple[int, Any]], max_points: int = 8) -> list[tuple[int, Any]]:

@@ -34,6 +34,8 @@ import numpy as np
 from curriculum_envs.errors import CheckpointError, CurriculumEnvsError, InvalidTaskError
 from curriculum_envs.spaces import TaskSpace
 
+from agents_torchrl.run_dir import RunDir, RunDirectoryError, RunFormatError
+
 __all__ = [
     "TaskResult",
     "task_grid",
@@ -412,10 +414,10 @@ def evaluate_run(
     config = state.get("config") or {}
     env_id = config.get("env")
     if not env_id:
-        raise EvaluationError(f"{Path(run_dir) / 'config.json'}: no 'env' entry; cannot rebuild the environment")
+        raise EvaluationError(f"{RunDir(run_dir).config}: no 'env' entry; cannot rebuild the environment")
     space = space_from_config(config)
     if space is None:
-        raise EvaluationError(f"{Path(run_dir) / 'config.json'}: no task space recorded and none declared by {env_id!r}")
+        raise EvaluationError(f"{RunDir(run_dir).config}: no task space recorded and none declared by {env_id!r}")
     tasks = np.asarray(tasks, dtype=np.float64)
     if tasks.ndim < 2:  # [1, 2, 4] on a 1-D space is three tasks; on a wider space, one task
         tasks = tasks.reshape(-1, 1) if space.dim == 1 else tasks.reshape(1, -1)
@@ -441,7 +443,7 @@ def evaluate_run(
     try:
         agent.modules.load_state_dict(state["model"]["agent"])
     except RuntimeError as exc:  # shape / key mismatch: a checkpoint from another network
-        raise EvaluationError(f"{Path(run_dir) / 'checkpoint'}: the saved agent does not fit the {config.get('preset')!r} network: {exc}") from None
+        raise EvaluationError(f"{RunDir(run_dir).checkpoint}: the saved agent does not fit the {config.get('preset')!r} network: {exc}") from None
     agent.modules.eval()
     evaluator = envs.PolicyEvaluator(
         eval_id, width, observation_spec, seed=seed, device=device, env_kwargs=env_kwargs
@@ -531,7 +533,7 @@ def workload_line(run: Path, config: Mapping[str, Any], tasks: int, episodes: in
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Console entry point ``curate-eval``; prints the table and the files written."""
-    from agents_torchrl.plots import RunDirectoryError, RunFormatError, read_config, space_from_config
+    from agents_torchrl.plots import read_config, space_from_config
 
     parser = _parser()
     args = parser.parse_args(argv)
@@ -540,7 +542,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         space = space_from_config(config)
         if space is None:
             raise RunFormatError(
-                f"{args.run / 'config.json'}: no 'task_space' and env {config.get('env')!r} "
+                f"{RunDir(args.run).config}: no 'task_space' and env {config.get('env')!r} "
                 "could not be built to read it"
             )
         tasks = resolve_tasks(args.tasks, space, args.points)
@@ -554,7 +556,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (EvaluationError, CheckpointError, RunDirectoryError, RunFormatError) as exc:
         print(f"curate-eval: error: {exc}", file=sys.stderr)
         return 1
-    out = args.out if args.out is not None else args.run / "eval"
+    out = args.out if args.out is not None else RunDir(args.run).eval
     print(format_table(results))
     written = [write_table(results, out / "eval.csv")]
     figure = plot_results(space, tasks, [list(r.returns) for r in results], out / "eval.png")

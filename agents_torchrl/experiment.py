@@ -48,6 +48,7 @@ from typing import Any
 import numpy as np
 
 from agents_torchrl.cli import frames_flag
+from agents_torchrl.run_dir import RunDir, read_json_or_none
 
 __all__ = [
     "METHODS",
@@ -239,14 +240,6 @@ def train_command(run: RunSpec, *, resume: bool, python: str = sys.executable) -
 
 
 # --------------------------------------------------------------------------- run state
-def _read_json(path: Path) -> dict[str, Any] | None:
-    try:
-        data = json.loads(path.read_bytes().decode("utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):  # unreadable state counts as absent
-        return None
-    return data if isinstance(data, dict) else None
-
-
 def last_update_tasks(run_dir: Path, tail_bytes: int = 1 << 20) -> np.ndarray | None:
     """The tasks the curriculum handed out during the run's last PPO update, shape (episodes, dim):
     the last complete line of ``curriculum.jsonl`` (None when there is none).
@@ -254,7 +247,7 @@ def last_update_tasks(run_dir: Path, tail_bytes: int = 1 << 20) -> np.ndarray | 
     Why: when no trial solves θ_t within the budget, Table 1 says only "unsolved"; how far each
     curriculum had moved towards θ_t by then is the comparison that is left.
     """
-    path = run_dir / "curriculum.jsonl"
+    path = RunDir(run_dir).curriculum
     try:
         with path.open("rb") as handle:
             handle.seek(0, 2)
@@ -280,7 +273,7 @@ def run_status(run: RunSpec) -> str:
     A run directory made for another method, seed or env raises ``ValueError``: results of
     different runs are never mixed.
     """
-    config = _read_json(run.out / "config.json")
+    config = read_json_or_none(RunDir(run.out).config)
     if config is not None:
         expected = {"env": run.env, "teacher": run.teacher, "seed": run.seed,
                     "teacher_kwargs": dict(run.teacher_kwargs)}
@@ -289,10 +282,10 @@ def run_status(run: RunSpec) -> str:
             raise ValueError(
                 f"{run.out} holds a different run ({found}); expected {expected}: choose another --out"
             )
-    result = _read_json(run.out / "result.json")
+    result = read_json_or_none(RunDir(run.out).result)
     if result is not None and (result.get("solved") or int(result.get("frames", 0)) >= run.frames):
         return "done"
-    if (run.out / "checkpoint" / "trainer.json").is_file():
+    if RunDir(run.out).has_checkpoint():
         return "resume"
     return "new"
 
@@ -412,7 +405,7 @@ def _execute(run: RunSpec, status: str, env: Mapping[str, str], say: Any) -> tup
         handle.write(f"$ {' '.join(command)}\n")
         handle.flush()
         code = subprocess.run(command, stdout=handle, stderr=subprocess.STDOUT, env=dict(env), check=False).returncode
-    result = _read_json(run.out / "result.json")
+    result = read_json_or_none(RunDir(run.out).result)
     if code == 0 and result is not None:
         state = "solved" if result.get("solved") else "not solved"
         say(f"finish {run.method} seed {run.seed}: {state} after {result.get('updates')} updates / "
@@ -447,7 +440,7 @@ def collect(runs: Sequence[RunSpec]) -> dict[str, list[tuple[RunSpec, Outcome]]]
     for run in runs:
         if run_status(run) != "done":
             continue
-        result = _read_json(run.out / "result.json")
+        result = read_json_or_none(RunDir(run.out).result)
         assert result is not None
         table.setdefault(run.method, []).append((run, run_outcome(result)))
     return table
@@ -602,7 +595,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "",
         format_table(frame_rows, scale=1e6, unit="frames ×10⁶") if frame_rows else "(no finished trial yet)",
     ])
-    results = {m: [_read_json(r.out / "result.json") or {} for r, _ in table[m]] for m in table}
+    results = {m: [read_json_or_none(RunDir(r.out).result) or {} for r, _ in table[m]] for m in table}
     best = {m: [x["best_target_return"] for x in v if x.get("best_target_return") is not None] for m, v in results.items()}
     thresholds = {x.get("solved_threshold") for v in results.values() for x in v} - {None}
     best_line = "; ".join(f"{m} {np.mean(v):.3f}" for m, v in best.items() if v)

@@ -42,8 +42,10 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from curriculum_envs.errors import CurriculumEnvsError, TaskSpaceError
+from curriculum_envs.errors import TaskSpaceError
 from curriculum_envs.spaces import TaskSpace
+
+from agents_torchrl.run_dir import RunDir, RunDirectoryError, RunFormatError, read_json_object, read_text
 
 __all__ = [
     "RUN_FILES",
@@ -74,10 +76,10 @@ __all__ = [
 ]
 
 RUN_FILES: dict[str, str] = {
-    "config": "config.json",
-    "metrics": "metrics.csv",
-    "curriculum": "curriculum.jsonl",
-    "result": "result.json",
+    "config": RunDir.CONFIG,
+    "metrics": RunDir.METRICS,
+    "curriculum": RunDir.CURRICULUM,
+    "result": RunDir.RESULT,
 }
 """The files of a run directory this module reads (``checkpoint/`` is :mod:`evaluate`'s)."""
 
@@ -95,14 +97,6 @@ MAX_STACKED_VALUES = 12
 
 CONTINUOUS_BINS = 20
 """Histogram bins per continuous axis in curriculum heat maps."""
-
-
-class RunDirectoryError(CurriculumEnvsError, FileNotFoundError):
-    """A run directory, or a file it must contain, does not exist. The message names both."""
-
-
-class RunFormatError(CurriculumEnvsError, ValueError):
-    """A run file exists but cannot be used (bad JSON, missing column, no rows)."""
 
 
 # ---------------------------------------------------------------------------------- reading
@@ -149,30 +143,10 @@ def _require_file(run_dir: Path, key: str) -> Path:
     return path
 
 
-def _read_text(path: Path) -> str:
-    """The file as UTF-8 text (what the trainer writes); a binary file is a RunFormatError naming it."""
-    try:
-        return path.read_bytes().decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise RunFormatError(
-            f"{path}: not valid UTF-8 text (byte offset {exc.start}); is it a file the trainer wrote?"
-        ) from None
-
-
-def _read_json(path: Path) -> dict[str, Any]:
-    try:
-        data = json.loads(_read_text(path))
-    except json.JSONDecodeError as exc:
-        raise RunFormatError(f"{path}: not valid JSON: {exc}") from None
-    if not isinstance(data, dict):
-        raise RunFormatError(f"{path}: expected a JSON object, got {type(data).__name__}")
-    return data
-
-
 def read_config(run_dir: str | Path) -> dict[str, Any]:
     """``config.json`` of a run, or :class:`RunDirectoryError` naming the path and the file."""
     run_dir = _check_run_dir(run_dir)
-    return _read_json(_require_file(run_dir, "config"))
+    return read_json_object(_require_file(run_dir, "config"))
 
 
 def _check_run_dir(run_dir: str | Path) -> Path:
@@ -266,7 +240,7 @@ def read_metrics(path: str | Path) -> dict[str, np.ndarray]:
     and naming the row, column and value when a numeric column holds text.
     """
     path = Path(path)
-    with io.StringIO(_read_text(path), newline="") as handle:
+    with io.StringIO(read_text(path), newline="") as handle:
         reader = csv.DictReader(handle)
         columns = list(reader.fieldnames or [])
         rows = [{k: _parse_cell(v) for k, v in row.items() if k is not None} for row in reader]
@@ -296,7 +270,7 @@ def read_curriculum(path: str | Path) -> list[dict[str, Any]]:
     """Read ``curriculum.jsonl``: one record per update, sorted by update; blank lines skipped."""
     path = Path(path)
     records = []
-    for number, line in enumerate(_read_text(path).splitlines(), start=1):
+    for number, line in enumerate(read_text(path).splitlines(), start=1):
         if not line.strip():
             continue
         try:
@@ -318,10 +292,10 @@ def load_run(run_dir: str | Path, *, need_curriculum: bool = False) -> Run:
     names the directory and the file it expected.
     """
     run_dir = _check_run_dir(run_dir)
-    config = _read_json(_require_file(run_dir, "config"))
+    config = read_json_object(_require_file(run_dir, "config"))
     metrics = read_metrics(_require_file(run_dir, "metrics"))
     result_path = run_dir / RUN_FILES["result"]
-    result = _read_json(result_path) if result_path.is_file() else None
+    result = read_json_object(result_path) if result_path.is_file() else None
     curriculum_path = run_dir / RUN_FILES["curriculum"]
     if need_curriculum:
         _require_file(run_dir, "curriculum")

@@ -22,15 +22,7 @@ sub-envs in gymnasium's ``AsyncVectorEnv`` while its one teacher stays in this p
 every task is still chosen, and every finished episode observed, here. TorchRL's multi-process
 collectors would give each process its own env copy, hence its own teacher; they are not used.
 
-Run directory (``config.out``)::
-
-    config.json       resolved config, plus the env's task space (``task_space.to_dict()``)
-    metrics.csv       one row per PPO update (update, frames, train_return, target_return, fps,
-                      curriculum_mean, curriculum_std as JSON lists, losses, ...)
-    curriculum.jsonl  one object per update: update, frames, tasks started, mean, std, teacher
-    result.json       solved, updates_to_solve, frames_to_solve, updates, frames, target_return, ...
-    checkpoint/       model.pt, teacher.json, trainer.json (see agents_torchrl.checkpoint)
-    torchrl_logs/     TorchRL CSVLogger output (or TensorBoard events with logger="tensorboard")
+The run directory (``config.out``) and what each of its files holds: :mod:`agents_torchrl.run_dir`.
 """
 
 from __future__ import annotations
@@ -57,9 +49,7 @@ from curriculum_envs.errors import CheckpointError
 from curriculum_envs.teachers import Teacher
 
 from agents_torchrl.checkpoint import (
-    CHECKPOINT_DIR,
     TRAINER_FILE,
-    atomic_write_json,
     checkpoint_exists,
     config_hash,
     load_checkpoint,
@@ -78,6 +68,7 @@ from agents_torchrl.envs import (
 )
 from agents_torchrl.models import build_policy, check_env_fits
 from agents_torchrl.ppo import GRADIENT_MASK_KEY, PPOUpdater
+from agents_torchrl.run_dir import RunDir, atomic_write_json
 from agents_torchrl.scores import EpisodeScores
 
 __all__ = ["Trainer", "train", "METRIC_COLUMNS", "episode_statistics", "teacher_wants_replay_mask"]
@@ -211,6 +202,7 @@ class Trainer:
         self.resolved = config.resolve()
         self.ppo = config.ppo_config()
         self.run_dir = Path(config.out)
+        self.paths = RunDir(self.run_dir)
         self.device = _torch_device(config.device)
         self.hash = config_hash(self.resolved)
         if not resume and checkpoint_exists(self.run_dir):
@@ -220,7 +212,7 @@ class Trainer:
             )
         checkpoint = load_checkpoint(self.run_dir, expected_config_hash=self.hash, expected_config=self.resolved) if resume else None
         counters = checkpoint["trainer"] if checkpoint else {}
-        read = _CounterReader(counters, self.run_dir / CHECKPOINT_DIR / TRAINER_FILE)
+        read = _CounterReader(counters, self.paths.checkpoint / TRAINER_FILE)
         self.update_count = read.count("updates")
         self.frames = read.count("frames")
         self.solved = read.flag("solved")
@@ -403,7 +395,7 @@ class Trainer:
             try:
                 from torchrl.record.loggers.tensorboard import TensorboardLogger
 
-                return TensorboardLogger(exp_name="torchrl_logs", log_dir=str(self.run_dir))
+                return TensorboardLogger(exp_name=RunDir.LOGS, log_dir=str(self.run_dir))
             except ImportError as exc:
                 raise ValueError(
                     f"logger='tensorboard' needs the tensorboard package ({exc}): pip install tensorboard "
@@ -411,12 +403,12 @@ class Trainer:
                 ) from None
         from torchrl.record.loggers.csv import CSVLogger
 
-        return CSVLogger(exp_name="torchrl_logs", log_dir=str(self.run_dir))
+        return CSVLogger(exp_name=RunDir.LOGS, log_dir=str(self.run_dir))
 
     def _write_run_files(self, resume: bool) -> None:
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        atomic_write_json(self.run_dir / "config.json", self.resolved)
-        metrics, curriculum = self.run_dir / "metrics.csv", self.run_dir / "curriculum.jsonl"
+        atomic_write_json(self.paths.config, self.resolved)
+        metrics, curriculum = self.paths.metrics, self.paths.curriculum
         if not resume:
             with metrics.open("w", newline="") as handle:
                 csv.writer(handle).writerow(METRIC_COLUMNS)
@@ -444,7 +436,7 @@ class Trainer:
         return mean, std, described
 
     def _record(self, row: dict[str, Any], tasks: np.ndarray, described: dict[str, Any]) -> None:
-        with (self.run_dir / "metrics.csv").open("a", newline="") as handle:
+        with self.paths.metrics.open("a", newline="") as handle:
             csv.writer(handle).writerow(
                 [json.dumps(row[c]) if c.startswith("curriculum_") else row[c] for c in METRIC_COLUMNS]
             )
@@ -456,7 +448,7 @@ class Trainer:
             "std": row["curriculum_std"],
             "teacher": json.loads(json.dumps(described, default=str)),
         }
-        with (self.run_dir / "curriculum.jsonl").open("a") as handle:
+        with self.paths.curriculum.open("a") as handle:
             handle.write(json.dumps(entry) + "\n")
         if self.logger is not None:
             step = row["frames"]
@@ -613,7 +605,7 @@ class Trainer:
                 self.collector.shutdown()
                 self.collector = None
         result = self.result()
-        atomic_write_json(self.run_dir / "result.json", result)
+        atomic_write_json(self.paths.result, result)
         return result
 
     def close(self) -> None:

@@ -393,7 +393,7 @@ def test_corrupt_or_mismatched_checkpoints_raise_checkpoint_error(tmp_path):
         ckpt.load_checkpoint(out)
     # garbage trainer.json
     (folder / "trainer.json").write_text("{not json")
-    with pytest.raises(CheckpointError, match="corrupt \(not valid UTF-8 JSON"):
+    with pytest.raises(CheckpointError, match="not valid.*corrupt"):
         ckpt.load_checkpoint(out)
     (folder / "trainer.json").unlink()
     with pytest.raises(CheckpointError, match="missing"):
