@@ -1,8 +1,10 @@
 """Checkpoints of a run: ``runs/NAME/checkpoint/{model.pt, teacher.json, trainer.json}``.
 
-* :func:`save_checkpoint` — write the three files atomically (tmp file + ``os.replace``);
-  ``trainer.json`` is written last and records the SHA-256 of the other two, so a set torn by
-  a crash between files is detected on load instead of mixing two updates.
+* :func:`save_checkpoint` — write the three files as one folder renamed into place, the previous
+  checkpoint kept until the new one is complete; ``trainer.json`` records the SHA-256 of the
+  other two and of itself, so a file torn, swapped or edited is detected on load instead of
+  mixing two updates or believing a changed counter.
+* :func:`tidy_checkpoint` — put back or delete what a killed save left behind.
 * :func:`load_checkpoint` — read and verify a run's checkpoint; ``curate-eval`` uses it::
 
       state = load_checkpoint("runs/NAME")
@@ -27,7 +29,9 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import os
 import pickle
+import shutil
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -36,7 +40,7 @@ import torch
 
 from curriculum_envs.errors import CheckpointError
 
-from agents_torchrl.run_dir import RunDir, RunFormatError, atomic_write_bytes, atomic_write_json, decode_json_object
+from agents_torchrl.run_dir import RunDir, RunFormatError, decode_json_object
 
 __all__ = [
     "CHECKPOINT_DIR",
@@ -48,10 +52,11 @@ __all__ = [
     "config_hash",
     "load_checkpoint",
     "save_checkpoint",
+    "tidy_checkpoint",
 ]
 
 CHECKPOINT_DIR = RunDir.CHECKPOINT
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 MODEL_FILE, TEACHER_FILE, TRAINER_FILE = RunDir.MODEL, RunDir.TEACHER, RunDir.TRAINER
 
 # Config entries that may differ when a run is resumed (where it runs, how long, how it logs).
@@ -118,6 +123,34 @@ def checkpoint_exists(run_dir: str | Path) -> bool:
     return RunDir(run_dir).has_checkpoint()
 
 
+
+def _record_digest(record: Mapping[str, Any]) -> str:
+    """SHA-256 of ``trainer.json``'s content without its own digest (canonical JSON)."""
+    body = {k: v for k, v in record.items() if k != "record_sha256"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
+def _write_synced(path: Path, data: bytes) -> None:
+    with path.open("wb") as handle:
+        handle.write(data)
+        handle.flush()
+        os.fsync(handle.fileno())
+
+
+def _sync_folder(folder: Path) -> None:
+    """fsync a folder so the renames in it survive a power cut (a no-op where folders cannot be opened)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
 def save_checkpoint(
     run_dir: str | Path,
     *,
@@ -125,17 +158,24 @@ def save_checkpoint(
     teacher: Mapping[str, Any] | None,
     trainer: Mapping[str, Any],
 ) -> Path:
-    """Write a checkpoint into ``run_dir/checkpoint``; returns that folder.
+    """Write a checkpoint into ``run_dir/checkpoint`` as a whole; returns that folder.
 
     ``model`` maps names to ``state_dict``s (tensors and plain values only); ``teacher`` is the
     teacher's JSON-safe ``state_dict()`` (or None); ``trainer`` holds JSON-safe counters.
+
+    The three files are written into ``.checkpoint.new/`` and synced; only then is the old
+    folder moved aside (``.checkpoint.previous/``), the new one renamed into place and the old
+    one deleted. A kill at any moment leaves a complete checkpoint, the new or the previous one
+    (:func:`tidy_checkpoint` puts it back in place). The caller must own the run directory
+    (:class:`agents_torchrl.run_dir.RunLock`): one writer at a time.
     """
-    folder = Path(run_dir) / CHECKPOINT_DIR
+    run_dir = Path(run_dir)
+    paths = RunDir(run_dir)
+    folder, staging, previous = paths.checkpoint, paths.checkpoint_new, paths.checkpoint_previous
     buffer = io.BytesIO()
     torch.save(dict(model), buffer)
     model_bytes = buffer.getvalue()
-    atomic_write_bytes(folder / MODEL_FILE, model_bytes)
-    teacher_bytes = atomic_write_json(folder / TEACHER_FILE, {"teacher": teacher})
+    teacher_bytes = json.dumps({"teacher": teacher}, indent=1, sort_keys=True).encode()
     record = {
         **trainer,
         "format_version": FORMAT_VERSION,
@@ -144,8 +184,52 @@ def save_checkpoint(
             TEACHER_FILE: hashlib.sha256(teacher_bytes).hexdigest(),
         },
     }
-    atomic_write_json(folder / TRAINER_FILE, record)
+    record["record_sha256"] = _record_digest(record)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    shutil.rmtree(staging, ignore_errors=True)  # left by a save that was killed
+    staging.mkdir()
+    _write_synced(staging / MODEL_FILE, model_bytes)
+    _write_synced(staging / TEACHER_FILE, teacher_bytes)
+    _write_synced(staging / TRAINER_FILE, json.dumps(record, indent=1, sort_keys=True).encode())
+    _sync_folder(staging)
+    if folder.exists():
+        shutil.rmtree(previous, ignore_errors=True)
+        os.replace(folder, previous)
+    os.replace(staging, folder)
+    _sync_folder(run_dir)
+    shutil.rmtree(previous, ignore_errors=True)
     return folder
+
+
+def tidy_checkpoint(run_dir: str | Path) -> list[str]:
+    """Finish or undo what a killed save left in ``run_dir``; returns one line per thing done.
+
+    * no ``checkpoint/`` but a complete ``.checkpoint.previous/`` (killed between the two
+      renames): the previous checkpoint is put back;
+    * ``.checkpoint.new/`` (killed while writing) and ``.checkpoint.previous/`` are deleted;
+    * temporary files of interrupted atomic writes (``.NAME.*.tmp``) are deleted.
+
+    Only the run directory's owner may call it (a running save would lose its folder).
+    """
+    run_dir = Path(run_dir)
+    paths = RunDir(run_dir)
+    folder, staging, previous = paths.checkpoint, paths.checkpoint_new, paths.checkpoint_previous
+    done = []
+    if not folder.exists() and (previous / TRAINER_FILE).is_file():
+        os.replace(previous, folder)
+        done.append(f"restored {folder} from {previous.name} (a save was interrupted between its renames)")
+    for leftover in (staging, previous):
+        if leftover.exists():
+            shutil.rmtree(leftover, ignore_errors=True)
+            done.append(f"removed {leftover} (left by an interrupted save)")
+    for parent in (run_dir, folder):
+        for tmp in sorted(parent.glob(".*.tmp")) if parent.is_dir() else []:
+            try:
+                tmp.unlink()
+                done.append(f"removed {tmp} (left by an interrupted write)")
+            except OSError:
+                pass
+    return done
 
 
 def _read(path: Path) -> bytes:
@@ -167,8 +251,18 @@ def _parse_json(path: Path, data: bytes) -> dict[str, Any]:
 def _read_trainer_record(folder: Path) -> dict[str, Any]:
     trainer_path = folder / TRAINER_FILE
     trainer = _parse_json(trainer_path, _read(trainer_path))
-    if not isinstance(trainer, dict) or "sha256" not in trainer:
+    if trainer.get("format_version") != FORMAT_VERSION:
+        raise CheckpointError(
+            f"checkpoint {folder} has format version {trainer.get('format_version')!r}; this learner reads "
+            f"version {FORMAT_VERSION}"
+        )
+    if not isinstance(trainer.get("sha256"), dict):
         raise CheckpointError(f"checkpoint file {trainer_path} is corrupt (no file hashes)")
+    if trainer.get("record_sha256") != _record_digest(trainer):
+        raise CheckpointError(
+            f"checkpoint file {trainer_path} does not match its own checksum (edited or corrupt): its counters "
+            "cannot be trusted; restore the file, or delete the checkpoint folder to restart the run"
+        )
     return trainer
 
 
@@ -189,8 +283,8 @@ def check_resume_config(run_dir: str | Path, config: Mapping[str, Any]) -> None:
     ``curate-train --resume`` can check before building any env.
     """
     run_dir = Path(run_dir)
-    folder = run_dir / CHECKPOINT_DIR
-    if not (folder / TRAINER_FILE).is_file():
+    folder = RunDir(run_dir).checkpoint_folder()
+    if folder is None:
         return
     trainer = _read_trainer_record(folder)
     expected = config_hash(config)
@@ -214,15 +308,10 @@ def load_checkpoint(
     if expected_config_hash is None and expected_config is not None:
         expected_config_hash = config_hash(expected_config)
     run_dir = Path(run_dir)
-    folder = run_dir / CHECKPOINT_DIR
+    folder = RunDir(run_dir).checkpoint_folder() or run_dir / CHECKPOINT_DIR
     if not folder.is_dir():
         raise CheckpointError(f"{run_dir} has no checkpoint folder ({folder}); nothing to resume or evaluate")
     trainer = _read_trainer_record(folder)
-    if trainer.get("format_version") != FORMAT_VERSION:
-        raise CheckpointError(
-            f"checkpoint {folder} has format version {trainer.get('format_version')!r}; this learner reads "
-            f"version {FORMAT_VERSION}"
-        )
     blobs = {}
     for name in (MODEL_FILE, TEACHER_FILE):
         blobs[name] = _read(folder / name)

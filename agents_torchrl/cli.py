@@ -11,8 +11,10 @@ Examples::
     curate-train --resume runs/mr-curate-0 --frames 2e8   # continue for longer
     curate-train --env CurriculumMultiRoom-v0 --set ppo.num_envs=8 --workers 8   # 8 env worker processes
 
-Exit status: 0 when the run ends (solved or not), 2 for a usage or checkpoint error (printed
-as one line, no traceback).
+Exit status: 0 when the run ends (solved or not), 2 for a usage or checkpoint error, 1 when the
+run directory cannot be written during training, 130 when interrupted (each printed as one line,
+no traceback). The first Ctrl-C (or SIGTERM) finishes the current PPO update and writes its
+checkpoint; a second stops at once, keeping the newest checkpoint.
 """
 
 from __future__ import annotations
@@ -146,12 +148,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (CurriculumEnvsError, ValueError, LookupError, OSError) as exc:
         print(f"curate-train: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("\ncurate-train: interrupted before training started; nothing was trained", file=sys.stderr)
+        return 130
     try:
         result = trainer.run()
     except KeyboardInterrupt:
-        trainer.save()
-        print(f"\ncurate-train: interrupted; checkpoint written, continue with --resume {config.out}", file=sys.stderr)
+        saved = RunDir(config.out).saved_update()
+        kept = "no checkpoint yet (nothing to resume)" if saved is None else (
+            f"checkpoint of update {saved} kept, continue with --resume {config.out}")
+        print(f"\ncurate-train: interrupted; {kept}", file=sys.stderr)
         return 130
+    except (CurriculumEnvsError, OSError) as exc:
+        print(f"curate-train: error: {exc}", file=sys.stderr)
+        return 1
     finally:
         trainer.close()
     solved = "solved" if result["solved"] else "not solved"

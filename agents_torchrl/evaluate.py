@@ -34,7 +34,7 @@ import numpy as np
 from curriculum_envs.errors import CheckpointError, CurriculumEnvsError, InvalidTaskError
 from curriculum_envs.spaces import TaskSpace
 
-from agents_torchrl.run_dir import RunDir, RunDirectoryError, RunFormatError
+from agents_torchrl.run_dir import RunDir, RunDirectoryError, RunFormatError, RunWriteError, check_writable
 
 __all__ = [
     "TaskResult",
@@ -549,6 +549,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (RunDirectoryError, RunFormatError, InvalidTaskError, ValueError) as exc:
         print(f"curate-eval: error: {exc}", file=sys.stderr)
         return 1
+    out = args.out if args.out is not None else RunDir(args.run).eval
+    try:  # before the evaluation, which can take hours: its results must have somewhere to go
+        check_writable(out, "curate-eval's table and figure")
+    except RunWriteError as exc:
+        print(f"curate-eval: error: {exc}; nothing was evaluated (choose another --out)", file=sys.stderr)
+        return 1
     print(workload_line(args.run, config, len(tasks), args.episodes), file=sys.stderr, flush=True)
     try:
         results = evaluate_run(args.run, tasks, args.episodes, args.device, seed=args.seed, num_envs=args.envs,
@@ -556,10 +562,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (EvaluationError, CheckpointError, RunDirectoryError, RunFormatError) as exc:
         print(f"curate-eval: error: {exc}", file=sys.stderr)
         return 1
-    out = args.out if args.out is not None else RunDir(args.run).eval
     print(format_table(results))
-    written = [write_table(results, out / "eval.csv")]
-    figure = plot_results(space, tasks, [list(r.returns) for r in results], out / "eval.png")
+    try:
+        written = [write_table(results, out / "eval.csv")]
+        figure = plot_results(space, tasks, [list(r.returns) for r in results], out / "eval.png")
+    except OSError as exc:
+        print(f"curate-eval: error: cannot write the results in {out}: {exc.strerror or exc}; the table above is "
+              "all that was kept", file=sys.stderr)
+        return 1
     if figure is not None:
         written.append(figure)
     for path in written:

@@ -35,7 +35,7 @@ import argparse
 import concurrent.futures
 import json
 import os
-import shutil
+import signal
 import subprocess
 import sys
 import threading
@@ -266,14 +266,33 @@ def last_update_tasks(run_dir: Path, tail_bytes: int = 1 << 20) -> np.ndarray | 
     return None
 
 
+def _foreign_entries(folder: Path) -> list[str]:
+    """Names in ``folder`` that are not part of a run directory (a trainer killed before its
+    first checkpoint leaves only run files; anything else is someone else's)."""
+    layout = {RunDir.CONFIG, RunDir.METRICS, RunDir.CURRICULUM, RunDir.RESULT, RunDir.CHECKPOINT, RunDir.LOGS,
+              RunDir.LOCK, RunDir.CHECKPOINT_NEW, RunDir.CHECKPOINT_PREVIOUS, RunDir.EVAL}
+    try:
+        names = sorted(p.name for p in folder.iterdir())
+    except (FileNotFoundError, NotADirectoryError):
+        return [] if not folder.exists() else [folder.name]
+    return [n for n in names if n not in layout and not (n.startswith(".") and n.endswith(".tmp"))]
+
+
 def run_status(run: RunSpec) -> str:
     """``"done"`` (skip), ``"resume"`` (a checkpoint to continue) or ``"new"`` (start afresh).
 
     A run is done when its ``result.json`` says it solved θ_t or spent this budget's f_max.
     A run directory made for another method, seed or env raises ``ValueError``: results of
-    different runs are never mixed.
+    different runs are never mixed; so does a directory holding files no trainer wrote (it is
+    never written into, nor deleted).
     """
     config = read_json_or_none(RunDir(run.out).config)
+    foreign = _foreign_entries(run.out) if config is None else []
+    if foreign:
+        raise ValueError(
+            f"{run.out} exists and holds files that no curate-train run wrote ({', '.join(foreign[:5])}"
+            f"{', ...' if len(foreign) > 5 else ''}); it is left as it is: move them, or choose another --out"
+        )
     if config is not None:
         expected = {"env": run.env, "teacher": run.teacher, "seed": run.seed,
                     "teacher_kwargs": dict(run.teacher_kwargs)}
@@ -393,31 +412,84 @@ def _child_environment(jobs: int) -> dict[str, str]:
     return env
 
 
-def _execute(run: RunSpec, status: str, env: Mapping[str, str], say: Any) -> tuple[RunSpec, int]:
-    run.out.parent.mkdir(parents=True, exist_ok=True)
-    if status == "new" and run.out.exists():
-        shutil.rmtree(run.out)  # a start that never reached its first checkpoint
-    command = train_command(run, resume=status == "resume")
-    log = run.out.parent / f"{run.out.name}.log"
-    started = time.monotonic()
-    say(f"start  {run.method} seed {run.seed} ({'resuming' if status == 'resume' else 'new'}) → {run.out}")
-    with log.open("a") as handle:
-        handle.write(f"$ {' '.join(command)}\n")
-        handle.flush()
-        code = subprocess.run(command, stdout=handle, stderr=subprocess.STDOUT, env=dict(env), check=False).returncode
-    result = read_json_or_none(RunDir(run.out).result)
-    if code == 0 and result is not None:
-        state = "solved" if result.get("solved") else "not solved"
-        say(f"finish {run.method} seed {run.seed}: {state} after {result.get('updates')} updates / "
-            f"{result.get('frames')} frames ({time.monotonic() - started:.0f} s)")
-    else:
-        tail = log.read_text().strip().splitlines()[-3:]
-        say(f"FAILED {run.method} seed {run.seed} (exit {code}); see {log}: " + " | ".join(tail))
-    return run, code
+class _Runs:
+    """The trainer processes of one experiment, and its stop: a signal stops the queue (no run
+    starts after it) and is forwarded to every running trainer, which finishes its PPO update,
+    writes its checkpoint and exits (a second signal stops them at once, keeping their newest
+    checkpoint). Trainers run in their own sessions, so only what this process forwards reaches them.
+    """
+
+    def __init__(self, env: Mapping[str, str], say: Any) -> None:
+        self.env, self.say = dict(env), say
+        self.stopping = threading.Event()
+        self.signals = 0
+        self._children: set[subprocess.Popen] = set()
+        self._lock = threading.Lock()
+        self.stopped: list[RunSpec] = []
+        self.not_started: list[RunSpec] = []
+
+    def interrupt(self, signum: int, frame: Any = None) -> None:
+        """Signal handler: stop the queue, forward ``signum`` to the running trainers."""
+        self.signals += 1
+        self.stopping.set()
+        with self._lock:
+            children = list(self._children)
+        for child in children:
+            try:
+                child.send_signal(signum)
+            except OSError:  # already gone
+                pass
+        name = signal.Signals(signum).name
+        if self.signals == 1:
+            self.say(f"{name}: no further run starts; the {len(children)} running trainer(s) finish their PPO update "
+                     "and write a checkpoint (interrupt again to stop them now)")
+        else:
+            self.say(f"{name}: stopping the {len(children)} running trainer(s) now; each keeps its newest checkpoint")
+
+    def execute(self, run: RunSpec, status: str) -> tuple[RunSpec, int | None]:
+        """Run one trainer to its end; ``(run, exit code)``, the code None when the run never started."""
+        if self.stopping.is_set():
+            self.not_started.append(run)
+            return run, None
+        run.out.parent.mkdir(parents=True, exist_ok=True)
+        command = train_command(run, resume=status == "resume")
+        log = run.out.parent / f"{run.out.name}.log"
+        started = time.monotonic()
+        with log.open("a") as handle:
+            handle.write(f"$ {' '.join(command)}\n")
+            handle.flush()
+            with self._lock:
+                if self.stopping.is_set():
+                    self.not_started.append(run)
+                    return run, None
+                self.say(f"start  {run.method} seed {run.seed} ({'resuming' if status == 'resume' else 'new'}) → {run.out}")
+                child = subprocess.Popen(command, stdout=handle, stderr=subprocess.STDOUT, env=self.env,
+                                         start_new_session=True)
+                self._children.add(child)
+            try:
+                code = child.wait()
+            finally:
+                with self._lock:
+                    self._children.discard(child)
+        result = read_json_or_none(RunDir(run.out).result)
+        if code == 0 and result is not None:
+            state = "solved" if result.get("solved") else "not solved"
+            self.say(f"finish {run.method} seed {run.seed}: {state} after {result.get('updates')} updates / "
+                     f"{result.get('frames')} frames ({time.monotonic() - started:.0f} s)")
+        elif self.stopping.is_set():
+            self.stopped.append(run)
+            saved = RunDir(run.out).saved_update()
+            self.say(f"stop   {run.method} seed {run.seed}: "
+                     + ("no checkpoint yet" if saved is None else f"checkpoint of update {saved} kept"))
+        else:
+            tail = log.read_text().strip().splitlines()[-3:]
+            self.say(f"FAILED {run.method} seed {run.seed} (exit {code}); see {log}: " + " | ".join(tail))
+        return run, code
 
 
-def run_all(runs: Sequence[RunSpec], jobs: int, say: Any) -> list[tuple[RunSpec, int]]:
-    """Run every run that is not done, ``jobs`` trainer processes at a time."""
+def run_all(runs: Sequence[RunSpec], jobs: int, say: Any,
+            runner: _Runs | None = None) -> list[tuple[RunSpec, int | None]]:
+    """Run every run that is not done, ``jobs`` trainer processes at a time (see :class:`_Runs`)."""
     todo = []
     for run in runs:
         status = run_status(run)
@@ -425,10 +497,10 @@ def run_all(runs: Sequence[RunSpec], jobs: int, say: Any) -> list[tuple[RunSpec,
             say(f"skip   {run.method} seed {run.seed}: finished in {run.out}")
         else:
             todo.append((run, status))
-    env = _child_environment(jobs)
-    outcomes: list[tuple[RunSpec, int]] = []
+    runner = runner if runner is not None else _Runs(_child_environment(jobs), say)
+    outcomes: list[tuple[RunSpec, int | None]] = []
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-        futures = [pool.submit(_execute, run, status, env, say) for run, status in todo]
+        futures = [pool.submit(runner.execute, run, status) for run, status in todo]
         for future in concurrent.futures.as_completed(futures):
             outcomes.append(future.result())
     return outcomes
@@ -573,12 +645,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"curate-experiment: {statement}")
     print(f"methods: {', '.join(methods)}; {args.jobs} job(s); output {out}")
     runs = plan_runs(domain, methods, seeds, out, frames, settings)
+    runner = _Runs(_child_environment(args.jobs), say)
+    handled = (signal.SIGINT, signal.SIGTERM)
+    previous = {sig: signal.signal(sig, runner.interrupt) for sig in handled}
     try:
-        failures = [] if args.no_run else [r for r, code in run_all(runs, args.jobs, say) if code != 0]
+        outcomes = [] if args.no_run else run_all(runs, args.jobs, say, runner)
+        failures = [r for r, code in outcomes if code not in (0, None) and r not in runner.stopped]
         table = collect(runs)
     except ValueError as exc:
         print(f"curate-experiment: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if runner.stopping.is_set():
+        saved = [f"{r.method}/seed{r.seed}" + (f" (update {u})" if (u := RunDir(r.out).saved_update()) is not None else " (none)")
+                 for r in runner.stopped]
+        print(f"curate-experiment: interrupted; checkpoints kept: {', '.join(saved) or 'none'}; "
+              f"{len(runner.not_started)} queued run(s) not started; rerun the same command to continue", file=sys.stderr)
+        return 130
 
     rows = [(m, table1_stats([o for _, o in table[m]])) for m in methods if m in table]
     frame_rows = [(m, table1_stats([o for _, o in table[m]], "frames")) for m in methods if m in table]

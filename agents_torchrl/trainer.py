@@ -30,12 +30,17 @@ from __future__ import annotations
 import agents_torchrl.torch_stack  # noqa: F401  (first: names the torchrl extra if it is missing)
 
 import base64
+import contextlib
 import csv
+import io
 import json
 import math
 import re
+import signal
 import sys
+import threading
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +59,7 @@ from agents_torchrl.checkpoint import (
     config_hash,
     load_checkpoint,
     save_checkpoint,
+    tidy_checkpoint,
 )
 from agents_torchrl.config import TrainConfig
 from agents_torchrl.envs import (
@@ -68,7 +74,7 @@ from agents_torchrl.envs import (
 )
 from agents_torchrl.models import build_policy, check_env_fits
 from agents_torchrl.ppo import GRADIENT_MASK_KEY, PPOUpdater
-from agents_torchrl.run_dir import RunDir, atomic_write_json
+from agents_torchrl.run_dir import RunDir, RunLock, RunWriteError, atomic_write_json, atomic_write_text, check_writable, read_text
 from agents_torchrl.scores import EpisodeScores
 
 __all__ = ["Trainer", "train", "METRIC_COLUMNS", "episode_statistics", "teacher_wants_replay_mask"]
@@ -179,11 +185,85 @@ class _CounterReader:
         return value
 
 
+@contextlib.contextmanager
+def _workers_ignore_interrupts() -> Iterator[None]:
+    """Ignore SIGINT while env worker processes start, so they inherit the ignoring: a Ctrl-C in
+    the terminal reaches every process of its group, and a worker it killed would break the
+    update the trainer is finishing (see :meth:`Trainer._defer_interrupts`)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _as_list(value: Any) -> list[float] | None:
     if value is None:
         return None
     array = np.atleast_1d(np.asarray(value, dtype=np.float64))
     return [float(x) for x in array]
+
+
+def _csv_line(cells: list[Any]) -> str:
+    out = io.StringIO()
+    csv.writer(out).writerow(cells)
+    return out.getvalue()
+
+
+def _kept_metric_rows(path: Path, updates: int) -> tuple[list[list[str]], list[str]]:
+    """The rows of ``metrics.csv`` for updates 1..``updates`` (one each), and notes on what was dropped.
+
+    A row with another number of cells than the header, or an update that is not a whole
+    number, is torn (a kill mid-write: ``"1"`` may be the start of ``"17,..."``) and dropped
+    rather than kept as a duplicate of update 1.
+    """
+    rows = list(csv.reader(io.StringIO(read_text(path, error=CheckpointError), newline="")))
+    if not rows:
+        return [], []
+    width, kept, seen, torn = len(rows[0]), [], set(), 0
+    for row in rows[1:]:
+        if not row:
+            continue
+        try:
+            update = int(row[0])
+        except ValueError:
+            update = None
+        if len(row) != width or update is None:
+            torn += 1
+            continue
+        if update <= updates and update not in seen:
+            seen.add(update)
+            kept.append(row)
+    notes = [f"{path}: dropped {torn} torn row(s) (cut short by a kill while being written)"] if torn else []
+    return kept, notes
+
+
+def _kept_curriculum_lines(path: Path, updates: int) -> tuple[list[str], list[str]]:
+    """The lines of ``curriculum.jsonl`` for updates 1..``updates``, and notes on what was dropped.
+
+    A last line that is not JSON was cut short by a kill and is dropped (said in a note); a
+    bad line before it is damage the trainer did not cause, a :class:`CheckpointError` naming it.
+    """
+    lines = [line for line in read_text(path, error=CheckpointError).splitlines() if line.strip()]
+    kept, notes = [], []
+    for number, line in enumerate(lines, start=1):
+        try:
+            update = json.loads(line)["update"]
+            if isinstance(update, bool) or not isinstance(update, int):
+                raise TypeError(update)
+        except (json.JSONDecodeError, KeyError, TypeError) as exc:
+            if number == len(lines):
+                notes.append(f"{path}: dropped its torn last line (cut short by a kill while being written)")
+                break
+            raise CheckpointError(
+                f"{path}:{number}: not a curriculum record ({exc!r}); fix or delete that line to resume"
+            ) from None
+        if update <= updates:
+            kept.append(line)
+    return kept, notes
 
 
 class Trainer:
@@ -205,12 +285,13 @@ class Trainer:
         self.paths = RunDir(self.run_dir)
         self.device = _torch_device(config.device)
         self.hash = config_hash(self.resolved)
-        if not resume and checkpoint_exists(self.run_dir):
-            raise CheckpointError(
-                f"{self.run_dir} already holds a checkpoint: pass --resume {self.run_dir} to continue it, or "
-                "choose another --out"
-            )
-        checkpoint = load_checkpoint(self.run_dir, expected_config_hash=self.hash, expected_config=self.resolved) if resume else None
+        check_writable(self.run_dir, "the run's checkpoints and logs")
+        self._lock: RunLock | None = RunLock.acquire(self.run_dir)  # until run() ends or close()
+        try:
+            checkpoint = self._open_run_dir(resume)
+        except BaseException:
+            self._release_lock()
+            raise
         counters = checkpoint["trainer"] if checkpoint else {}
         read = _CounterReader(counters, self.paths.checkpoint / TRAINER_FILE)
         self.update_count = read.count("updates")
@@ -223,6 +304,9 @@ class Trainer:
         self.wall_time = read.number("wall_time", 0.0)
         self.scores_reported = read.count("scores_reported")
 
+        self.saved_updates: int | None = self.update_count if checkpoint else None
+        """The PPO update of the newest checkpoint on disk (None before the first)."""
+        self._stop_requested = self._stop_now = False
         self._previous_threads: int | None = None
         if config.threads is not None:
             self._previous_threads = torch.get_num_threads()
@@ -233,6 +317,29 @@ class Trainer:
         except BaseException:
             self._abandon_construction()
             raise
+
+    def _open_run_dir(self, resume: bool) -> dict[str, Any] | None:
+        """Tidy what a killed run left, check the run directory fits ``resume``; the checkpoint or None."""
+        for note in tidy_checkpoint(self.run_dir):
+            self._say(note)
+        for note in self._lock.notes if self._lock is not None else []:
+            self._say(note)
+        if not resume and checkpoint_exists(self.run_dir):
+            raise CheckpointError(
+                f"{self.run_dir} already holds a checkpoint: pass --resume {self.run_dir} to continue it, or "
+                "choose another --out"
+            )
+        if not resume:
+            return None
+        return load_checkpoint(self.run_dir, expected_config_hash=self.hash, expected_config=self.resolved)
+
+    def _say(self, message: str) -> None:
+        print(f"{self.run_dir.name}: {message}", file=sys.stderr, flush=True)
+
+    def _release_lock(self) -> None:
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
 
     def _abandon_construction(self) -> None:
         """Undo what a failed constructor did: close the envs built so far, restore torch's threads."""
@@ -246,6 +353,7 @@ class Trainer:
         if self._previous_threads is not None:
             torch.set_num_threads(self._previous_threads)
             self._previous_threads = None
+        self._release_lock()
 
     def _build(self, config: TrainConfig, resume: bool, checkpoint: dict[str, Any] | None,
                counters: dict[str, Any]) -> None:
@@ -255,16 +363,17 @@ class Trainer:
         # 1. The training env, with its teacher. A resumed run re-seeds the level sequence
         #    (the teacher's own generator is restored from the checkpoint below).
         env_seed = config.seed if self.update_count == 0 else config.seed + 7919 * self.update_count
-        self.vec = make_vector_env(
-            config.env,
-            self.ppo.num_envs,
-            teacher=config.teacher,
-            teacher_kwargs=config.teacher_kwargs,
-            seed=env_seed,
-            fixed_task=config.fixed_task,
-            env_kwargs=config.env_kwargs,
-            workers=config.workers,
-        )
+        with _workers_ignore_interrupts():  # the trainer, not its env workers, decides what a Ctrl-C stops
+            self.vec = make_vector_env(
+                config.env,
+                self.ppo.num_envs,
+                teacher=config.teacher,
+                teacher_kwargs=config.teacher_kwargs,
+                seed=env_seed,
+                fixed_task=config.fixed_task,
+                env_kwargs=config.env_kwargs,
+                workers=config.workers,
+            )
         self.teacher = getattr(self.vec, "teacher", None)
         self.task_space = task_space_of_vector_env(self.vec)
         if self.task_space is not None:
@@ -379,13 +488,22 @@ class Trainer:
         }
 
     def save(self) -> Path:
-        """Write the checkpoint now (atomic per file; trainer.json last)."""
-        return save_checkpoint(
-            self.run_dir,
-            model={"agent": self.agent.modules.state_dict(), "updater": self.updater.state_dict()},
-            teacher=None if self.teacher is None else self.teacher.state_dict(),
-            trainer=self.state(),
-        )
+        """Write the checkpoint now, as a whole (the previous one is kept until it is complete)."""
+        try:
+            folder = save_checkpoint(
+                self.run_dir,
+                model={"agent": self.agent.modules.state_dict(), "updater": self.updater.state_dict()},
+                teacher=None if self.teacher is None else self.teacher.state_dict(),
+                trainer=self.state(),
+            )
+        except OSError as exc:
+            kept = "no checkpoint" if self.saved_updates is None else f"the checkpoint of update {self.saved_updates}"
+            raise RunWriteError(
+                f"cannot write the checkpoint of update {self.update_count} in {self.run_dir}: "
+                f"{exc.strerror or exc}; {kept} is kept"
+            ) from None
+        self.saved_updates = self.update_count
+        return folder
 
     # ---------------------------------------------------------------- outputs
     def _make_logger(self):
@@ -406,25 +524,33 @@ class Trainer:
         return CSVLogger(exp_name=RunDir.LOGS, log_dir=str(self.run_dir))
 
     def _write_run_files(self, resume: bool) -> None:
-        self.run_dir.mkdir(parents=True, exist_ok=True)
+        """config.json, and metrics.csv / curriculum.jsonl holding exactly the checkpoint's updates.
+
+        On resume the logs are cut back to the checkpoint (rows written after it, by a run
+        killed before its next checkpoint, are played again), and rewritten whole
+        (:func:`atomic_write_text`): a kill during the rewrite leaves the old file. A torn last
+        line (a kill in the middle of a write) is dropped and said; a missing metrics.csv gets
+        its header.
+        """
         atomic_write_json(self.paths.config, self.resolved)
-        metrics, curriculum = self.paths.metrics, self.paths.curriculum
+        header = _csv_line(METRIC_COLUMNS)
         if not resume:
-            with metrics.open("w", newline="") as handle:
-                csv.writer(handle).writerow(METRIC_COLUMNS)
-            curriculum.write_text("")
+            atomic_write_text(self.paths.metrics, header)
+            atomic_write_text(self.paths.curriculum, "")
             return
-        # Drop rows written after the checkpoint (a crash between checkpoint and exit).
+        metrics, curriculum = self.paths.metrics, self.paths.curriculum
         if metrics.is_file():
-            with metrics.open(newline="") as handle:
-                rows = list(csv.reader(handle))
-            kept = [rows[0]] + [r for r in rows[1:] if r and int(r[0]) <= self.update_count] if rows else [METRIC_COLUMNS]
-            with metrics.open("w", newline="") as handle:
-                csv.writer(handle).writerows(kept)
+            rows, notes = _kept_metric_rows(metrics, self.update_count)
+            atomic_write_text(metrics, header + "".join(_csv_line(r) for r in rows))
+        else:
+            atomic_write_text(metrics, header)
+            notes = [f"{metrics} was missing: written anew with its header (the rows of earlier updates are lost)"]
         if curriculum.is_file():
-            lines = [ln for ln in curriculum.read_text().splitlines() if ln.strip()]
-            kept_lines = [ln for ln in lines if json.loads(ln)["update"] <= self.update_count]
-            curriculum.write_text("".join(ln + "\n" for ln in kept_lines))
+            lines, more = _kept_curriculum_lines(curriculum, self.update_count)
+            notes += more
+            atomic_write_text(curriculum, "".join(line + "\n" for line in lines))
+        for note in notes:
+            self._say(note)
 
     def _curriculum_summary(self, tasks: np.ndarray) -> tuple[list[float] | None, list[float] | None, dict[str, Any]]:
         described = self.teacher.describe() if self.teacher is not None else {}
@@ -436,10 +562,7 @@ class Trainer:
         return mean, std, described
 
     def _record(self, row: dict[str, Any], tasks: np.ndarray, described: dict[str, Any]) -> None:
-        with self.paths.metrics.open("a", newline="") as handle:
-            csv.writer(handle).writerow(
-                [json.dumps(row[c]) if c.startswith("curriculum_") else row[c] for c in METRIC_COLUMNS]
-            )
+        line = _csv_line([json.dumps(row[c]) if c.startswith("curriculum_") else row[c] for c in METRIC_COLUMNS])
         entry = {
             "update": row["update"],
             "frames": row["frames"],
@@ -448,8 +571,17 @@ class Trainer:
             "std": row["curriculum_std"],
             "teacher": json.loads(json.dumps(described, default=str)),
         }
-        with self.paths.curriculum.open("a") as handle:
-            handle.write(json.dumps(entry) + "\n")
+        try:
+            with self.paths.metrics.open("a", newline="") as handle:
+                handle.write(line)
+            with self.paths.curriculum.open("a") as handle:
+                handle.write(json.dumps(entry) + "\n")
+        except OSError as exc:
+            kept = "no checkpoint" if self.saved_updates is None else f"the checkpoint of update {self.saved_updates}"
+            raise RunWriteError(
+                f"cannot append update {row['update']} to the logs in {self.run_dir}: {exc.strerror or exc}; "
+                f"{kept} is kept (resume cuts the logs back to it)"
+            ) from None
         if self.logger is not None:
             step = row["frames"]
             for key in ("train_return", "target_return", "fps", "loss_policy", "loss_value", "entropy", "kl_approx",
@@ -540,6 +672,10 @@ class Trainer:
         planned = self.frames + self.planned_updates() * self.ppo.frames_per_batch
         bar = tqdm(total=planned, initial=self.frames, unit="frame", unit_scale=True,
                    disable=not cfg.progress, dynamic_ncols=True, desc=Path(cfg.out).name)
+        if self._lock is None:  # a second run() of this trainer
+            self._lock = RunLock.acquire(self.run_dir)
+        self._stop_requested = self._stop_now = False
+        restore_signals = self._defer_interrupts()
         try:
             if not self._done():
                 # No ("collector", "traj_ids"): nothing reads them (episodes are keyed by the env's
@@ -593,22 +729,63 @@ class Trainer:
                         std=_fmt(std),
                         refresh=False,
                     )
-                    if self.update_count % cfg.checkpoint_every == 0 or self._done():
+                    if self.update_count % cfg.checkpoint_every == 0 or self._done() or self._stop_requested:
                         self.save()
-                    if self._done():
+                    if self._done() or self._stop_requested:
                         break
             else:
                 self.save()
+        except Exception:
+            if self._stop_now:  # the interrupt surfaced as another error (TorchRL's loss wraps it)
+                raise KeyboardInterrupt from None
+            raise
         finally:
+            restore_signals()
             bar.close()
             if self.collector is not None:
                 self.collector.shutdown()
                 self.collector = None
+            if self._stop_requested or self._stop_now:
+                self._release_lock()
+        if self._stop_requested:
+            raise KeyboardInterrupt
         result = self.result()
         atomic_write_json(self.paths.result, result)
+        self._release_lock()
         return result
 
+    def _defer_interrupts(self) -> Callable[[], None]:
+        """Make SIGINT / SIGTERM stop the run at the end of the current update (whose row and
+        checkpoint are then written); a second one stops at once, keeping the newest checkpoint.
+        Returns the function that puts the previous handlers back.
+
+        An interrupt inside an update would otherwise leave a checkpoint without its log row, or
+        surface in TorchRL's loss as an unrelated RuntimeError with nothing saved.
+        """
+        if threading.current_thread() is not threading.main_thread():
+            return lambda: None
+        previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+        def handler(signum: int, frame: Any) -> None:
+            if self._stop_requested:
+                self._stop_now = True
+                raise KeyboardInterrupt
+            self._stop_requested = True
+            self._say(f"{signal.Signals(signum).name}: stopping at the end of this PPO update (its log row and "
+                      "checkpoint are written); interrupt again to stop now and keep "
+                      + ("no checkpoint" if self.saved_updates is None else f"the checkpoint of update {self.saved_updates}"))
+
+        for sig in previous:
+            signal.signal(sig, handler)
+
+        def restore() -> None:
+            for sig, old in previous.items():
+                signal.signal(sig, old)
+
+        return restore
+
     def close(self) -> None:
+        self._release_lock()
         if self.collector is not None:
             self.collector.shutdown()
         self.evaluator.close()
