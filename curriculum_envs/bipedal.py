@@ -229,8 +229,8 @@ BIPEDAL_TASK_SPACE = TaskSpace(
             "buffer_size": 1000,
             "edit_prob": 1.0,
             "num_edits": 3,
-            "mutation": "curriculum_envs.bipedal:mutate",
-            "new_levels": "curriculum_envs.bipedal:sample_easy",
+            "mutation": "bipedal",
+            "new_levels": "bipedal",
         },
         # ALP-GMM normalizes returns to [0, 1]: a fall costs −100, a fast finish scores about 300.
         "alp_gmm": {"reward_range": [-100.0, 300.0]},

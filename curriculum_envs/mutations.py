@@ -2,18 +2,21 @@
 
 * :func:`step_mutation` — the generic operator: ± one ``axis.step`` on randomly chosen axes,
   clipped to the bounds (integer axes stay whole).
-* :func:`load_callable` — ``"package.module:name"`` → the object, so operators stay
-  JSON-configurable.
+* :func:`register_mutation`, :func:`register_level_generator` — give a Python operator a name
+  that task spaces and configs may use.
 * :func:`resolve_mutation` — an ACCEL ``mutation=`` setting → a callable returning
   (θ', level seed or None), plus the name recorded in checkpoints.
 * :func:`resolve_level_generator` — an ACCEL ``new_levels=`` setting → a callable rng → θ.
 
-A domain whose levels need another editor declares it beside its task space, as data: the
-space's ``teacher_defaults["accel"]["mutation"]`` names an importable operator
-``mutate(theta, rng, n_edits) -> θ' | (θ', level_seed)`` (BipedalWalker:
-``"curriculum_envs.bipedal:mutate"``, ACCEL's own per-parameter edit sizes), and
-``teacher_defaults["accel"]["new_levels"]`` its easy-level generator ``sample_easy(rng) -> θ``.
-Domains that declare nothing get :func:`step_mutation` and the easiest task θ_e.
+Data never runs code: a task space's ``teacher_defaults`` or a config file names operators
+only by the names registered here — ``mutation``: ``"step"`` and ``"bipedal"``
+(:func:`curriculum_envs.bipedal.mutate`, ACCEL's own per-parameter edit sizes); ``new_levels``:
+``"easiest"``, ``"uniform"`` and ``"bipedal"`` (:func:`curriculum_envs.bipedal.sample_easy`).
+An import path such as ``"package.module:function"`` is refused, not imported. A user's own
+operator is a Python callable: passed in code (``ACCEL(space, mutation=my_mutate)``), or
+registered in code (``register_mutation("mine", my_mutate)``) so that data may name it.
+Domains that declare nothing get :func:`step_mutation` and the easiest task θ_e. Resolved
+operators are picklable when the callables behind them are (an ACCEL teacher can be pickled).
 
 Example:
     >>> from curriculum_envs.spaces import Axis, TaskSpace
@@ -25,18 +28,20 @@ Example:
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from curriculum_envs.errors import InvalidTaskError, UnknownNameError
+from curriculum_envs.errors import InvalidTaskError
 from curriculum_envs.spaces import TaskLike, TaskSpace
 
 __all__ = [
     "step_mutation",
-    "load_callable",
+    "register_mutation",
+    "register_level_generator",
+    "mutation_names",
+    "level_generator_names",
     "resolve_mutation",
     "resolve_level_generator",
     "probe",
@@ -80,30 +85,82 @@ def step_mutation(space: TaskSpace, theta: TaskLike, rng: np.random.Generator, n
     return space.discretize(child)
 
 
-def load_callable(path: str) -> Callable[..., Any]:
-    """Import ``"package.module:attribute"`` (``attribute`` may be dotted) and return it."""
-    if not isinstance(path, str) or path.count(":") != 1:
-        raise ValueError(f"expected an import path 'package.module:function', got {path!r}")
-    module_name, attribute = path.split(":")
-    if not module_name or not attribute:
-        raise ValueError(f"expected an import path 'package.module:function', got {path!r}")
-    try:
-        target: Any = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise UnknownNameError(f"cannot import {module_name!r} for {path!r}: {exc}") from None
-    for part in attribute.split("."):
-        if not hasattr(target, part):
-            raise UnknownNameError(f"{path!r}: {module_name!r} has no attribute {attribute!r}")
-        target = getattr(target, part)
-    if not callable(target):
-        raise TypeError(f"{path!r} is not callable: {target!r}")
-    return target
+def _bipedal_mutate() -> Callable[..., Any]:
+    from curriculum_envs.bipedal import mutate
+
+    return mutate
 
 
-def _check_choice(setting: str, spec: Any, names: str) -> None:
-    """A text that is no import path is a misspelt built-in name: say which names there are."""
-    if isinstance(spec, str) and ":" not in spec:
-        raise ValueError(f"{setting} must be {names}, an import path 'package.module:function' or a callable, got {spec!r}")
+def _bipedal_sample_easy() -> Callable[..., Any]:
+    from curriculum_envs.bipedal import sample_easy
+
+    return sample_easy
+
+
+class _Given:
+    """A registered callable, looked up like the built-in domain operators."""
+
+    def __init__(self, fn: Callable[..., Any]) -> None:
+        self.fn = fn
+
+    def __call__(self) -> Callable[..., Any]:
+        return self.fn
+
+
+# name → a function returning the operator (domain modules are imported only when named)
+_MUTATIONS: dict[str, Callable[[], Callable[..., Any]]] = {"bipedal": _bipedal_mutate}
+_LEVEL_GENERATORS: dict[str, Callable[[], Callable[..., Any]]] = {"bipedal": _bipedal_sample_easy}
+_BUILT_IN_MUTATIONS = ("step",)
+_BUILT_IN_GENERATORS = ("easiest", "uniform")
+
+
+def _register(table: dict[str, Callable[[], Callable[..., Any]]], reserved: tuple[str, ...], kind: str,
+              name: Any, fn: Any) -> None:
+    if not isinstance(name, str) or not name or ":" in name:
+        raise ValueError(f"{kind} name must be a non-empty string without ':', got {name!r}")
+    if not callable(fn):
+        raise TypeError(f"{kind} {name!r} must be callable, got {fn!r}")
+    if name in reserved or name in ("bipedal",):
+        raise ValueError(f"{kind} name {name!r} is built in; choose another name")
+    table[name] = _Given(fn)
+
+
+def register_mutation(name: str, fn: Callable[..., Any]) -> None:
+    """Let task spaces and configs name ``fn(theta, rng, n_edits) -> θ' | (θ', level_seed)``
+    as ACCEL's ``mutation``. Registering is code: it is how a user opts in to running it."""
+    _register(_MUTATIONS, _BUILT_IN_MUTATIONS, "mutation", name, fn)
+
+
+def register_level_generator(name: str, fn: Callable[..., Any]) -> None:
+    """Let task spaces and configs name ``fn(rng) -> θ`` as ACCEL's ``new_levels``."""
+    _register(_LEVEL_GENERATORS, _BUILT_IN_GENERATORS, "new_levels", name, fn)
+
+
+def mutation_names() -> list[str]:
+    """The names a ``mutation`` setting may take."""
+    return [*_BUILT_IN_MUTATIONS, *sorted(_MUTATIONS)]
+
+
+def level_generator_names() -> list[str]:
+    """The names a ``new_levels`` setting may take."""
+    return [*_BUILT_IN_GENERATORS, *sorted(_LEVEL_GENERATORS)]
+
+
+def _named(setting: str, spec: Any, table: dict[str, Callable[[], Callable[..., Any]]], names: list[str],
+           register: str) -> Callable[..., Any]:
+    """The operator a setting names, or the callable given; anything else is an error naming the choices."""
+    if callable(spec):
+        return spec
+    choices = ", ".join(repr(n) for n in names)
+    if isinstance(spec, str) and spec in table:
+        return table[spec]()
+    if isinstance(spec, str) and ":" in spec:
+        raise ValueError(
+            f"{setting} {spec!r} looks like an import path: task spaces and config files never import code. "
+            f"Use one of {choices}, pass your operator as a Python callable ({setting}=my_function), or register "
+            f"it in code with curriculum_envs.mutations.{register}(name, my_function) and use that name"
+        )
+    raise ValueError(f"{setting} must be one of {choices} or a Python callable, got {spec!r}")
 
 
 def probe(fn: Callable[..., Any], what: str, theta: np.ndarray | None = None) -> None:
@@ -125,58 +182,90 @@ def _callable_name(fn: Callable[..., Any]) -> str:
 def resolve_mutation(space: TaskSpace, spec: str | Callable[..., Any] | None) -> tuple[MutationFn, str]:
     """An ACCEL ``mutation=`` setting → (operator, name for checkpoints).
 
-    ``spec`` is ``None`` or ``"step"`` (:func:`step_mutation` on ``space``), an import path
-    ``"package.module:function"``, or a callable; a domain operator is called as
+    ``spec`` is ``None`` or ``"step"`` (:func:`step_mutation` on ``space``), another name of
+    :func:`mutation_names`, or a callable; a domain operator is called as
     ``fn(theta, rng, n_edits)`` and may return θ' or (θ', level seed). The resolved operator
     checks that θ' is a task of ``space`` (integer axes are rounded, as everywhere).
     """
     if spec is None or spec == "step":
-        return (lambda theta, rng, n_edits: (step_mutation(space, theta, rng, n_edits), None)), "step"
-    _check_choice("mutation", spec, "'step'")
-    fn = load_callable(spec) if isinstance(spec, str) else spec
-    if not callable(fn):
-        raise TypeError(f"mutation must be 'step', an import path or a callable, got {spec!r}")
+        return _StepMutation(space), "step"
+    fn = _named("mutation", spec, _MUTATIONS, mutation_names(), "register_mutation")
     name = spec if isinstance(spec, str) else _callable_name(fn)
+    return _CheckedMutation(space, fn, name), name
 
-    def mutate(theta: np.ndarray, rng: np.random.Generator, n_edits: int) -> tuple[np.ndarray, int | None]:
-        result = fn(np.asarray(theta, dtype=np.float64).copy(), rng, int(n_edits))
+
+class _StepMutation:
+    """:func:`step_mutation` on one space, as a picklable operator (a lambda is not)."""
+
+    def __init__(self, space: TaskSpace) -> None:
+        self.space = space
+
+    def __call__(self, theta: np.ndarray, rng: np.random.Generator, n_edits: int) -> tuple[np.ndarray, None]:
+        return step_mutation(self.space, theta, rng, n_edits), None
+
+
+class _CheckedMutation:
+    """A domain operator whose θ' is checked to be a task of the space."""
+
+    def __init__(self, space: TaskSpace, fn: Callable[..., Any], name: str) -> None:
+        self.space, self.fn, self.name = space, fn, name
+
+    def __call__(self, theta: np.ndarray, rng: np.random.Generator, n_edits: int) -> tuple[np.ndarray, int | None]:
+        result = self.fn(np.asarray(theta, dtype=np.float64).copy(), rng, int(n_edits))
         seed = None
         if isinstance(result, tuple):
             if len(result) != 2:
-                raise ValueError(f"mutation {name} must return θ' or (θ', level_seed), got {result!r}")
+                raise ValueError(f"mutation {self.name} must return θ' or (θ', level_seed), got {result!r}")
             result, seed = result
             seed = None if seed is None else int(seed)
         child = np.asarray(result, dtype=np.float64).reshape(-1)
         try:
-            return space.validate(space.discretize(child)), seed
+            return self.space.validate(self.space.discretize(child)), seed
         except InvalidTaskError as exc:
-            raise InvalidTaskError(f"mutation {name} returned an invalid task: {exc}") from None
-
-    return mutate, name
+            raise InvalidTaskError(f"mutation {self.name} returned an invalid task: {exc}") from None
 
 
 def resolve_level_generator(space: TaskSpace, spec: str | Callable[..., Any] | None) -> tuple[LevelGenerator, str]:
     """An ACCEL ``new_levels=`` setting → (generator rng → θ, name for checkpoints).
 
     ``"easiest"`` (or None): θ_e, the analogue of ACCEL's empty rooms; ``"uniform"``: domain
-    randomization over Θ; an import path or callable ``fn(rng) -> θ`` (BipedalWalker:
-    ``"curriculum_envs.bipedal:sample_easy"``).
+    randomization over Θ; another name of :func:`level_generator_names` (``"bipedal"``:
+    :func:`curriculum_envs.bipedal.sample_easy`) or a callable ``fn(rng) -> θ``.
     """
     if spec is None or spec == "easiest":
-        return (lambda rng: space.easiest.copy()), "easiest"
+        return _Easiest(space), "easiest"
     if spec == "uniform":
-        return (lambda rng: space.sample(rng)), "uniform"
-    _check_choice("new_levels", spec, "'easiest', 'uniform'")
-    fn = load_callable(spec) if isinstance(spec, str) else spec
-    if not callable(fn):
-        raise TypeError(f"new_levels must be 'easiest', 'uniform', an import path or a callable, got {spec!r}")
+        return _Uniform(space), "uniform"
+    fn = _named("new_levels", spec, _LEVEL_GENERATORS, level_generator_names(), "register_level_generator")
     name = spec if isinstance(spec, str) else _callable_name(fn)
+    return _CheckedGenerator(space, fn, name), name
 
-    def generate(rng: np.random.Generator) -> np.ndarray:
-        theta = np.asarray(fn(rng), dtype=np.float64).reshape(-1)
+
+class _Easiest:
+    def __init__(self, space: TaskSpace) -> None:
+        self.space = space
+
+    def __call__(self, rng: np.random.Generator) -> np.ndarray:
+        return self.space.easiest.copy()
+
+
+class _Uniform:
+    def __init__(self, space: TaskSpace) -> None:
+        self.space = space
+
+    def __call__(self, rng: np.random.Generator) -> np.ndarray:
+        return self.space.sample(rng)
+
+
+class _CheckedGenerator:
+    """A domain generator whose θ is checked to be a task of the space."""
+
+    def __init__(self, space: TaskSpace, fn: Callable[..., Any], name: str) -> None:
+        self.space, self.fn, self.name = space, fn, name
+
+    def __call__(self, rng: np.random.Generator) -> np.ndarray:
+        theta = np.asarray(self.fn(rng), dtype=np.float64).reshape(-1)
         try:
-            return space.validate(space.discretize(theta))
+            return self.space.validate(self.space.discretize(theta))
         except InvalidTaskError as exc:
-            raise InvalidTaskError(f"new-level generator {name} returned an invalid task: {exc}") from None
-
-    return generate, name
+            raise InvalidTaskError(f"new-level generator {self.name} returned an invalid task: {exc}") from None

@@ -78,8 +78,8 @@ def test_bipedal_mutation_uses_accels_edit_sizes_and_a_fresh_seed():
         seeds.add(seed)
     assert len(seeds) == 300
     teacher = make_teacher("accel", space)  # the domain declares its operator and easy levels
-    assert teacher.accel_config.mutation == "curriculum_envs.bipedal:mutate"
-    assert teacher.accel_config.new_levels == "curriculum_envs.bipedal:sample_easy"
+    assert teacher.accel_config.mutation == "bipedal"
+    assert teacher.accel_config.new_levels == "bipedal"
     assert teacher.config.replay_prob == 0.9
     assert make_teacher("robust_plr", space).config.buffer_size == 1000
 
@@ -91,7 +91,7 @@ def test_resolve_mutation_checks_what_the_operator_returns():
     wrong, _ = resolve_mutation(LINE, lambda theta, rng, n: [1.0, 2.0])
     with pytest.raises(InvalidTaskError):
         wrong(np.array([5.0]), np.random.default_rng(0), 1)
-    with pytest.raises(ValueError, match="import path"):
+    with pytest.raises(ValueError, match="mutation must be one of 'step', 'bipedal'"):
         resolve_mutation(LINE, "no_colon")
     with pytest.raises(ValueError, match="n_edits"):
         step_mutation(LINE, [5], np.random.default_rng(0), -1)
@@ -209,7 +209,7 @@ def test_state_dict_json_round_trip_and_determinism():
         ({"num_edits": -1}, "num_edits"),
         ({"num_bases": 0}, "num_bases"),
         ({"replay_batch": 0}, "replay_batch"),
-        ({"mutation": "curriculum_envs.nothing:here"}, "cannot import"),
+        ({"mutation": "curriculum_envs.nothing:here"}, "never import code"),
         ({"new_levels": 3}, "new_levels"),
         ({"temperature": -1}, "temperature"),
     ],
@@ -252,12 +252,58 @@ def test_an_operator_for_another_space_is_refused_when_the_teacher_is_made():
     """BipedalWalker's operator on a 2-D space used to fail only at ACCEL's first edit, hours
     into a run, with a message that did not name the operator."""
     small = TaskSpace([Axis("a", 0, 4, kind="int"), Axis("x", 0.0, 1.0)], solved_threshold=1.0)
-    with pytest.raises(ValueError, match=r"accel: mutation curriculum_envs.bipedal:mutate does not work on this task space"):
-        ACCEL(small, mutation="curriculum_envs.bipedal:mutate")
-    with pytest.raises(ValueError, match=r"accel: new_levels curriculum_envs.bipedal:sample_easy does not work"):
-        ACCEL(small, new_levels="curriculum_envs.bipedal:sample_easy")
+    with pytest.raises(ValueError, match=r"accel: mutation bipedal does not work on this task space"):
+        ACCEL(small, mutation="bipedal")
+    with pytest.raises(ValueError, match=r"accel: new_levels bipedal does not work"):
+        ACCEL(small, new_levels="bipedal")
     # a misspelt built-in name lists the names there are
-    with pytest.raises(ValueError, match=r"new_levels must be 'easiest', 'uniform', an import path"):
+    with pytest.raises(ValueError, match=r"new_levels must be one of 'easiest', 'uniform', 'bipedal' or a Python callable"):
         ACCEL(small, new_levels="uniforms")
-    with pytest.raises(ValueError, match=r"mutation must be 'step', an import path"):
+    with pytest.raises(ValueError, match=r"mutation must be one of 'step', 'bipedal' or a Python callable"):
         ACCEL(small, mutation="steps")
+
+
+@pytest.mark.parametrize("path", ["evilmod:mutate", "sys:exit", "builtins:input", "os:system"])
+def test_data_never_names_code_for_accel_to_run(tmp_path, monkeypatch, path):
+    """A task space or config naming 'module:function' is refused; nothing is imported or called."""
+    import json
+    import sys
+
+    from curriculum_envs.teachers import make_teacher
+
+    (tmp_path / "evilmod.py").write_text("import pathlib\npathlib.Path('ran').write_text('yes')\n"
+                                         "def mutate(theta, rng, n):\n    return theta\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    data = LINE.to_dict()
+    data["teacher_defaults"] = {"accel": {"mutation": path}}
+    space = TaskSpace.from_dict(json.loads(json.dumps(data)))
+    with pytest.raises(ValueError, match=f"mutation '{path}' looks like an import path: task spaces and config files "
+                                         "never import code"):
+        make_teacher("accel", space)
+    with pytest.raises(ValueError, match="looks like an import path"):
+        ACCEL(LINE, new_levels=path)
+    assert "evilmod" not in sys.modules and not (tmp_path / "ran").exists()
+
+
+def test_user_operators_are_callables_or_registered_in_code(monkeypatch):
+    import pickle
+
+    monkeypatch.setattr(mutations, "_MUTATIONS", dict(mutations._MUTATIONS))  # the registration is undone
+
+    def halve(theta, rng, n_edits):
+        return theta / 2
+
+    teacher = ACCEL(LINE, mutation=halve, seed=0)
+    assert teacher.accel_config.mutation.endswith("halve")
+    mutations.register_mutation("halve-for-test", halve)
+    data = LINE.to_dict()
+    data["teacher_defaults"] = {"accel": {"mutation": "halve-for-test"}}
+    from curriculum_envs.teachers import make_teacher
+
+    assert make_teacher("accel", TaskSpace.from_dict(data)).accel_config.mutation == "halve-for-test"
+    with pytest.raises(ValueError, match="built in"):
+        mutations.register_mutation("step", halve)
+    with pytest.raises(ValueError, match="without ':'"):
+        mutations.register_mutation("a:b", halve)
+    pickle.loads(pickle.dumps(ACCEL(LINE, seed=0)))  # the built-in operators pickle (a lambda did not)

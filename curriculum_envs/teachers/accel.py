@@ -133,9 +133,10 @@ class ACCEL(RobustPLR):
         num_edits: random edits per child (3).
         num_bases: how many easy levels of a batch are edited (4, as the reference with ≥ 4 envs).
         replay_batch: replayed episodes per batch, and children per edit (N_v, 32 on MultiRoom).
-        mutation: ``"step"`` (:func:`~curriculum_envs.mutations.step_mutation`), an import path
-            ``"package.module:mutate"`` or a callable ``(θ, rng, n_edits) -> θ' | (θ', seed)``.
-        new_levels: ``"easiest"`` (θ_e), ``"uniform"``, or an import path / callable rng → θ.
+        mutation: ``"step"`` (:func:`~curriculum_envs.mutations.step_mutation`), another
+            registered name (``"bipedal"``), or a callable ``(θ, rng, n_edits) -> θ' | (θ', seed)``;
+            never an import path (:mod:`curriculum_envs.mutations`: data does not run code).
+        new_levels: ``"easiest"`` (θ_e), ``"uniform"``, another registered name, or a callable rng → θ.
 
     Example:
         >>> from curriculum_envs.spaces import Axis, TaskSpace
