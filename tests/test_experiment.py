@@ -226,3 +226,44 @@ def test_tiny_experiment_runs_in_parallel_resumes_and_skips(tmp_path):
     third = _experiment(out, "--methods", "dr,nc", "--frames", "128", "--no-plots")
     assert third.returncode == 0, third.stdout + third.stderr
     assert third.stdout.count("skip ") == 2 and "start " not in third.stdout
+
+
+def test_a_directory_with_files_no_trainer_wrote_is_refused_and_left_alone(tmp_path):
+    (run,) = plan_runs(MULTIROOM, ["nc"], [0], tmp_path, 1024, {})
+    run.out.mkdir(parents=True)
+    (run.out / "notes.txt").write_text("mine")
+    with pytest.raises(ValueError, match=r"holds files that no curate-train run wrote \(notes.txt\); it is left"):
+        run_status(run)
+    assert (run.out / "notes.txt").read_text() == "mine"
+    (run.out / "notes.txt").unlink()
+    (run.out / "metrics.csv").write_text("update\n")  # a trainer killed before its first checkpoint
+    assert run_status(run) == "new"
+
+
+def test_a_signal_stops_the_queue_and_reaches_the_running_trainer(tmp_path):
+    """SIGTERM to curate-experiment used to leave its trainer running as an orphan, and after a
+    Ctrl-C the queued runs still started."""
+    import signal
+    import threading
+    import time
+
+    from agents_torchrl.experiment import _Runs, _child_environment, run_all
+
+    settings = {"ppo.num_envs": 4, "ppo.rollout_length": 32, "eval_episodes": 2, "eval_envs": 2,
+                "env_kwargs": {"max_steps": 16}, "checkpoint_every": 1}
+    first, second = plan_runs(MULTIROOM, ["dr", "nc"], [0], tmp_path, 128 * 10_000, settings)
+    messages: list[str] = []
+    runner = _Runs(_child_environment(1), messages.append)
+    outcome: list = []
+    worker = threading.Thread(target=lambda: outcome.extend(run_all([first, second], 1, messages.append, runner)))
+    worker.start()
+    deadline = time.monotonic() + 120
+    while not runner._children and time.monotonic() < deadline:  # the first trainer has started
+        time.sleep(0.05)
+    (child,) = list(runner._children)
+    runner.interrupt(signal.SIGTERM)
+    worker.join(timeout=300)
+    assert not worker.is_alive()
+    assert child.poll() is not None  # no orphan: the trainer ended with the experiment
+    assert runner.not_started == [second] and not second.out.exists()
+    assert runner.stopped == [first] and any(m.startswith("stop   dr seed 0") for m in messages)
