@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import json
+import math
 import os
 import tomllib
 from collections.abc import Mapping
@@ -122,6 +123,8 @@ class TrainConfig:
             raise ValueError(f"logger must be 'csv', 'tensorboard' or 'none', got {self.logger!r}")
         if self.max_updates is not None:
             self.max_updates = as_int(self.max_updates, "max_updates")
+            if self.max_updates < 0:
+                raise ValueError(f"max_updates must be a non-negative integer or null, got {self.max_updates}")
         if self.threads is not None:
             if isinstance(self.threads, bool) or as_int(self.threads, "threads") < 1:
                 raise ValueError(f"threads must be a positive integer or null, got {self.threads!r}")
@@ -142,6 +145,8 @@ class TrainConfig:
             raise ValueError(f"replay_gradient_mask must be true, false or null (auto), got {self.replay_gradient_mask!r}")
         if self.solved_threshold is not None:
             self.solved_threshold = as_float(self.solved_threshold, "solved_threshold")
+            if not math.isfinite(self.solved_threshold):  # nan: a run that can never be solved
+                raise ValueError(f"solved_threshold must be a finite number or null, got {self.solved_threshold!r}")
         if self.fixed_task is not None:
             entries = self.fixed_task if isinstance(self.fixed_task, list) else [self.fixed_task]
             self.fixed_task = [as_float(x, "fixed_task entry") for x in entries]

@@ -23,6 +23,7 @@ Example:
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -71,8 +72,17 @@ class PPOConfig:
         for name in ("gamma", "gae_lambda"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"PPOConfig.{name} must lie in [0, 1], got {getattr(self, name)!r}")
-        if self.lr <= 0:
-            raise ValueError(f"PPOConfig.lr must be positive, got {self.lr!r}")
+        # NaN passes every comparison below unless refused here (clip_epsilon=nan trained silently)
+        for name in ("lr", "adam_eps", "clip_epsilon", "max_grad_norm", "entropy_coef", "value_coef"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"PPOConfig.{name} must be a finite number, got {value!r}")
+        for name in ("lr", "adam_eps", "clip_epsilon", "max_grad_norm"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"PPOConfig.{name} must be positive, got {getattr(self, name)!r}")
+        for name in ("entropy_coef", "value_coef"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"PPOConfig.{name} must be ≥ 0, got {getattr(self, name)!r}")
         if self.value_loss not in ("l2", "smooth_l1", "l1"):
             raise ValueError(f"PPOConfig.value_loss must be 'l2', 'smooth_l1' or 'l1', got {self.value_loss!r}")
         if self.recurrent and self.rollout_length % self.sequence_length:

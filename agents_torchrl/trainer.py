@@ -52,6 +52,7 @@ from tqdm.auto import tqdm
 
 from curriculum_envs.errors import CheckpointError
 from curriculum_envs.teachers import Teacher
+from curriculum_envs.teachers.readers import StateReader
 
 from agents_torchrl.checkpoint import (
     TRAINER_FILE,
@@ -151,37 +152,30 @@ def _torch_device(name: Any) -> torch.device:
 
 
 class _CounterReader:
-    """Typed reads of ``trainer.json``'s counters, each error naming the file, the key and the type.
-
-    The file is JSON a person may edit (or a crash may leave half-written by another tool), and
-    a plain ``int(counters["updates"])`` reported ``invalid literal for int() with base 10: 'x'``
-    without saying where; a negative count only failed later, deep inside numpy's seeding.
+    """Typed reads of ``trainer.json``'s counters (:class:`StateReader`), each error naming the
+    file, the key and the value: a plain ``int(counters["updates"])`` reported ``invalid literal
+    for int() with base 10: 'x'`` without saying where; a negative count only failed later, deep
+    inside numpy's seeding.
     """
 
     def __init__(self, counters: dict[str, Any], path: Path) -> None:
-        self.counters, self.path = counters, path
-
-    def _bad(self, key: str, expected: str) -> CheckpointError:
-        return CheckpointError(f"checkpoint file {self.path}: {key!r} must be {expected}, got {self.counters[key]!r}")
+        self.counters, self.read = counters, StateReader(f"checkpoint file {path}: ")
 
     def count(self, key: str, *, optional: bool = False) -> Any:
         value = self.counters.get(key, None if optional else 0)
-        if value is None and optional:
-            return None
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise self._bad(key, "a non-negative integer" + (" or null" if optional else ""))
-        return value
+        return None if value is None and optional else self.read.integer(value, key)
 
     def number(self, key: str, default: float) -> float:
+        """A number; NaN and ±inf are what the trainer writes before a first evaluation."""
         value = self.counters.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self._bad(key, "a number")
-        return float(value)
+        if isinstance(value, float) and not math.isfinite(value):
+            return value
+        return self.read.number(value, key)
 
     def flag(self, key: str) -> bool:
         value = self.counters.get(key, False)
         if not isinstance(value, bool):
-            raise self._bad(key, "true or false")
+            raise self.read.bad(key, f"must be true or false, got {value!r}")
         return value
 
 
@@ -289,20 +283,20 @@ class Trainer:
         self._lock: RunLock | None = RunLock.acquire(self.run_dir)  # until run() ends or close()
         try:
             checkpoint = self._open_run_dir(resume)
+            counters = checkpoint["trainer"] if checkpoint else {}
+            read = _CounterReader(counters, self.paths.checkpoint / TRAINER_FILE)
+            self.update_count = read.count("updates")
+            self.frames = read.count("frames")
+            self.solved = read.flag("solved")
+            self.updates_to_solve = read.count("updates_to_solve", optional=True)
+            self.frames_to_solve = read.count("frames_to_solve", optional=True)
+            self.target_return = read.number("target_return", float("nan"))
+            self.best_target_return = read.number("best_target_return", float("-inf"))
+            self.wall_time = read.number("wall_time", 0.0)
+            self.scores_reported = read.count("scores_reported")
         except BaseException:
             self._release_lock()
             raise
-        counters = checkpoint["trainer"] if checkpoint else {}
-        read = _CounterReader(counters, self.paths.checkpoint / TRAINER_FILE)
-        self.update_count = read.count("updates")
-        self.frames = read.count("frames")
-        self.solved = read.flag("solved")
-        self.updates_to_solve = read.count("updates_to_solve", optional=True)
-        self.frames_to_solve = read.count("frames_to_solve", optional=True)
-        self.target_return = read.number("target_return", float("nan"))
-        self.best_target_return = read.number("best_target_return", float("-inf"))
-        self.wall_time = read.number("wall_time", 0.0)
-        self.scores_reported = read.count("scores_reported")
 
         self.saved_updates: int | None = self.update_count if checkpoint else None
         """The PPO update of the newest checkpoint on disk (None before the first)."""

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -53,10 +54,26 @@ def _finite_number(value: Any, what: str) -> float:
     """Return ``value`` as a float, or raise a TaskSpaceError naming ``what``."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise TaskSpaceError(f"{what} must be a number, got {value!r} ({type(value).__name__})")
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # an integer of hundreds of digits
+        raise TaskSpaceError(f"{what} must be a number of magnitude ≤ {BOUND_LIMIT:g}, got an integer of "
+                             f"{len(str(abs(int(value))))} digits") from None
     if not math.isfinite(number):
         raise TaskSpaceError(f"{what} must be finite, got {value!r}")
+    if abs(number) > BOUND_LIMIT:
+        raise TaskSpaceError(f"{what} must have a magnitude ≤ {BOUND_LIMIT:g} (so that high − low stays finite), "
+                             f"got {value!r}")
     return number
+
+
+BOUND_LIMIT = 1e300
+"""The largest magnitude of an axis bound or step: beyond it ``high − low`` (and so ``sample``)
+overflows to inf."""
+
+INT_BOUND_LIMIT = 2**53
+"""The largest magnitude of an integer axis's bounds: every whole number up to it is exact in
+float64 (tasks are float64 arrays), and ``high + 1`` fits numpy's int64 draws."""
 
 
 @dataclass(frozen=True)
@@ -109,6 +126,11 @@ class Axis:
                 if value != round(value):
                     raise TaskSpaceError(
                         f"axis {self.name!r}: an integer axis needs a whole-number {label}, got {value:g}"
+                    )
+                if abs(value) > INT_BOUND_LIMIT:
+                    raise TaskSpaceError(
+                        f"axis {self.name!r}: an integer axis's {label} must lie within ±2**53 (exact in float64), "
+                        f"got {value:g}"
                     )
         object.__setattr__(self, "low", low)
         object.__setattr__(self, "high", high)
@@ -168,6 +190,43 @@ def _holds_a_bool(values: Any) -> bool:
     return False
 
 
+def _holds_text(values: Any) -> bool:
+    """Whether a task's values are (or hold) strings."""
+    if isinstance(values, np.ndarray):
+        return values.dtype.kind in "USO" and any(isinstance(v, (str, bytes)) for v in values.ravel())
+    if isinstance(values, (list, tuple)):
+        return any(isinstance(v, (str, bytes, np.str_)) for v in values)
+    return isinstance(values, (str, bytes, np.str_))
+
+
+def _unique_keys(pairs: list[tuple[Any, Any]]) -> dict[Any, Any]:
+    """``json.loads``'s ``object_pairs_hook``: a key given twice is an error, not the last one kept."""
+    counts = Counter(key for key, _ in pairs)
+    repeated = sorted(str(k) for k, c in counts.items() if c > 1)
+    if repeated:
+        raise TaskSpaceError(f"keys given more than once: {repeated}")
+    return dict(pairs)
+
+
+def _yaml_load_unique(text: str) -> Any:
+    """``yaml.safe_load`` that refuses a mapping key given twice (PyYAML keeps the last one)."""
+    import yaml
+
+    class UniqueKeyLoader(yaml.SafeLoader):
+        pass
+
+    def construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool = False) -> Any:
+        keys = [loader.construct_object(key, deep=deep) for key, _ in node.value]
+        counts = Counter(k for k in keys if isinstance(k, (str, int, float, bool)) or k is None)
+        repeated = sorted(str(k) for k, c in counts.items() if c > 1)
+        if repeated:
+            raise TaskSpaceError(f"keys given more than once: {repeated}")
+        return loader.construct_mapping(node, deep=deep)
+
+    UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, construct_mapping)
+    return yaml.load(text, Loader=UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+
+
 @dataclass(frozen=True)
 class TaskSpace:
     """The task-parameter space Θ of a domain: disentangled axes, each ordered by difficulty.
@@ -202,8 +261,8 @@ class TaskSpace:
         for axis in axes:
             if not isinstance(axis, Axis):
                 raise TaskSpaceError(f"axes must be Axis instances, got {axis!r}")
-        names = [axis.name for axis in axes]
-        duplicates = sorted({n for n in names if names.count(n) > 1})
+        counts = Counter(axis.name for axis in axes)  # one pass: 100k axes are checked at once
+        duplicates = sorted(n for n, c in counts.items() if c > 1)
         if duplicates:
             raise TaskSpaceError(f"axis names must be unique; repeated: {duplicates}")
         object.__setattr__(self, "axes", axes)
@@ -307,6 +366,8 @@ class TaskSpace:
             values = task
         if _holds_a_bool(values):  # True would silently become 1.0
             raise InvalidTaskError(f"{what} {task!r} holds a boolean; expected numbers for axes {list(self.names)}")
+        if _holds_text(values):  # numpy reads "3" as 3.0
+            raise InvalidTaskError(f"{what} {task!r} holds text; expected numbers for axes {list(self.names)}")
         try:
             array = np.asarray(values, dtype=np.float64)
         except (TypeError, ValueError) as exc:
@@ -491,14 +552,14 @@ class TaskSpace:
 
                 data = tomllib.loads(text)
             elif suffix in (".yaml", ".yml"):
-                import yaml
-
-                data = yaml.safe_load(text)
+                data = _yaml_load_unique(text)
             elif suffix == ".json":
-                data = json.loads(text)
+                data = json.loads(text, object_pairs_hook=_unique_keys)
             else:
                 raise TaskSpaceError(f"{path}: unknown declaration format {suffix!r}; use .toml, .yaml or .json")
-        except TaskSpaceError:
+        except TaskSpaceError as exc:  # a repeated key (the format's own errors name the file below)
+            if "keys given more than once" in str(exc):
+                raise TaskSpaceError(f"{path}: {exc}") from None
             raise
         except Exception as exc:  # parse errors of three libraries, reported uniformly
             raise TaskSpaceError(f"{path}: cannot parse task-space declaration: {exc}") from None

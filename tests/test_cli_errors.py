@@ -263,20 +263,32 @@ def test_bad_values_name_the_key_and_what_it_takes(tmp_path, capsys, argv, expec
 @pytest.mark.parametrize(
     "key, value, expected",
     [
-        ("updates", "x", "'updates' must be a non-negative integer, got 'x'"),
-        ("updates", -5, "'updates' must be a non-negative integer, got -5"),
-        ("frames", 1.5, "'frames' must be a non-negative integer, got 1.5"),
-        ("solved", "no", "'solved' must be true or false, got 'no'"),
-        ("target_return", "high", "'target_return' must be a number, got 'high'"),
-        ("frames_to_solve", -1, "'frames_to_solve' must be a non-negative integer or null, got -1"),
+        ("updates", "x", "state entry 'updates' must be an integer ≥ 0, got 'x'"),
+        ("updates", -5, "state entry 'updates' must be an integer ≥ 0, got -5"),
+        ("updates", 10**30, "state entry 'updates' must be below 2**63, got " + str(10**30)),
+        ("frames", 1.5, "state entry 'frames' must be an integer ≥ 0, got 1.5"),
+        ("solved", "no", "state entry 'solved' must be true or false, got 'no'"),
+        ("target_return", "high", "state entry 'target_return' must be a finite number of magnitude ≤ 1e+110, got 'high'"),
+        ("target_return", 1e300, "state entry 'target_return' must be a finite number of magnitude ≤ 1e+110, got 1e+300"),
+        ("frames_to_solve", -1, "state entry 'frames_to_solve' must be an integer ≥ 0, got -1"),
     ],
 )
 def test_bad_counter_in_trainer_json_names_the_file_and_key(dr_run, capsys, key, value, expected):
+    from agents_torchrl import checkpoint
+
     run, _ = dr_run
     trainer_json = run / "checkpoint" / "trainer.json"
-    record = json.loads(trainer_json.read_text())
-    record[key] = value  # trainer.json records the other files' hashes, not its own: still loads
-    trainer_json.write_text(json.dumps(record))
+    original = trainer_json.read_text()
+    record = json.loads(original)
+    record[key] = value
+    trainer_json.write_text(json.dumps(record))  # edited: its own checksum no longer matches
     assert train_cli("--resume", str(run)) == 2
-    err = one_error_line(capsys)
+    assert "trainer.json does not match its own checksum" in one_error_line(capsys)
+    record["record_sha256"] = checkpoint._record_digest(record)  # edited and re-hashed on purpose
+    trainer_json.write_text(json.dumps(record))
+    try:
+        assert train_cli("--resume", str(run)) == 2
+        err = one_error_line(capsys)
+    finally:
+        trainer_json.write_text(original)
     assert f"checkpoint file {trainer_json}: {expected}" in err, err

@@ -273,3 +273,44 @@ def test_holds_is_true_only_for_what_validate_returns(mixed):
     for task in ([1, 1.0], clean.astype(np.float32), np.array([4.0, 1.0]), np.array([1.5, 1.0]),
                  np.array([np.nan, 1.0]), np.array([1.0, 1.0, 1.0]), np.array([[1.0, 1.0]])):
         assert not mixed.holds(task), task
+
+
+# ------------------------------------------------------------------ hostile declarations
+def test_a_key_given_twice_in_a_declaration_file_is_refused(tmp_path):
+    (tmp_path / "space.json").write_text('{"axes": {"a": {"low": 0, "high": 1}, "a": {"low": 0, "high": 9}}}')
+    with pytest.raises(TaskSpaceError, match=r"space.json: keys given more than once: \['a'\]"):
+        TaskSpace.from_file(tmp_path / "space.json")
+    (tmp_path / "space.yaml").write_text("axes:\n  a: {low: 0, high: 1}\n  a: {low: 0, high: 9}\n")
+    with pytest.raises(TaskSpaceError, match=r"space.yaml: keys given more than once: \['a'\]"):
+        TaskSpace.from_file(tmp_path / "space.yaml")
+
+
+@pytest.mark.parametrize(
+    "axis, message",
+    [
+        (dict(low=0, high=2**63 - 1, kind="int"), r"within ±2\*\*53"),
+        (dict(low=-1e308, high=1e308), "magnitude ≤ 1e\\+300"),
+        (dict(low=0, high=10**400), "integer of 401 digits"),
+    ],
+)
+def test_bounds_that_sampling_cannot_use_are_refused(axis, message):
+    with pytest.raises(TaskSpaceError, match=message):
+        Axis("a", **axis)
+
+
+def test_the_largest_accepted_bounds_sample():
+    space = TaskSpace([Axis("i", -(2**53), 2**53, kind="int"), Axis("f", -1e300, 1e300)])
+    assert space.contains(space.sample(np.random.default_rng(0)))
+
+
+def test_text_is_no_task_value():
+    space = TaskSpace([Axis("rooms", 1, 4, kind="int")])
+    for task in (["3"], np.array(["3"]), ("3",)):
+        with pytest.raises(InvalidTaskError, match="holds text"):
+            space.validate(task)
+
+
+def test_many_axes_are_checked_for_repeated_names_in_one_pass():
+    axes = [Axis(f"a{i}", 0.0, 1.0) for i in range(20_000)]  # the quadratic check took minutes here
+    with pytest.raises(TaskSpaceError, match=r"repeated: \['a0'\]"):
+        TaskSpace([*axes, Axis("a0", 0.0, 1.0)])

@@ -57,6 +57,7 @@ import numpy as np
 from curriculum_envs.errors import CheckpointError
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers.base import Episode, Teacher, register_teacher
+from curriculum_envs.teachers.readers import MAGNITUDE_LIMIT, SettingReader, StateReader
 
 __all__ = [
     "nearest_previous",
@@ -214,47 +215,28 @@ class AlpGmmConfig:
     reward_range: list[float] | None
 
     def __post_init__(self) -> None:
-        def whole(value: Any, what: str, minimum: int) -> int:
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-                raise ValueError(f"alp_gmm: {what} must be an integer ≥ {minimum}, got {value!r}")
-            return int(value)
-
-        fit_rate = whole(self.fit_rate, "fit_rate", 2)
+        read = SettingReader("alp_gmm")
+        fit_rate = read.integer(self.fit_rate, "fit_rate", 2)
         object.__setattr__(self, "fit_rate", fit_rate)
-        object.__setattr__(self, "bootstrap", whole(self.bootstrap, "bootstrap", 0))
-        object.__setattr__(self, "n_init", whole(self.n_init, "n_init", 1))
-        history = whole(self.history_size, "history_size", 1)
+        object.__setattr__(self, "bootstrap", read.integer(self.bootstrap, "bootstrap", 0))
+        object.__setattr__(self, "n_init", read.integer(self.n_init, "n_init", 1))
+        history = read.integer(self.history_size, "history_size", 1)
         if history < fit_rate:
             raise ValueError(f"alp_gmm: history_size ({history}) must be at least fit_rate ({fit_rate})")
         object.__setattr__(self, "history_size", history)
-        ratio = self.random_task_ratio
-        if isinstance(ratio, bool) or not isinstance(ratio, (int, float)) or not 0.0 <= ratio <= 1.0:
-            raise ValueError(f"alp_gmm: random_task_ratio must lie in [0, 1], got {ratio!r}")
-        object.__setattr__(self, "random_task_ratio", float(ratio))
-        try:
-            components = [whole(k, "every component count", 1) for k in self.components]
-        except TypeError:
-            raise ValueError(f"alp_gmm: components must be a list of integers, got {self.components!r}") from None
-        if not components or min(components) > fit_rate:
+        object.__setattr__(self, "random_task_ratio", read.fraction(self.random_task_ratio, "random_task_ratio"))
+        components = read.integers(self.components, "components", 1)
+        if min(components) > fit_rate:
             raise ValueError(f"alp_gmm: components {self.components!r} need at least one size ≤ fit_rate {fit_rate}")
         object.__setattr__(self, "components", components)
         if self.criterion not in ("aic", "bic"):
             raise ValueError(f"alp_gmm: criterion must be 'aic' or 'bic', got {self.criterion!r}")
-        reg = self.reg_covar
-        if isinstance(reg, bool) or not isinstance(reg, (int, float)) or not (math.isfinite(reg) and reg > 0):
-            raise ValueError(f"alp_gmm: reg_covar must be a positive number, got {reg!r}")
-        object.__setattr__(self, "reg_covar", float(reg))
+        object.__setattr__(self, "reg_covar", read.number(self.reg_covar, "reg_covar", minimum=0.0, strict=True))
         if self.reward_range is not None:
-            bounds = [float(v) for v in self.reward_range]
-            if len(bounds) != 2 or not all(map(math.isfinite, bounds)) or not bounds[0] < bounds[1]:
-                raise ValueError(
-                    f"alp_gmm: reward_range must be (low, high) with low < high, got {self.reward_range!r}"
-                )
-            object.__setattr__(self, "reward_range", bounds)
+            object.__setattr__(self, "reward_range", list(read.interval(self.reward_range, "reward_range")))
 
 
-def _bad(what: str, problem: str) -> CheckpointError:
-    return CheckpointError(f"alp_gmm: state entry {what!r} {problem}")
+_bad = StateReader("alp_gmm: ").bad
 
 
 @register_teacher(aliases=("alpgmm",))
@@ -418,7 +400,7 @@ class ALPGMM(Teacher):
             tasks = np.asarray(data["tasks"], dtype=np.float64).reshape(-1, self.space.dim)
             rewards = np.asarray(data["rewards"], dtype=np.float64).reshape(-1)
             alps = np.asarray(data["alps"], dtype=np.float64).reshape(-1)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise _bad("tasks", "are not numeric arrays of the space's dimension") from None
         n = tasks.shape[0]
         if not (rewards.shape[0] == alps.shape[0] == n <= self.config.history_size):
@@ -426,6 +408,8 @@ class ALPGMM(Teacher):
         arrays = np.concatenate([tasks.ravel(), rewards, alps])
         if not np.isfinite(arrays).all() or ((tasks < 0) | (tasks > 1)).any() or (alps < 0).any():
             raise _bad("tasks", "hold non-finite values, normalized tasks outside [0, 1] or negative ALPs")
+        if arrays.size and float(np.abs(arrays).max()) > MAGNITUDE_LIMIT:
+            raise _bad("rewards", f"hold values of magnitude above {MAGNITUDE_LIMIT:g}")
         fits = data["fits"]
         if isinstance(fits, bool) or not isinstance(fits, int) or fits < 0:
             raise _bad("fits", f"must be a non-negative integer, got {fits!r}")
@@ -455,7 +439,7 @@ class ALPGMM(Teacher):
             means = np.asarray(value["means"], dtype=np.float64)
             covs = np.asarray(value["covariances"], dtype=np.float64)
             criterion = float(value["criterion"])
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise _bad("mixture", "is not numeric") from None
         k = weights.shape[0] if weights.ndim == 1 else -1
         if k < 1 or means.shape != (k, d) or covs.shape != (k, d, d):

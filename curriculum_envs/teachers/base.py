@@ -28,6 +28,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from curriculum_envs.errors import CheckpointError, InvalidTaskError, UnknownNameError, UnknownSettingError
+from curriculum_envs.parametric import LEVEL_SEED_LIMIT
 from curriculum_envs.spaces import TaskSpace
 
 __all__ = [
@@ -64,6 +65,10 @@ class Episode:
     level_seed: int | None = None
     episode_id: int | None = None
 
+
+RETURN_LIMIT = 1e100
+"""The largest episode return (in magnitude) a teacher learns from: beyond it, squares and sums
+of returns overflow (1e155 squared is inf), so a state would hold inf that no loader accepts."""
 
 TASK_TOLERANCE = 1e-6
 """Relative slack :meth:`Teacher.check_episode` allows past a bound or an integer: float32
@@ -228,7 +233,8 @@ class Teacher(ABC):
         Raises:
             InvalidTaskError: the task has the wrong length, is NaN/inf, lies outside the bounds
                 or is fractional on an integer axis.
-            ValueError: the return is not a finite number, or the length not a whole number ≥ 0.
+            ValueError: the return is not a finite number, the length not a whole number ≥ 0, or
+                the level seed neither None nor an integer in [0, 2**63).
             TypeError: ``episode`` is not an :class:`Episode`.
         """
         if not isinstance(episode, Episode):
@@ -237,15 +243,20 @@ class Teacher(ABC):
         clean = True
         if type(episode_return) is not float:
             episode_return, clean = _finite_return(self.name, episode_return), False
-        elif episode_return - episode_return != 0.0:  # NaN or ±inf
+        elif episode_return - episode_return != 0.0 or abs(episode_return) > RETURN_LIMIT:  # NaN, ±inf, huge
             _finite_return(self.name, episode_return)
         if type(length) is not int or length < 0:
             length, clean = _episode_length(self.name, length), False
         if not self.space.holds(task):
             task, clean = self._episode_task(task), False
+        level_seed = episode.level_seed
+        if level_seed is not None and type(level_seed) is not int or (
+            type(level_seed) is int and not 0 <= level_seed < LEVEL_SEED_LIMIT
+        ):
+            level_seed, clean = _level_seed(self.name, level_seed), False
         if clean:
             return episode
-        return replace(episode, task=task, episode_return=episode_return, length=length)
+        return replace(episode, task=task, episode_return=episode_return, length=length, level_seed=level_seed)
 
     def _episode_task(self, task: Any) -> np.ndarray:
         """The slow path: a task of the space as float64 (dim,), snapped within tolerance, or an
@@ -356,7 +367,24 @@ def _finite_return(teacher: str, value: Any) -> float:
         number = math.nan
     if isinstance(value, bool) or not math.isfinite(number):
         raise ValueError(f"{teacher}.observe: episode return must be a finite number, got {value!r}")
+    if abs(number) > RETURN_LIMIT:
+        raise ValueError(
+            f"{teacher}.observe: episode return {value!r} has a magnitude above {RETURN_LIMIT:g}: the teachers' "
+            "statistics over it (squares, sums) would overflow to inf; scale the rewards"
+        )
     return number
+
+
+def _level_seed(teacher: str, value: Any) -> int | None:
+    """An episode's level seed: None, or an integer in [0, 2**63) (what every env accepts; a
+    buffered seed outside it would crash the reset that replays it)."""
+    if value is None:
+        return None
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not (
+        0 <= int(value) < LEVEL_SEED_LIMIT
+    ):
+        raise ValueError(f"{teacher}: an episode's level_seed must be None or an integer in [0, 2**63), got {value!r}")
+    return int(value)
 
 
 def _episode_length(teacher: str, value: Any) -> int:

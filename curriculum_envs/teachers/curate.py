@@ -27,6 +27,7 @@ import numpy as np
 from curriculum_envs.errors import CheckpointError
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers.base import Episode, Teacher, register_teacher
+from curriculum_envs.teachers.readers import SettingReader, StateReader
 from curriculum_envs.teachers.reps import reps_update, root_finder
 
 __all__ = [
@@ -298,28 +299,19 @@ def discretized_gaussian_sample(
 
 
 # ------------------------------------------------------------------------ the teacher
+_SETTINGS = SettingReader("curate")
+_STATE = StateReader("curate: ")
+
+
 def _check_int(value: Any, what: str, minimum: int) -> int:
-    """An integer setting; whole floats (``4.194304e6`` in a YAML file) are accepted as such."""
-    whole = isinstance(value, (int, np.integer)) or (
-        isinstance(value, (float, np.floating)) and np.isfinite(value) and float(value).is_integer()
-    )
-    if isinstance(value, bool) or not whole or int(value) < minimum:
-        raise ValueError(f"curate: {what} must be an integer ≥ {minimum}, got {value!r}")
-    return int(value)
+    return _SETTINGS.integer(value, what, minimum)
 
 
 def _check_float(
     value: Any, what: str, *, minimum: float = 0.0, strict: bool = False, maximum: float | None = None
 ) -> float:
-    ok = not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating))
-    number = float(value) if ok else float("nan")
-    ok = ok and np.isfinite(number) and (number > minimum if strict else number >= minimum)
-    ok = ok and (maximum is None or number <= maximum)
-    if not ok:
-        bound = f"> {minimum:g}" if strict else f"≥ {minimum:g}"
-        bound += "" if maximum is None else f" and ≤ {maximum:g}"
-        raise ValueError(f"curate: {what} must be a finite number {bound}, got {value!r}")
-    return number
+    return _SETTINGS.number(value, what, minimum=minimum, strict=strict,
+                            maximum=float("inf") if maximum is None else maximum)
 
 
 @dataclass(frozen=True)
@@ -378,45 +370,11 @@ class CurateConfig:
 _KINDS = ("initial", "solved", "sync")
 
 
-def _bad(what: str, problem: str) -> CheckpointError:
-    """A CheckpointError that names the state entry at fault."""
-    return CheckpointError(f"curate: state entry {what!r} {problem}")
-
-
-def _state_array(value: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise _bad(what, f"is not numeric: {value!r}") from None
-    if array.shape != shape:
-        raise _bad(what, f"has shape {array.shape}, expected {shape}")
-    if not np.isfinite(array).all():
-        raise _bad(what, "contains non-finite values")
-    return array
-
-
-def _state_int(value: Any, what: str, minimum: int = 0) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise _bad(what, f"must be an integer ≥ {minimum}, got {value!r}")
-    return value
-
-
-def _state_float(value: Any, what: str, *, optional: bool = False) -> float | None:
-    if value is None and optional:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise _bad(what, f"must be a finite number, got {value!r}")
-    return float(value)
-
-
-def _state_covariance(value: Any, dim: int, what: str) -> np.ndarray:
-    cov = _state_array(value, (dim, dim), what)
-    scale = max(1.0, float(np.abs(cov).max()))
-    if not np.allclose(cov, cov.T, rtol=0.0, atol=1e-9 * scale):
-        raise _bad(what, "is not symmetric")
-    if float(np.linalg.eigvalsh(cov).min()) < -1e-9 * scale:
-        raise _bad(what, "is not positive semi-definite")
-    return cov
+_bad = _STATE.bad
+_state_array = _STATE.array
+_state_int = _STATE.integer
+_state_float = _STATE.number
+_state_covariance = _STATE.covariance
 
 
 @dataclass
@@ -1019,7 +977,7 @@ class Curate(Teacher):
             if (update.kind == "initial") != (updates == 0):
                 raise _bad("update.kind", f"is {update.kind!r} after {updates} completed updates")
         return {
-            "_mean": _state_array(data["mean"], (dim,), "mean"),
+            "_mean": _STATE.within(_state_array(data["mean"], (dim,), "mean"), self.space, "mean", margin=1.0),
             "_cov": _state_covariance(data["cov"], dim, "cov"),
             "_theta_i": theta_i,
             "_updates": updates,

@@ -85,7 +85,6 @@ from typing import Any, ClassVar
 import numpy as np
 
 from curriculum_envs.errors import CheckpointError
-from curriculum_envs.parametric import LEVEL_SEED_LIMIT
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers.base import Episode, Teacher, register_teacher
 from curriculum_envs.teachers.plr_weights import (
@@ -95,6 +94,7 @@ from curriculum_envs.teachers.plr_weights import (
     replacement_slot,
     staleness_weights,
 )
+from curriculum_envs.teachers.readers import SettingReader, StateReader
 
 __all__ = [
     "SCORE_FUNCTIONS",
@@ -208,19 +208,11 @@ class PLRState:
 
 # ---------------------------------------------------------------------------- settings
 def _fraction(value: Any, what: str, owner: str) -> float:
-    ok = not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating))
-    if not ok or not 0.0 <= float(value) <= 1.0:
-        raise ValueError(f"{owner}: {what} must be a number in [0, 1], got {value!r}")
-    return float(value)
+    return SettingReader(owner).fraction(value, what)
 
 
 def _positive_int(value: Any, what: str, owner: str, minimum: int = 1) -> int:
-    whole = isinstance(value, (int, np.integer)) or (
-        isinstance(value, (float, np.floating)) and math.isfinite(value) and float(value).is_integer()
-    )
-    if isinstance(value, bool) or not whole or int(value) < minimum:
-        raise ValueError(f"{owner}: {what} must be an integer ≥ {minimum}, got {value!r}")
-    return int(value)
+    return SettingReader(owner).integer(value, what, minimum)
 
 
 @dataclass(frozen=True)
@@ -259,50 +251,20 @@ class RobustPLRConfig:
 
 
 # ------------------------------------------------------------------------- checkpoints
-def _bad(what: str, problem: str) -> CheckpointError:
-    """A CheckpointError naming the state entry at fault; ``load_state_dict`` prefixes the
-    teacher's name (Robust PLR's or ACCEL's, which shares these parsers)."""
-    return CheckpointError(f"state entry {what!r} {problem}")
-
-
-def _int(value: Any, what: str, minimum: int = 0) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise _bad(what, f"must be an integer ≥ {minimum}, got {value!r}")
-    return value
-
-
-def _level_seed(value: Any, what: str) -> int:
-    """A saved level seed: an integer in [0, 2**63), the range every env accepts (a larger one
-    would name the level of a smaller one, so a buffer could hold one level twice)."""
-    seed = _int(value, what)
-    if seed >= LEVEL_SEED_LIMIT:
-        raise _bad(what, f"must be a level seed below 2**63, got {value!r}")
-    return seed
-
-
-def _float(value: Any, what: str, *, optional: bool = False) -> float | None:
-    if value is None and optional:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise _bad(what, f"must be a finite number, got {value!r}")
-    return float(value)
+# ``load_state_dict`` prefixes the teacher's name (Robust PLR's or ACCEL's, which shares these parsers).
+_STATE = StateReader()
+_bad = _STATE.bad
+_int = _STATE.integer
+_level_seed = _STATE.level_seed
+_float = _STATE.number
 
 
 def _task(space: TaskSpace, value: Any, what: str) -> list[float]:
-    try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise _bad(what, f"is not a task: {value!r}") from None
-    if array.shape != (space.dim,) or not space.contains(array):
-        raise _bad(what, f"= {value!r} is not a task of the space")
-    return [float(v) for v in array]
+    return _STATE.task(space, value, what)
 
 
 def _record(value: Any, cls: type, what: str) -> dict[str, Any]:
-    names = {f.name for f in fields(cls)}
-    if not isinstance(value, Mapping) or set(value) != names:
-        raise _bad(what, f"must be a mapping with the keys {sorted(names)}, got {value!r}")
-    return dict(value)
+    return _STATE.record(value, (f.name for f in fields(cls)), what)
 
 
 def parse_level(space: TaskSpace, value: Any, what: str, samples: int) -> Level:
