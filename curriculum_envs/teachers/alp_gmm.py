@@ -287,12 +287,12 @@ class ALPGMM(Teacher):
             fit_rate=fit_rate,
             bootstrap=fit_rate if bootstrap is None else bootstrap,
             random_task_ratio=random_task_ratio,
-            components=list(components),
+            components=components,
             criterion=criterion,
             n_init=n_init,
             reg_covar=reg_covar,
             history_size=history_size,
-            reward_range=None if reward_range is None else list(reward_range),
+            reward_range=reward_range,
         )
         capacity = 2 * self.config.history_size
         self._x = np.zeros((capacity, space.dim))  # normalized tasks, chronological
