@@ -1,4 +1,4 @@
-"""Procgen state codec: byte-exact round trip for all 16 games, validator, and a fuzz test.
+"""Procgen state codec and validator: byte-exact round trip for all 16 games, validation, and a fuzz test.
 
 The fuzz tests never hand a state to Procgen in this process: they only decode / validate /
 encode. Every mutated state the validator *accepts* is collected, and the last test loads all of
@@ -21,8 +21,9 @@ pytest.importorskip("procgen")
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from curriculum_envs.procgen_suite import codec  # noqa: E402
-from curriculum_envs.procgen_suite.codec import ProcgenStateError, decode, encode, validate  # noqa: E402
+from curriculum_envs.procgen_suite import codec, validation  # noqa: E402
+from curriculum_envs.procgen_suite.codec import ProcgenStateError, decode, encode  # noqa: E402
+from curriculum_envs.procgen_suite.validation import validate  # noqa: E402
 
 FUZZ = settings(max_examples=120, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
 
@@ -118,7 +119,7 @@ def test_validated_generator_texts_are_remembered_but_every_other_check_still_ru
     generators); a generator that is not seeded, or any other text, is still refused."""
     state = decode(states[("maze", "easy")][0])
     validate(state)
-    assert state.header.rand_gen.state in codec._VALID_MT_TEXTS
+    assert state.header.rand_gen.state in validation._VALID_MT_TEXTS
     validate(state)  # the remembered text passes again
     unseeded = _edited(states[("maze", "easy")][0], lambda s: setattr(s.header.rand_gen, "is_seeded", 0))
     with pytest.raises(ProcgenStateError, match="is_seeded"):
@@ -128,7 +129,7 @@ def test_validated_generator_texts_are_remembered_but_every_other_check_still_ru
         bad = _edited(states[("maze", "easy")][0], lambda s: setattr(s.header.rand_gen, "state", broken))
         with pytest.raises(ProcgenStateError, match="mt19937"):
             validate(bad)
-        assert broken not in codec._VALID_MT_TEXTS
+        assert broken not in validation._VALID_MT_TEXTS
 
 
 @pytest.mark.parametrize(
@@ -145,7 +146,7 @@ def test_checked_bytes_range_check_the_entities_encode_packed(states, edit, mess
     for game in ("leaper", "starpilot"):
         state = _edited(states[(game, "hard")][-1], edit)
         with pytest.raises(ProcgenStateError, match=message):
-            codec.checked_state_bytes(state, game=game)
+            validation.checked_state_bytes(state, game=game)
 
 
 def test_validator_checks_expected_game_and_mode(states):
@@ -172,7 +173,7 @@ def test_structural_errors_name_the_field(states):
     state = decode(raw)
     state.entities[0].type = 2**40
     with pytest.raises(ProcgenStateError):
-        codec.checked_state_bytes(state)
+        validation.checked_state_bytes(state)
     assert issubclass(ProcgenStateError, ValueError)
 
 
@@ -186,12 +187,12 @@ _FLOATS = st.one_of(
     st.sampled_from([0.0, -0.0, 1.0, -1.0, 0.5, 1e-6, 1e6, 3e38, float("nan"), float("inf"), -float("inf")]),
     st.floats(width=32, allow_nan=True, allow_infinity=True),
 )
-_LAYOUTS = {"header": codec._HEADER_LAYOUT, "base": codec._BASE_LAYOUT}
+_LAYOUTS = {"header": codec.HEADER_LAYOUT, "base": codec.BASE_LAYOUT}
 
 
 def _record_if_accepted(state: codec.ProcgenState, mode: str) -> None:
     try:
-        data = codec.checked_state_bytes(state, game=state.game)
+        data = validation.checked_state_bytes(state, game=state.game)
     except ProcgenStateError:
         return
     if len(ACCEPTED) < 400:
@@ -207,7 +208,7 @@ def test_fuzz_random_field_edits_are_rejected_or_safe(states, data):
     for _ in range(data.draw(st.integers(1, 3))):
         target = data.draw(st.sampled_from(["header", "base", "tail", "entity", "entities", "grid"]))
         if target in ("header", "base", "tail"):
-            layout = _LAYOUTS.get(target, codec._TAIL_LAYOUTS[game])
+            layout = _LAYOUTS.get(target, codec.TAIL_LAYOUTS[game])
             fields = [(n, k) for n, k in layout if not n.startswith("@") and k in ("i", "f", "b", "vi", "vf", "vb")]
             if not fields:
                 continue
@@ -223,7 +224,7 @@ def test_fuzz_random_field_edits_are_rejected_or_safe(states, data):
             setattr(obj, name, value)
         elif target == "entity" and state.entities:
             entity = data.draw(st.sampled_from(state.entities))
-            name, kind = data.draw(st.sampled_from(codec._ENTITY_FIELDS))
+            name, kind = data.draw(st.sampled_from(codec.ENTITY_FIELDS))
             setattr(entity, name, data.draw(_INTS if kind == "i" else _FLOATS))
         elif target == "entities":
             op = data.draw(st.sampled_from(["drop", "duplicate", "clear"]))

@@ -27,7 +27,7 @@ from gymnasium.vector import AutoresetMode
 pytest.importorskip("procgen")
 
 import curriculum_envs  # noqa: E402,F401  (registers the ids)
-from curriculum_envs.procgen_suite import LEAPER, MAZE, codec  # noqa: E402
+from curriculum_envs.procgen_suite import LEAPER, MAZE, codec, validation  # noqa: E402
 from curriculum_envs.procgen_suite.games.leaper import vanilla_lane_counts  # noqa: E402
 from curriculum_envs.procgen_suite.single import ParametricProcgenEnv  # noqa: E402
 from curriculum_envs.procgen_suite.terminal import TerminalReward, TerminalRewardVector  # noqa: E402
@@ -511,7 +511,7 @@ def test_random_play_on_every_corner(game, mode):
             finished += int((term | trunc).sum())
             if step % 65 == 64:  # the game's own evolution of our edited levels stays valid
                 for raw in envs.env.get_state():
-                    state = codec.validate(codec.decode(raw), game=spec.game)
+                    state = validation.validate(codec.decode(raw), game=spec.game)
                     if game == "Leaper":
                         assert spec.measure(state).tolist() == corner
         assert finished == len(teacher.observed)

@@ -20,7 +20,7 @@ pytest.importorskip("procgen")
 
 import gymnasium as gym  # noqa: E402
 
-from curriculum_envs.procgen_suite import codec  # noqa: E402
+from curriculum_envs.procgen_suite import codec, validation  # noqa: E402
 from curriculum_envs.procgen_suite.games import GAME_SPECS, PART2_SPECS  # noqa: E402
 from curriculum_envs.procgen_suite.games.terminal_ids import (  # noqa: E402
     NEEDS_MORE_THAN_THE_BONUS,
@@ -120,7 +120,7 @@ def test_measured_task_equals_the_request(generators, name, mode):
             level = gen.make(theta, level_seed)
             want = [float(v) for v in theta]
             assert level.measured_task.tolist() == want, f"{name}/{mode}: θ={theta} seed={level_seed}"
-            state = codec.validate(codec.decode(level.state), game=gen.spec.game)
+            state = validation.validate(codec.decode(level.state), game=gen.spec.game)
             assert gen.spec.measure(state).tolist() == want
             assert state.header.done == 1
 

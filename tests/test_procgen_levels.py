@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("procgen")
 
-from curriculum_envs.procgen_suite import codec  # noqa: E402
+from curriculum_envs.procgen_suite import codec, validation  # noqa: E402
 from curriculum_envs.procgen_suite.codec import ProcgenStateError, decode  # noqa: E402
 from curriculum_envs.procgen_suite.games import GAME_SPECS, LEAPER, MAZE  # noqa: E402
 from curriculum_envs.procgen_suite.games import leaper as leaper_game  # noqa: E402
@@ -65,7 +65,7 @@ def test_measured_task_equals_the_request(generators, name, mode, seeds):
         for seed in range(seeds):
             level = gen.make(theta, level_seed=1000 * seed + 17)
             assert level.measured_task.tolist() == list(map(float, theta))
-            state = codec.validate(decode(level.state), game=gen.spec.game)
+            state = validation.validate(decode(level.state), game=gen.spec.game)
             assert state.header.done == 1 and state.header.episodes_remaining == 0
             assert gen.spec.measure(state).tolist() == list(map(float, theta))
 
@@ -202,7 +202,7 @@ def test_seed_conditioned_levels_are_procgens_bytes_with_done_set(name):
             raw, state = gen.jumper.vanilla_with_bytes(level.procgen_seed)
             assert raw != level.state and decode(raw).header.done == 0
             state.header.done = 1
-            assert level.state == codec.checked_state_bytes(state, game=spec.game, distribution_mode=gen.mode_id)
+            assert level.state == validation.checked_state_bytes(state, game=spec.game, distribution_mode=gen.mode_id)
             assert decode(level.state).header.done == 1
         gen.close()
 
@@ -287,7 +287,7 @@ def test_fuzz_load_state_never_passes_unvalidated_bytes(level_bytes):
             assert env.loaded == [], "rejected bytes must never reach set_state"
             return
         (loaded,) = env.loaded
-        codec.validate(decode(loaded), game=game)
+        validation.validate(decode(loaded), game=game)
         if kind == "cut":
             pytest.fail("a truncated state was accepted")
 

@@ -5,7 +5,8 @@ Built on the unmodified ``procgen-mirror`` 0.10.7 wheel through its ``get_state`
 game, and Maze); part 2 adds the other 14 games of Tables 5-8, and the "-T" (terminal-reward)
 ids of the ten games with intermediate rewards.
 
-* :mod:`~curriculum_envs.procgen_suite.codec` — decode / encode / validate Procgen states.
+* :mod:`~curriculum_envs.procgen_suite.codec` — decode / encode Procgen states.
+* :mod:`~curriculum_envs.procgen_suite.validation` — refuse the states that would make Procgen abort.
 * :mod:`~curriculum_envs.procgen_suite.levels` — :class:`GameSpec`, :class:`LevelGenerator`:
   any (θ, level seed) on demand.
 * :mod:`~curriculum_envs.procgen_suite.games` — the per-game declarations.
@@ -22,12 +23,13 @@ Importing this package needs ``procgen`` only when an env is built.
 
 from __future__ import annotations
 
-from curriculum_envs.procgen_suite.codec import ProcgenState, ProcgenStateError, decode, encode, validate
+from curriculum_envs.procgen_suite.codec import ProcgenState, ProcgenStateError, decode, encode
 from curriculum_envs.procgen_suite.games import GAME_SPECS, LEAPER, MAZE
 from curriculum_envs.procgen_suite.levels import GameSpec, Level, LevelGenerator
 from curriculum_envs.procgen_suite.registry import procgen_ids, register_procgen_envs
 from curriculum_envs.procgen_suite.single import ParametricProcgenEnv
 from curriculum_envs.procgen_suite.terminal import TerminalReward, TerminalRewardVector, terminal_rewards
+from curriculum_envs.procgen_suite.validation import validate
 from curriculum_envs.procgen_suite.vector import ProcgenCurriculumVectorEnv, make_procgen_curriculum_vector_env
 
 __all__ = [

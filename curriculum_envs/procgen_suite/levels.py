@@ -21,7 +21,7 @@ How θ acts on the level depends on the game (:mod:`curriculum_envs.procgen_suit
 * **state editing** (``intervene``): the vanilla level of Procgen seed s, edited in place, or of
   the seed's base (``base_seed``: Leaper builds on a lane-free vanilla level, cheaper to reset).
 
-Every state is validated (:func:`~curriculum_envs.procgen_suite.codec.validate`) before it is
+Every state is validated (:func:`~curriculum_envs.procgen_suite.validation.validate`) before it is
 returned, so nothing built here can make Procgen abort in ``set_state``.
 
 Example:
@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from curriculum_envs.procgen_suite import codec
+from curriculum_envs.procgen_suite import codec, validation
 from curriculum_envs.procgen_suite.codec import ProcgenState, ProcgenStateError
 from curriculum_envs.parametric import LEVEL_SEED_LIMIT
 from curriculum_envs.spaces import TaskSpace
@@ -239,7 +239,7 @@ class SeedJumper:
         self._buffer = self._ffi.new(f"char[{MAX_STATE_SIZE}]")
         self._force_reset = np.array([-1], dtype=np.int32)
         template = self.read_state()
-        codec.validate(codec.decode(template), game=game, distribution_mode=self.mode_id)
+        validation.validate(codec.decode(template), game=game, distribution_mode=self.mode_id)
         offsets = codec.header_offsets(template)
         self._template = bytearray(template)
         self._seed_offset = offsets["current_level_seed"]
@@ -280,13 +280,13 @@ class SeedJumper:
 
 
 def load_state(env: Any, index: int, data: bytes | ProcgenState, *, game: str, distribution_mode: int | None = None) -> None:
-    """``set_state`` of slot ``index``, only after the state passed :func:`~codec.validate`.
+    """``set_state`` of slot ``index``, only after the state passed :func:`~validation.validate`.
 
     ``data`` may be raw bytes (decoded and validated first) or a decoded state (validated, then
     encoded). Raises :class:`ProcgenStateError` instead of letting Procgen abort the process.
     """
     state = codec.decode(data) if isinstance(data, (bytes, bytearray, memoryview)) else data
-    raw = codec.checked_state_bytes(state, game=game, distribution_mode=distribution_mode)
+    raw = validation.checked_state_bytes(state, game=game, distribution_mode=distribution_mode)
     env.call_c_func("set_state", int(index), raw, len(raw))
 
 
@@ -360,7 +360,7 @@ class LevelGenerator:
             measured = spec.measure(state)
         if data is None:  # edited or stale-fixed: validate what goes to set_state
             state.header.done = 1  # the env that loads it reports first = True: a new episode
-            data = codec.checked_state_bytes(state, game=spec.game, distribution_mode=self.mode_id)
+            data = validation.checked_state_bytes(state, game=spec.game, distribution_mode=self.mode_id)
         level = Level(data, theta, np.asarray(measured, dtype=np.float64), level_seed, procgen_seed)
         self._remember(key, level)
         return level
@@ -430,7 +430,7 @@ class LevelGenerator:
         spec.intervene(state, theta, level_seed, self.distribution_mode)
         measured = spec.measure(state)
         state.header.done = 1
-        data = codec.checked_state_bytes(state, game=spec.game, distribution_mode=self.mode_id)
+        data = validation.checked_state_bytes(state, game=spec.game, distribution_mode=self.mode_id)
         level = Level(data, theta, np.asarray(measured, dtype=np.float64), level_seed, procgen_seed)
         self._remember((tuple(theta.tolist()), level_seed), level)  # a replay of it needs no jump
         return level
