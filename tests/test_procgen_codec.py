@@ -302,3 +302,50 @@ def test_dataclasses_are_typed():
     names = [f.name for f in dataclasses.fields(codec.TAIL_TYPES["leaper"])]
     assert names == ["bottom_road_y", "road_lane_speeds", "bottom_water_y", "water_lane_speeds", "goal_y"]
     assert len(dataclasses.fields(codec.Entity)) == 31
+
+
+# FruitBot splits each wall row at a uniform point, so a wall segment can be any width down to 0:
+# these levels hold segments narrower than 0.001 (easy seed 298: rx ≈ 0.00013; hard 301: 0.00036).
+_FRUITBOT_SLIVER_SEEDS = {"easy": 298, "hard": 301}
+
+
+@pytest.mark.parametrize("mode", ["easy", "hard"])
+def test_every_vanilla_level_is_valid(mode):
+    """A level Procgen generates is valid by definition: the first state of 40 level seeds of all
+    16 games passes (``benchmarks/procgen_vanilla_validity.py`` checks thousands), FruitBot's
+    wall slivers included."""
+    from curriculum_envs.procgen_suite.levels import DISTRIBUTION_MODES, SeedJumper
+
+    for game in codec.GAMES:
+        jumper = SeedJumper(game, mode)
+        seeds = [*range(40), *([_FRUITBOT_SLIVER_SEEDS[mode]] if game == "fruitbot" else [])]
+        for seed in seeds:
+            state = decode(jumper.jump(seed))
+            validate(state, game=game, distribution_mode=DISTRIBUTION_MODES[mode])
+        jumper.close()
+        if game == "fruitbot":  # the last seed is the sliver level
+            assert min(e.rx for e in state.entities if e.type == 1) < 1e-3
+
+
+def test_tiled_slivers_across_the_tiling_are_refused(states):
+    """What stalls Procgen is the tile count, not a small radius: FruitBot draws a wall as
+    width / height tiles, so a wall 1e-5 high (0.6 s a frame) is refused, one 1e-5 wide is not."""
+    raw = states[("fruitbot", "easy")][0]
+    validate(_edited(raw, lambda s: setattr(next(e for e in s.entities if e.type == 1), "rx", 1e-5)))
+    flat = _edited(raw, lambda s: setattr(next(e for e in s.entities if e.type == 1), "ry", 1e-5))
+    with pytest.raises(ProcgenStateError, match=r"entities\[\d+\]: rx = .*tiles"):
+        validate(flat)
+    with pytest.raises(ProcgenStateError, match="tiles"):
+        validation.checked_state_bytes(flat, game="fruitbot")
+    empty = _edited(raw, lambda s: [setattr(e, name, 0.0) for e in s.entities if e.type == 1 for name in ("rx", "ry")])
+    with pytest.raises(ProcgenStateError, match="tiles"):
+        validate(empty)  # 0 / 0 tiles: undefined in Procgen's int conversion
+    lava = decode(states[("dodgeball", "easy")][0])
+    wall = next(e for e in lava.entities if e.type == 1)
+    wall.rx, wall.ry = 1e-5, 2.0  # tiled along its longer side: 200 000 tiles
+    with pytest.raises(ProcgenStateError, match="tiles"):
+        validate(lava)
+    with pytest.raises(ProcgenStateError, match="bg_tile_ratio"):
+        validate(_edited(raw, lambda s: setattr(s.base, "bg_tile_ratio", -1e-6)))
+    with pytest.raises(ProcgenStateError, match=r"\.rx = -0\.5"):
+        validate(_edited(raw, lambda s: setattr(s.entities[0], "rx", -0.5)))

@@ -11,8 +11,11 @@ this package hands to Procgen passes through here first:
 It checks the game name and version, option values, both random generators, every length, the
 grid shape, the required entities of each game (PLAYER everywhere, BOSS and SHIELDS in
 BossFight, GOAL in Jumper), entity image types and themes against each game's asset table,
-finite entity coordinates, the background index, wall themes, Heist's key themes, StarPilot's
-spawner order and Chaser's cell indices. Byte layout is :mod:`~curriculum_envs.procgen_suite.codec`'s.
+finite entity coordinates and radii, the tile count of the entities a game draws tiled (a
+sliver across the tiling stalls drawing), the background index and tiling, wall themes, Heist's
+key themes, StarPilot's spawner order and Chaser's cell indices. Every state vanilla Procgen
+writes passes (``benchmarks/procgen_vanilla_validity.py`` sweeps thousands of seeds). The byte
+layout is :mod:`~curriculum_envs.procgen_suite.codec`'s.
 
 Example:
     >>> from procgen import ProcgenGym3Env
@@ -172,11 +175,17 @@ def _check_entity(game: str, where: str, entity: Entity, size: int | None = None
         )
     if size is not None:
         for name in ("rx", "ry"):
-            if not _MIN_RADIUS <= getattr(entity, name) <= _RADIUS_FACTOR * size:
+            if not 0 <= getattr(entity, name) <= _RADIUS_FACTOR * size:
                 raise ProcgenStateError(
-                    f"{game} state: {where}.{name} = {getattr(entity, name)!r}; expected {_MIN_RADIUS} to "
-                    f"{_RADIUS_FACTOR}× the world size {size} (tiny or huge radii stall drawing and collisions)"
+                    f"{game} state: {where}.{name} = {getattr(entity, name)!r}; expected 0 to "
+                    f"{_RADIUS_FACTOR}× the world size {size} (huge radii stall collisions)"
                 )
+        tiles = _tile_count(game, entity.type, entity.rx, entity.ry)
+        if not tiles <= _MAX_TILES:  # NaN (a tiled entity of size 0 × 0) fails too
+            raise ProcgenStateError(
+                f"{game} state: {where}: rx = {entity.rx!r}, ry = {entity.ry!r}; {game} draws type {entity.type} as a row of "
+                f"tiles, here {tiles:.3g} of them; expected at most {_MAX_TILES} (a sliver across the tiling stalls drawing)"
+            )
         for name in ("vx", "vy"):
             if abs(getattr(entity, name)) > _MAX_SPEED:
                 raise ProcgenStateError(
@@ -196,6 +205,33 @@ def _check_entity(game: str, where: str, entity: Entity, size: int | None = None
         )
 
 
+def _tile_count(game: str, entity_type: int, rx: float, ry: float) -> float:
+    """How many tiles Procgen draws for an entity of this type and size (1 if it is not tiled)."""
+    tiled = _TILED_TYPES.get(game)
+    if tiled is None or entity_type not in tiled:
+        return 1.0
+    ratio = tiled[entity_type]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if ratio is None:
+            return float(np.float64(max(rx, ry)) / np.float64(min(rx, ry)))
+        return float(np.float64(rx) / (np.float64(ry) * ratio))
+
+
+def _tile_counts(game: str, types: np.ndarray, rx: np.ndarray, ry: np.ndarray) -> np.ndarray | None:
+    """:func:`_tile_count` of many entities at once (float arrays); None if none is tiled."""
+    tiled = _TILED_TYPES.get(game)
+    if tiled is None:
+        return None
+    counts = np.ones(len(types))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for entity_type, ratio in tiled.items():
+            rows = types == entity_type
+            if rows.any():
+                x, y = rx[rows].astype(np.float64), ry[rows].astype(np.float64)
+                counts[rows] = np.maximum(x, y) / np.minimum(x, y) if ratio is None else x / (y * ratio)
+    return counts
+
+
 def _theme_limits(game: str) -> np.ndarray:
     limits = np.full(USE_ASSET_THRESHOLD, MAX_IMAGE_THEMES, dtype=np.int64)
     limits[list(_RESERVED_SINGLE_IMAGE)] = 1
@@ -209,13 +245,27 @@ _ENTITY_INT_COLUMNS = np.array([kind == "i" for _, kind in codec.ENTITY_FIELDS])
 _ENTITY_NAMES = [name for name, _ in codec.ENTITY_FIELDS]
 _IMAGE_TYPE_COLUMN = _ENTITY_NAMES.index("image_type")
 _IMAGE_THEME_COLUMN = _IMAGE_TYPE_COLUMN + 1
-_RADIUS_COLUMNS = [_ENTITY_NAMES.index("rx"), _ENTITY_NAMES.index("ry")]
+_TYPE_COLUMN = _ENTITY_NAMES.index("type")
+_RX_COLUMN, _RY_COLUMN = _ENTITY_NAMES.index("rx"), _ENTITY_NAMES.index("ry")
+_RADIUS_COLUMNS = [_RX_COLUMN, _RY_COLUMN]
 _SPEED_COLUMNS = [_ENTITY_NAMES.index("vx"), _ENTITY_NAMES.index("vy")]
 _POSITION_COLUMNS = [_ENTITY_NAMES.index("x"), _ENTITY_NAMES.index("y")]
-# Geometry bounds, generous around what vanilla play shows (radii 0.003-8.9, |v| <= 1.7,
+# Geometry bounds, generous around what vanilla play shows (radii 0-8.9, |v| <= 1.7,
 # positions within a few world sizes) and tight enough that no loop in Procgen runs away.
-_MIN_RADIUS = 1e-3
+# Procgen divides by no radius except where it tiles an image over an entity, so radii may be
+# as small as vanilla makes them (FruitBot's wall segments go down to 0); the tile count is
+# what must stay bounded.
 _RADIUS_FACTOR = 4
+_TILED_TYPES: dict[str, dict[int, float | None]] = {
+    "fruitbot": {1: 1.0, 10: 3.25},  # BARRIER, LOCKED_DOOR (DOOR_ASPECT_RATIO): tiled along x
+    "leaper": {5: 1.0},  # FINISH_LINE: tiled along x
+    "dodgeball": {1: None},  # LAVA_WALL: tiled along its longer side
+}
+"""Entity types each game draws as a row of tiles (its ``get_tile_aspect_ratio``), with the
+tile aspect ratio; ``tile_image`` draws width / (height · ratio) tiles of them, so a sliver across
+the tiling direction means millions of ``drawImage`` calls per frame (FruitBot walls 0.001 high:
+8 ms a step; 0.00001: 0.6 s)."""
+_MAX_TILES = 256
 _MAX_SPEED = 64.0
 _POSITION_FACTOR = 4
 _POSITION_MARGIN = 64
@@ -230,7 +280,7 @@ def _float_bounds(size: int) -> tuple[np.ndarray, np.ndarray]:
     """[low, high] of each float field of an entity in a world of ``size`` cells (the ranges
     :func:`_check_entity` checks field by field), in the order of ``_ENTITY_FLOAT_INDEX``."""
     low, high = np.full(len(codec.ENTITY_FIELDS), -1e9), np.full(len(codec.ENTITY_FIELDS), 1e9)
-    low[_RADIUS_COLUMNS], high[_RADIUS_COLUMNS] = _MIN_RADIUS, _RADIUS_FACTOR * size
+    low[_RADIUS_COLUMNS], high[_RADIUS_COLUMNS] = 0.0, _RADIUS_FACTOR * size
     low[_SPEED_COLUMNS], high[_SPEED_COLUMNS] = -_MAX_SPEED, _MAX_SPEED
     reach = _POSITION_FACTOR * size + _POSITION_MARGIN
     low[_POSITION_COLUMNS], high[_POSITION_COLUMNS] = -reach, reach
@@ -256,7 +306,8 @@ def _check_entities(game: str, where: str, entities: Sequence[Entity], size: int
     if ok:
         n = len(entities)
         ints = np.frombuffer(blob, dtype="<i4").reshape(n, len(codec.ENTITY_FIELDS))
-        floats = np.frombuffer(blob, dtype="<f4").reshape(n, len(codec.ENTITY_FIELDS))[:, _ENTITY_FLOAT_INDEX]
+        all_floats = np.frombuffer(blob, dtype="<f4").reshape(n, len(codec.ENTITY_FIELDS))
+        floats = all_floats[:, _ENTITY_FLOAT_INDEX]
         low, high = _float_bounds(size)
         image_type, theme = ints[:, _IMAGE_TYPE_COLUMN], ints[:, _IMAGE_THEME_COLUMN]
         ok = bool(((floats >= low) & (floats <= high)).all()) and bool(
@@ -265,6 +316,9 @@ def _check_entities(game: str, where: str, entities: Sequence[Entity], size: int
         if ok:
             limit = _THEME_LIMITS[game][image_type]
             ok = bool(((theme >= 0) & (theme < limit)).all())
+        if ok:
+            tiles = _tile_counts(game, ints[:, _TYPE_COLUMN], all_floats[:, _RX_COLUMN], all_floats[:, _RY_COLUMN])
+            ok = tiles is None or bool((tiles <= _MAX_TILES).all())  # NaN fails
     if not ok:
         for i, entity in enumerate(entities):
             if not isinstance(entity, Entity):
@@ -372,6 +426,11 @@ def _validate(
                   "char_dim", "mixrate", "maxspeed", "max_jump", "action_vx", "action_vy", "action_vrot", "bg_tile_ratio"):  # fmt: skip
         if not math.isfinite(getattr(base, label)) or abs(getattr(base, label)) > 1e6:
             raise ProcgenStateError(f"{g} state: {label} = {getattr(base, label)!r}; expected a finite float")
+    if base.bg_tile_ratio < 0 and not h / (w * -base.bg_tile_ratio) <= _MAX_TILES:
+        raise ProcgenStateError(
+            f"{g} state: bg_tile_ratio = {base.bg_tile_ratio!r}; a negative ratio tiles the {w} × {h} background "
+            f"into height / (width · |ratio|) tiles, here more than {_MAX_TILES} (it stalls drawing)"
+        )
     if not (1.0 <= base.visibility <= _MAX_DIM and 0.0 <= base.min_visibility <= _MAX_DIM):
         raise ProcgenStateError(
             f"{g} state: visibility = {base.visibility!r}, min_visibility = {base.min_visibility!r}; "
