@@ -17,7 +17,9 @@ Three measurements, each side by side with its baseline in the same run:
   given over all blocks and as the median over adjacent pairs of blocks (robust to load bursts).
   The actions are fresh random ones every step (the same for both sides). A third Procgen env,
   the *replay*, starts each block in the curriculum's slot states and repeats its actions and
-  its ``get_state`` / ``set_state`` calls, playing the very same levels frame for frame:
+  its ``set_state`` calls (level swaps, a hook's corrected steps), playing the very same levels
+  frame for frame (its ``get_state`` reads change nothing Procgen plays, so they count as the
+  layer's cost, not Procgen's):
   *layer* = replay time ÷ curriculum time is the cost of the curriculum layer alone (teacher,
   level builds, bookkeeping); *levels* = bare time ÷ replay time is what the teacher's choice of
   levels and the two C calls do to Procgen's own speed (a teacher that picks short or cheap
@@ -157,17 +159,17 @@ def time_vector_env(
         return time.perf_counter() - t0
 
     # the replay: a third Procgen env that starts each block in the curriculum's slot states and
-    # repeats the block's actions and the curriculum's own get_state / set_state calls, so it
-    # plays the same levels step for step; curriculum vs replay is the cost of our layer alone,
-    # replay vs bare what the teacher's levels and those C calls do to Procgen's own speed
+    # repeats the block's actions and the curriculum's set_state calls, so it plays the same
+    # levels step for step; curriculum vs replay is the cost of our layer alone (state reads
+    # included), replay vs bare what the teacher's levels and the swaps do to Procgen's speed
     replay = make_procgen_env(spec.game, num_envs, mode, rand_seed=seed)
     calls: list[list[tuple[str, int, bytes | None]]] = [[] for _ in range(block)]
     at_step = [0]
     call_c_func = curriculum.env.call_c_func
 
     def recording(name: str, index: int, *args):
-        if name in ("get_state", "set_state"):
-            calls[at_step[0]].append((name, int(index), args[0] if name == "set_state" else None))
+        if name == "set_state":
+            calls[at_step[0]].append((name, int(index), args[0]))
         return call_c_func(name, index, *args)
 
     curriculum.env.call_c_func = recording
