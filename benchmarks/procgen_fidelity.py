@@ -136,7 +136,7 @@ def plunder_penalty_in_play(mode: str, theta: tuple[int, ...], level_seed: int, 
     p̂ = Σ (0.1·k − (Δ_env − Δ_vanilla)) / Σ k over the steps with kills (steps that end the
     episode or clamp the juice at 1 are skipped). NaN if no friendly ship was hit.
     """
-    from curriculum_envs.procgen_suite.games.plunder import _juice, friendly_kills, with_juice
+    from curriculum_envs.procgen_suite.games.plunder import friendly_kills, juice_left, with_juice
     from curriculum_envs.procgen_suite.hooks import ScratchStepper
     from curriculum_envs.procgen_suite.single import ParametricProcgenEnv
 
@@ -148,7 +148,7 @@ def plunder_penalty_in_play(mode: str, theta: tuple[int, ...], level_seed: int, 
         for _ in range(steps):
             action = int(rng.choice([1, 4, 7, 9, 10]))
             before = vanilla.read(env.procgen, 0)
-            probe = with_juice(before, 0.5)
+            probe = withjuice_left(before, 0.5)
             probe_after, _, probe_done, _ = vanilla.step(probe, action)
             _, _, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
@@ -156,9 +156,9 @@ def plunder_penalty_in_play(mode: str, theta: tuple[int, ...], level_seed: int, 
                 continue
             after = vanilla.read(env.procgen, 0)
             k = 0 if probe_done else friendly_kills(probe, probe_after)
-            if not k or _juice(after) >= 1.0 - 1e-6:
+            if not k or juice_left(after) >= 1.0 - 1e-6:
                 continue
-            lost += 0.1 * k - ((_juice(after) - _juice(before)) - (_juice(probe_after) - 0.5))
+            lost += 0.1 * k - ((juice_left(after) - juice_left(before)) - (juice_left(probe_after) - 0.5))
             kills += k
     finally:
         env.close()

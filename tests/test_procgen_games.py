@@ -548,6 +548,89 @@ def test_plunder_juice_penalty_hook_keeps_the_agent_alive_longer():
         plain.close()
 
 
+class _FullStateJuicePenalty:
+    """The juice penalty as a rule over whole states, the reference the hook must match: it
+    reads every hooked slot's state after every step, counts the friendly kills from the juice
+    change (a probe replay where that cannot tell) and replays the corrected step."""
+
+    def __init__(self, num_slots, distribution_mode, **procgen_options):
+        from curriculum_envs.procgen_suite.hooks import ScratchStepper
+
+        self.penalty = np.full(num_slots, 0.1)
+        self.before = [None] * num_slots
+        self.stepper = ScratchStepper("plunder", distribution_mode, **procgen_options)
+
+    def start(self, slot, measured_task, state):
+        self.penalty[slot] = 0.01 * int(measured_task[1])
+        self.before[slot] = None if int(measured_task[1]) == 10 else state
+
+    def kills_by_probe(self, before, action):
+        from curriculum_envs.procgen_suite.games.plunder import friendly_kills, with_juice
+
+        probe = with_juice(before, 0.5)
+        after, _, done, _ = self.stepper.step(probe, action)
+        return 0 if done else (friendly_kills(probe, after) or 0)
+
+    def after_step(self, env, outcome):
+        from curriculum_envs.procgen_suite.games.plunder import friendly_kills, juice_left, with_juice
+
+        for i, before in enumerate(self.before):
+            if before is None:
+                continue
+            action, after = int(outcome.actions[i]), None
+            if outcome.done[i]:
+                kills = self.kills_by_probe(before, action)
+            else:
+                after = self.stepper.read(env, i)
+                kills = friendly_kills(before, after)
+                if kills is None:
+                    kills = self.kills_by_probe(before, action)
+            if kills > 0:
+                corrected = with_juice(before, juice_left(before) + (0.1 - self.penalty[i]) * kills)
+                after = self.stepper.replace_step(env, i, corrected, action, outcome)
+            self.before[i] = None if outcome.done[i] else after
+
+    def info(self):
+        return {}
+
+    def paint(self, frames, slots):
+        pass
+
+    def close(self):
+        self.stepper.close()
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_plunder_hook_plays_exactly_like_the_full_state_rule(mode):
+    """The hook follows slots through their frames and reads states only now and then, yet over
+    long random play (every penalty 1-10, fresh levels as episodes end) its steps are those of
+    the rule that reads every state every step: the same rewards, ends, frames and juice."""
+    from curriculum_envs.procgen_suite.games.plunder import PLUNDER, juice_left
+
+    reference = dataclasses.replace(PLUNDER, step_hook=_FullStateJuicePenalty)
+    num, steps = 4, 800
+    envs = [ProcgenCurriculumVectorEnv(spec, num, "dr", distribution_mode=mode, seed=5, num_threads=0) for spec in (PLUNDER, reference)]
+    try:
+        first = [env.reset(seed=5) for env in envs]
+        assert np.array_equal(first[0][0], first[1][0])
+        rng = np.random.default_rng(2)
+        ends = 0
+        for step in range(steps):
+            actions = rng.integers(0, 15, size=num)
+            (obs, rew, term, trunc, _), (ref_obs, ref_rew, ref_term, ref_trunc, _) = (env.step(actions) for env in envs)
+            assert np.array_equal(rew, ref_rew) and np.array_equal(term, ref_term) and np.array_equal(trunc, ref_trunc), f"step {step}"
+            assert np.array_equal(obs, ref_obs), f"frames of step {step}"
+            ends += int((term | trunc).sum())
+        juice = [[juice_left(state) for state in env.env.get_state()] for env in envs]
+        assert juice[0] == juice[1]
+        hook = envs[0]._hook
+        assert ends >= 4 and hook.replays >= 4  # kills were corrected, episodes ended
+        assert hook.state_reads < num * steps / 5  # ... without reading every state
+    finally:
+        for env in envs:
+            env.close()
+
+
 @pytest.mark.parametrize("name", ["Plunder", "FruitBotTerminal"])
 def test_vector_slot_with_a_step_hook_plays_like_the_single_env(name):
     """The hook is applied alike in both envs: a slot of the native vector env and a single env

@@ -155,6 +155,16 @@ class ScratchStepper:
         self.replays += 1
         return self.read(self.env, 0), float(rew[0]), bool(first[0]), complete
 
+    def advance(self, state: bytes, actions: np.ndarray) -> bytes:
+        """The state after playing ``actions`` (int32, any number) from ``state``: one
+        ``set_state``, one ``act`` per action, one ``get_state``."""
+        self.env.call_c_func("set_state", 0, state, len(state))
+        for action in actions:
+            self._action[0] = action
+            self.env.act(self._action)
+        self.replays += len(actions)
+        return self.read(self.env, 0)
+
     def replace_step(self, env: Any, slot: int, state: bytes, action: int, outcome: StepOutcome) -> bytes:
         """Replay ``slot``'s step from ``state``, install the result; returns the state after."""
         after, reward, done, complete = self.step(state, action)

@@ -15,9 +15,9 @@ Realization:
   as the PANEL entities.
 * θ_2 (exact up to float32 rounding, dynamics): the penalty is 0.01·θ_2 juice (θ_2 = 10 is
   vanilla's 0.1; choice where the paper gives no unit: θ_t = vanilla). Kept in the level's θ
-  record and measured from it. The hook keeps each slot's state before the step (the state
-  after the previous step, or the level's bytes) and after the step reads the juice and
-  targets_hit at their fixed offsets from the end of the slot's state (no decode): Procgen
+  record and measured from it. For a step that may need correcting (:class:`PlunderJuicePenalty`
+  finds them from the frames) the hook has the slot's state before the step and the state
+  after, and reads the juice and targets_hit at their fixed offsets from the end (no decode): Procgen
   changes the juice in a step by −0.0015, −0.02 per shot, +0.1 per target, −0.1 per friendly
   ship, then ends the episode at ≤ 0 or clamps at 1, so the friendly kills k of the step are
   the rounded remainder. Where that is ambiguous (the juice was clamped at 1 after a target hit)
@@ -27,8 +27,9 @@ Realization:
   result replaces the slot's step (:class:`~curriculum_envs.procgen_suite.hooks.ScratchStepper`):
   Procgen's step is deterministic given the state and the juice feeds only the clamp and the
   end check, so this is the modified game's step, including episodes the smaller penalty does
-  not end. Cost: slots with θ_2 = 10 are skipped; the others pay one get_state per step
-  (≈ 0.1 ms) and a replay only on steps that destroy a friendly ship or end the episode.
+  not end. Cost: slots with θ_2 = 10 are skipped; the others are followed through the juice
+  bar of their frames, and pay a state read only every few steps and a replay only on steps
+  that destroy a friendly ship or end the episode (:class:`PlunderJuicePenalty`).
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ from curriculum_envs.procgen_suite.games._common import int_space, record_task, 
 from curriculum_envs.procgen_suite.hooks import ScratchStepper, StepHook, StepOutcome
 from curriculum_envs.procgen_suite.levels import GameSpec
 
-__all__ = ["PLUNDER", "PLUNDER_TASK_SPACES", "measure_plunder", "intervene_plunder", "friendly_kills", "with_juice", "PlunderJuicePenalty"]
+__all__ = ["PLUNDER", "PLUNDER_TASK_SPACES", "measure_plunder", "intervene_plunder", "friendly_kills", "with_juice", "juice_left", "juice_bar_runs", "PlunderJuicePenalty"]
 
 PANEL, SHIP = 6, 7
 _PANEL_RX, _PANEL_RY = 1.2, 0.5
@@ -55,6 +56,12 @@ _FLOAT, _INT = struct.Struct("<f"), struct.Struct("<i")
 # Plunder's tail ends with targets_hit, target_quota, juice_left and four floats, then the
 # state's end marker: offsets from the end of the state bytes
 _JUICE_FROM_END, _TARGETS_FROM_END = -24, -32
+_BAR_COLOUR = np.array([66, 245, 135], dtype=np.uint8)  # plunder.cpp's juice_color
+_BAR_PIXELS_PER_JUICE, _BAR_OFFSET, _BAR_MAX_RUN = 64.0, 0.3, 63
+_BAR_SLACK = 1e-4  # float32 rounding of the juice and the drain
+_KEEP_EVERY, _KEEP_EVERY_LOW, _LOW_JUICE = 24, 4, 0.45
+"""Steps between the kept states of a slot; while the juice may be within a few kills of the
+end (below 0.45) the episode may end on a kill at any step, so the kept state is fresher."""
 
 
 def _axes(mode: str) -> list[tuple[str, int, int, str]]:
@@ -115,7 +122,8 @@ def measure_plunder(state: ProcgenState) -> np.ndarray:
     return np.array(values, dtype=np.float64)
 
 
-def _juice(data: bytes) -> float:
+def juice_left(data: bytes) -> float:
+    """A Plunder state's ``juice_left`` (a float at a fixed offset from the end of the bytes)."""
     return _FLOAT.unpack_from(data, len(data) + _JUICE_FROM_END)[0]
 
 
@@ -133,59 +141,147 @@ def with_juice(data: bytes, juice: float) -> bytes:
 def friendly_kills(before: bytes, after: bytes) -> int | None:
     """Friendly ships destroyed in the step from state ``before`` to ``after`` (same episode), or
     None where the juice change cannot tell (it was clamped at 1 after a target was hit)."""
-    juice = _juice(after)
+    juice = juice_left(after)
     targets = _targets_hit(after) - _targets_hit(before)
     if targets > 0 and juice >= 1.0 - 1e-6:
         return None
     # before + 0.1·targets − 0.0015 − 0.02·shot − 0.1·kills = after; the shot is 0.2 of a kill
-    return max(int(round((_juice(before) + _TARGET_GAIN * targets - _STEP_DRAIN - juice) / _VANILLA_PENALTY)), 0)
+    return max(int(round((juice_left(before) + _TARGET_GAIN * targets - _STEP_DRAIN - juice) / _VANILLA_PENALTY)), 0)
+
+
+def _bar_bounds(runs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The juice interval [low, high] a juice bar of ``runs`` pixels shows (``runs`` = 63: full)."""
+    low = np.clip((runs - _BAR_OFFSET) / _BAR_PIXELS_PER_JUICE - _BAR_SLACK, 0.0, 1.0)
+    high = np.where(runs >= _BAR_MAX_RUN, 1.0, np.clip((runs + 1 - _BAR_OFFSET) / _BAR_PIXELS_PER_JUICE + _BAR_SLACK, 0.0, 1.0))
+    return low, high
+
+
+def _bar_run(juice: np.ndarray) -> np.ndarray:
+    """The juice bar's length in pixels (from x = 1 in row 1 of the 64×64 frame) for a juice."""
+    return np.clip(np.floor(_BAR_PIXELS_PER_JUICE * np.asarray(juice) + _BAR_OFFSET), 0, _BAR_MAX_RUN).astype(np.int64)
+
+
+def juice_bar_runs(frames: np.ndarray) -> np.ndarray:
+    """The juice bar's length in pixels in each 64×64 frame of ``frames`` (K, 64, 64, 3).
+
+    Plunder draws the juice as a bar on top of everything else, 64·juice pixels long from
+    x = 0.8 in rows 0.8-2.4 without antialiasing: row 1 holds round(64·juice + 0.8) − 1 pixels of
+    the bar colour from x = 1 on (measured exact on 48 000 frames, with and without
+    ``paint_vel_info``), 63 for a juice of at least 0.98.
+    """
+    match = (frames[:, 1, 1:, :] == _BAR_COLOUR).all(axis=-1)
+    return np.where(match.all(axis=1), _BAR_MAX_RUN, match.argmin(axis=1))
 
 
 class PlunderJuicePenalty(StepHook):
-    """θ_2 as Plunder's step hook: friendly ships cost 0.01·θ_2 juice (see the module docstring)."""
+    """θ_2 as Plunder's step hook: friendly ships cost 0.01·θ_2 juice (see the module docstring).
+
+    Reading a slot's whole state costs more than stepping it (Procgen writes its three random
+    generators as text), so the hook reads states only where a step may need correcting and
+    otherwise follows each slot from what Procgen returns anyway:
+
+    * the juice bar in the frame bounds the juice to 1/64; with the step's target hits (its
+      reward) and the −0.0015 drain and −0.02 shot, a step that destroyed no friendly ship moves
+      the bar by at most ~2 pixels, one that destroyed one by ~6 more. A step whose bar is
+      inconsistent with no kill, and every ended episode that did not complete its level (the
+      juice may have run out on a kill), take the exact route below; a kill hidden by the clamp
+      at 1 needs no correction (the modified game clamps too).
+    * the exact route needs the slot's state before the step: the hook keeps a recent state of
+      each slot (the level's bytes, the result of the last correction, or a ``get_state`` every
+      few steps, more often while the juice is low) and the actions played since, and replays
+      them in a scratch env (Procgen's step is deterministic given the state). From that state
+      it counts the kills and replays the corrected step exactly as the full-state rule does,
+      so the two give identical steps (a test plays them side by side).
+    """
 
     def __init__(self, num_slots: int, distribution_mode: str, **procgen_options: Any) -> None:
         super().__init__(num_slots, distribution_mode, **procgen_options)
-        self.penalty = np.full(self.num_slots, _VANILLA_PENALTY)
-        self._before: list[bytes | None] = [None] * self.num_slots  # None: vanilla penalty, nothing to do
+        n = self.num_slots
+        self.penalty = np.full(n, _VANILLA_PENALTY)
+        self._kept: list[bytes | None] = [None] * n  # None: vanilla penalty, nothing to do
+        self._played = np.zeros((n, _KEEP_EVERY), dtype=np.int32)  # actions since the kept state
+        self._since = np.zeros(n, dtype=np.int64)
+        self._low, self._high = np.ones(n), np.ones(n)  # the juice interval before the next step
+        self._active = np.zeros(n, dtype=bool)
         self._stepper: ScratchStepper | None = None
         self.replays = 0  # steps replaced by the modified game's step
+        self.exact_steps = 0  # steps that took the exact route
+        self.state_reads = 0  # get_state calls on the env's slots
+
+    def _scratch(self) -> ScratchStepper:
+        if self._stepper is None:
+            self._stepper = ScratchStepper("plunder", self.distribution_mode, **self.procgen_options)
+        return self._stepper
 
     def start(self, slot: int, measured_task: np.ndarray, state: bytes) -> None:
         theta_2 = int(measured_task[1])
         self.penalty[slot] = 0.01 * theta_2
-        self._before[slot] = None if theta_2 == _VANILLA_THETA_2 else state
+        active = theta_2 != _VANILLA_THETA_2
+        self._active[slot] = active
+        self._kept[slot] = state if active else None
+        self._since[slot] = 0
+        if active:
+            self._low[slot] = self._high[slot] = juice_left(state)
 
     def _kills_by_probe(self, before: bytes, action: int) -> int:
-        if self._stepper is None:
-            self._stepper = ScratchStepper("plunder", self.distribution_mode, **self.procgen_options)
         probe = with_juice(before, _PROBE_JUICE)
-        after, _, done, _ = self._stepper.step(probe, action)
+        after, _, done, _ = self._scratch().step(probe, action)
         return 0 if done else (friendly_kills(probe, after) or 0)  # a probe that ends would end anyway
 
-    def after_step(self, env: Any, outcome: StepOutcome) -> None:
-        for i, before in enumerate(self._before):
-            if before is None:
-                continue
-            action = int(outcome.actions[i])
-            after = None
-            if outcome.done[i]:  # Procgen has reset the slot: count on a replay
+    def _exact_step(self, env: Any, slot: int, outcome: StepOutcome) -> bytes | None:
+        """The full-state rule for one step: the state before it rebuilt from the kept state,
+        kills counted, the step replaced if any. Returns the slot's state after the step if
+        known (None: the episode ended)."""
+        self.exact_steps += 1
+        stepper = self._scratch()
+        since = int(self._since[slot])
+        before = self._kept[slot] if since == 0 else stepper.advance(self._kept[slot], self._played[slot, :since])
+        action = int(outcome.actions[slot])
+        after = None
+        if outcome.done[slot]:  # Procgen has reset the slot: count on a replay
+            kills = self._kills_by_probe(before, action)
+        else:
+            after = stepper.read(env, slot)
+            self.state_reads += 1
+            kills = friendly_kills(before, after)
+            if kills is None:
                 kills = self._kills_by_probe(before, action)
-            else:
-                after = self._stepper_read(env, i)
-                kills = friendly_kills(before, after)
-                if kills is None:
-                    kills = self._kills_by_probe(before, action)
-            if kills > 0:
-                corrected = with_juice(before, _juice(before) + (_VANILLA_PENALTY - self.penalty[i]) * kills)
-                after = self._stepper.replace_step(env, i, corrected, action, outcome)
-                self.replays += 1
-            self._before[i] = None if outcome.done[i] else after  # a finished slot gets start() next
+        if kills > 0:
+            corrected = with_juice(before, juice_left(before) + (_VANILLA_PENALTY - self.penalty[slot]) * kills)
+            after = stepper.replace_step(env, slot, corrected, action, outcome)
+            self.replays += 1
+        return None if outcome.done[slot] else after
 
-    def _stepper_read(self, env: Any, slot: int) -> bytes:
-        if self._stepper is None:
-            self._stepper = ScratchStepper("plunder", self.distribution_mode, **self.procgen_options)
-        return self._stepper.read(env, slot)
+    def after_step(self, env: Any, outcome: StepOutcome) -> None:
+        slots = np.flatnonzero(self._active)
+        if slots.size == 0:
+            return
+        runs = juice_bar_runs(outcome.obs[slots])
+        targets = np.rint(outcome.reward[slots])
+        # the bar a step without a friendly kill can show: −0.0015 drain, maybe −0.02 for a shot
+        lowest = _bar_run(np.minimum(self._low[slots] + _TARGET_GAIN * targets - _STEP_DRAIN - _SHOT_COST, 1.0)) - 1
+        highest = _bar_run(np.minimum(self._high[slots] + _TARGET_GAIN * targets - _STEP_DRAIN, 1.0)) + 1
+        done, complete = outcome.done[slots], outcome.complete[slots]
+        exact = (done & ~complete) | (~done & ((runs < lowest) | (runs > highest)))
+        low, high = _bar_bounds(runs)
+        self._low[slots], self._high[slots] = low, high
+        for j in np.flatnonzero(exact | done):
+            i = int(slots[j])
+            after = self._exact_step(env, i, outcome) if exact[j] else None
+            if outcome.done[i]:  # a finished slot gets start() next
+                self._kept[i], self._active[i] = None, False
+            elif after is not None:
+                self._kept[i], self._since[i] = after, 0
+                self._low[i] = self._high[i] = juice_left(after)
+        # every other slot: one more action since its kept state; a fresh state now and then
+        going = slots[~(exact | done)]
+        self._played[going, self._since[going]] = outcome.actions[going]
+        self._since[going] += 1
+        due = going[self._since[going] >= np.where(self._high[going] < _LOW_JUICE, _KEEP_EVERY_LOW, _KEEP_EVERY)]
+        for i in due:
+            self._kept[i] = self._scratch().read(env, int(i))
+            self._since[i] = 0
+            self.state_reads += 1
 
     def close(self) -> None:
         if self._stepper is not None:
