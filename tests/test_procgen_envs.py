@@ -742,3 +742,39 @@ def test_reset_with_a_seed_repeats_a_fresh_curate_teachers_levels_and_flags_fini
         started = np.where(done, infos["replay"], started)
     assert checked >= 6
     envs.close()
+
+
+def test_torchrl_gym_env_builds_and_checks_the_procgen_ids():
+    """TorchRL's GymEnv passes Atari's ``frameskip`` and drops it only on Python's own wording
+    of the refusal; the single env words it so, and both ids pass ``check_env_specs``."""
+    pytest.importorskip("torchrl")
+    from torchrl.envs import GymEnv
+    from torchrl.envs.utils import check_env_specs
+
+    with pytest.raises(TypeError, match="unexpected keyword argument 'frameskip'"):
+        ParametricProcgenEnv("Leaper", frameskip=1)
+    for env_id in ("CurriculumLeaper-v0", "ParametricMaze-v0"):
+        env = GymEnv(env_id)
+        try:
+            check_env_specs(env)
+            rollout = env.rollout(6)
+            assert rollout["pixels"].shape == (6, 64, 64, 3)
+        finally:
+            env.close()
+
+
+def test_procgen_envs_refuse_pickling_and_copying_clearly():
+    import copy
+    import pickle
+
+    env = gym.make("CurriculumMaze-v0", teacher="dr")
+    single = env.unwrapped if isinstance(env.unwrapped, ParametricProcgenEnv) else ParametricProcgenEnv("Maze")
+    try:
+        for attempt in (pickle.dumps, copy.deepcopy, copy.copy):
+            with pytest.raises(TypeError, match=r"ParametricProcgenEnv\(Maze\) cannot be pickled or copied"):
+                attempt(single)
+        with pytest.raises(TypeError, match="cannot be pickled or copied"):
+            pickle.dumps(env)
+    finally:
+        env.close()
+        single.close()

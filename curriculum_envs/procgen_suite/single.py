@@ -46,6 +46,28 @@ __all__ = ["ParametricProcgenEnv"]
 _LEVEL_SEED_BOUND = 2**31 - 1
 
 
+def _procgen_options(owner: str, options: Mapping[str, Any]) -> dict[str, Any]:
+    """:func:`check_procgen_options`, with a keyword Procgen does not know refused as Python
+    words it ("got an unexpected keyword argument 'frameskip'"): clients such as TorchRL's
+    ``GymEnv`` pass Atari's ``frameskip`` and drop it (skipping frames themselves) only on that
+    message."""
+    unexpected = [name for name in options if not _is_procgen_option(name)]
+    if unexpected:
+        try:
+            check_procgen_options(options)
+        except TypeError as exc:
+            raise TypeError(f"{owner}.__init__() got an unexpected keyword argument {unexpected[0]!r}: {exc}") from None
+    return check_procgen_options(options)
+
+
+def _is_procgen_option(name: str) -> bool:
+    try:
+        check_procgen_options({name: True})
+    except TypeError:
+        return False
+    return True
+
+
 class ParametricProcgenEnv(ParametricEnv):
     """One Procgen game whose task θ and level seed are chosen at reset.
 
@@ -65,7 +87,7 @@ class ParametricProcgenEnv(ParametricEnv):
         self.game_spec = resolve_spec(game)
         self.distribution_mode = distribution_mode
         space = self.game_spec.task_space(distribution_mode)
-        options = check_procgen_options(procgen_options)
+        options = _procgen_options(type(self).__name__, procgen_options)
         # a small cache: one per env, and a vector of single envs holds many of them
         self.generator = LevelGenerator(self.game_spec, distribution_mode, cache_size=64, render_mode=render_mode, **options)
         self.procgen = self.generator.env
@@ -149,6 +171,13 @@ class ParametricProcgenEnv(ParametricEnv):
     def _check_open(self) -> None:
         if self._closed:
             raise RuntimeError(f"{type(self).__name__}({self.game_spec.name}) is closed; make a new env")
+
+    def __reduce_ex__(self, protocol: Any) -> Any:
+        raise TypeError(
+            f"{type(self).__name__}({self.game_spec.name}) cannot be pickled or copied: it runs a live Procgen "
+            "env whose state lives in C. Make a new env (gymnasium.make) and reset it with the same "
+            "options={'task': ..., 'level_seed': ...} to play the same level."
+        )
 
     def close(self) -> None:
         if self._closed:
