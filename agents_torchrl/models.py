@@ -16,8 +16,8 @@
 
 Key names are TorchRL's defaults: the policy reads observation keys and writes ``logits`` (or
 ``loc``/``scale``), ``action`` and its log-prob; the critic writes ``state_value``. The
-MultiRoom agent's LSTM is a :class:`~torchrl.modules.LSTMModule` (keys ``recurrent_state_h``
-/ ``recurrent_state_c``) that resets its state where ``is_init`` is set, so the env must carry
+MultiRoom agent's LSTM is a :class:`~agents_torchrl.recurrent.GroupedLSTMModule` (TorchRL's
+``LSTMModule`` with a faster replay; keys ``recurrent_state_h`` / ``recurrent_state_c``) that resets its state where ``is_init`` is set, so the env must carry
 :class:`~torchrl.envs.InitTracker` and the primers of :attr:`Agent.primers`. Run the policy or
 critic on ``[env, time]`` batches inside ``torchrl.modules.set_recurrent_mode(True)`` to
 replay whole sequences (training); outside it they step one frame at a time (collection).
@@ -46,12 +46,13 @@ from torch import nn
 from torch.nn import functional as F
 from torchrl.data import Composite, TensorSpec
 from torchrl.envs.transforms import Transform
-from torchrl.modules import IndependentNormal, LSTMModule, ProbabilisticActor
+from torchrl.modules import IndependentNormal, ProbabilisticActor
 from torchrl.modules.utils import get_primers_from_module
 
 from curriculum_envs.errors import UnknownNameError
 
 from agents_torchrl.presets import Preset, get_preset
+from agents_torchrl.recurrent import GroupedLSTMModule
 
 __all__ = [
     "Agent",
@@ -95,6 +96,16 @@ class Agent:
     def num_parameters(self) -> int:
         return sum(p.numel() for p in self.modules.parameters())
 
+    def acting_policy(self) -> TensorDictSequential:
+        """The policy followed by the critic, for collection: each step also records ``state_value``.
+
+        With a shared trunk the critic is only the value head on the features the policy has just
+        computed, so the value costs one small layer per step; GAE then uses these values instead
+        of replaying the critic over the whole batch (:meth:`agents_torchrl.ppo.PPOUpdater.compute_advantages`).
+        """
+        critic = self.loss_value if self.loss_value is not None else self.value
+        return TensorDictSequential(self.policy, critic)
+
 
 # ---------------------------------------------------------------------------------------------
 # bodies
@@ -110,7 +121,8 @@ def _orthogonal(layer: nn.Linear | nn.Conv2d, gain: float) -> nn.Module:
 class MultiRoomEncoder(nn.Module):
     """DCD's MiniGrid encoder: image/10 → conv 3×3 (3→16, valid) → flatten → ReLU ‖ one-hot(dir) → Linear(4→5).
 
-    The image is minigrid's 7×7×3 encoding (object, colour, state indices ≤ 10), hence /10.
+    The image is minigrid's 7×7×3 encoding (object, colour, state indices ≤ 10), hence /10 (DCD's
+    ``scale=10``). The convolution starts Xavier-uniform with zero bias, as DCD's ``apply_init_``.
     """
 
     def __init__(self, image_shape: tuple[int, int, int] = (7, 7, 3), num_directions: int = 4) -> None:
@@ -119,6 +131,8 @@ class MultiRoomEncoder(nn.Module):
         self.image_shape = tuple(image_shape)
         self.num_directions = num_directions
         self.conv = nn.Conv2d(channels, 16, kernel_size=3)
+        nn.init.xavier_uniform_(self.conv.weight)
+        nn.init.zeros_(self.conv.bias)
         self.direction_fc = nn.Linear(num_directions, 5)
         self.out_features = 16 * (height - 2) * (width - 2) + 5
 
@@ -239,18 +253,23 @@ def _build_multiroom(observation_spec: Composite, action_spec: TensorSpec, recur
     encoder = TensorDictModule(
         MultiRoomEncoder(image_shape, num_directions), in_keys=["image", "direction"], out_keys=["embedding"]
     )
-    lstm = LSTMModule(
+    lstm = GroupedLSTMModule(
         input_size=encoder.module.out_features,
         hidden_size=MULTIROOM_HIDDEN,
         in_key="embedding",
         out_key="features",
         recurrent_backend=recurrent_backend,
     )
+    # DCD's initialization: orthogonal LSTM weights with zero biases; heads Linear(256→32)
+    # (orthogonal, gain √2) → Tanh → Linear(32→out) (gain 0.01 for the logits, 1 for the value).
+    for name, param in lstm.lstm.named_parameters():
+        nn.init.zeros_(param) if "bias" in name else nn.init.orthogonal_(param)
     actor_head = nn.Sequential(
-        _orthogonal(nn.Linear(MULTIROOM_HIDDEN, 32), 1.0), nn.Tanh(), _orthogonal(nn.Linear(32, num_actions), 0.01)
+        _orthogonal(nn.Linear(MULTIROOM_HIDDEN, 32), math.sqrt(2)), nn.Tanh(),
+        _orthogonal(nn.Linear(32, num_actions), 0.01),
     )
     critic_head = nn.Sequential(
-        _orthogonal(nn.Linear(MULTIROOM_HIDDEN, 32), 1.0), nn.Tanh(), _orthogonal(nn.Linear(32, 1), 1.0)
+        _orthogonal(nn.Linear(MULTIROOM_HIDDEN, 32), math.sqrt(2)), nn.Tanh(), _orthogonal(nn.Linear(32, 1), 1.0)
     )
     policy = ProbabilisticActor(
         TensorDictSequential(encoder, lstm, TensorDictModule(actor_head, in_keys=["features"], out_keys=["logits"])),

@@ -57,6 +57,7 @@ __all__ = [
     "masked_mean",
     "quiet_storage_info",
     "standardize",
+    "value_loss_weight",
 ]
 
 GRADIENT_MASK_KEY = "gradient_mask"
@@ -189,6 +190,17 @@ class ReturnNormalizer:
         self.count, self.mean, self.m2 = int(state["count"]), float(state["mean"]), float(state["m2"])
 
 
+def value_loss_weight(config: PPOConfig) -> float:
+    """The factor TorchRL's critic loss is scaled by so that ``value_coef`` means what PPO papers mean.
+
+    PPO's value loss (Schulman et al.'s baselines, DCD's ``algos/ppo.py``, CleanRL) is
+    ``value_coef · ½·max((V − R)², (V_clip − R)²)``; TorchRL's ``"l2"`` distance is the squared
+    error without the ½. Table 2's value-loss coefficient 0.5 is therefore passed as 0.25 for
+    ``"l2"``; the L1 and smooth-L1 losses carry no such factor.
+    """
+    return config.value_coef * (0.5 if config.value_loss == "l2" else 1.0)
+
+
 class PPOUpdater:
     """Runs UPDATEAGENT of Algorithm 1: GAE, then ``epochs × minibatches`` clipped-PPO steps.
 
@@ -210,7 +222,7 @@ class PPOUpdater:
             clip_epsilon=config.clip_epsilon,
             entropy_bonus=True,  # with coefficient 0 it is only logged
             entropy_coeff=config.entropy_coef,
-            critic_coeff=config.value_coef,
+            critic_coeff=value_loss_weight(config),
             loss_critic_type=config.value_loss,
             normalize_advantage=False,  # done in update(), over the steps that carry gradient
             clip_value=config.clip_value_loss,
@@ -223,6 +235,8 @@ class PPOUpdater:
             )
         else:
             self.gae = GAE(gamma=config.gamma, lmbda=config.gae_lambda, value_network=agent.value, average_gae=False)
+        # GAE over values recorded during collection (Agent.acting_policy): no critic replay.
+        self.gae_recorded = GAE(gamma=config.gamma, lmbda=config.gae_lambda, value_network=None, average_gae=False)
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=config.lr, eps=config.adam_eps)
         # Items are sequences [sequence_length] for a recurrent agent, single transitions otherwise.
         items = config.num_sequences if self.recurrent else config.frames_per_batch
@@ -250,12 +264,37 @@ class PPOUpdater:
 
     @torch.no_grad()
     def compute_advantages(self, batch: TensorDictBase) -> TensorDictBase:
-        """GAE over an ``[env, time]`` batch (writes ``advantage``, ``value_target``, ``state_value``)."""
+        """GAE over an ``[env, time]`` batch (writes ``advantage``, ``value_target``, ``state_value``).
+
+        A batch collected with :meth:`~agents_torchrl.models.Agent.acting_policy` carries the
+        critic's ``state_value`` of every step; the value of each next observation is then the
+        next step's recorded value, and only the observations no later step saw (each row's last
+        one and the last observation of every finished episode) are evaluated here. Otherwise the
+        critic is replayed over the whole batch and its next observations.
+        """
         if self.normalizer is not None:
             self.normalizer(batch)
+        if "state_value" in batch.keys():
+            batch.set(("next", "state_value"), self.next_values(batch))
+            self.gae_recorded(batch)
+            return batch
         with set_recurrent_mode(self.recurrent):
             self.gae(batch)
         return batch
+
+    def next_values(self, batch: TensorDictBase) -> torch.Tensor:
+        """V of every step's next observation, from the recorded values where the next step is its successor."""
+        values = batch.get("state_value")
+        done = batch.get(("next", "done")).squeeze(-1)
+        following = torch.zeros_like(done)
+        following[:, :-1] = ~done[:, :-1]  # the next observation is the next step's own observation
+        next_values = torch.empty_like(values)
+        next_values[:, :-1] = values[:, 1:]
+        unseen = ~following
+        if unseen.any():
+            last = batch.get("next")[unseen]  # final observations, with the states after their step
+            next_values[unseen] = self.agent.value(last.clone(False)).get("state_value")
+        return next_values
 
     def split_items(self, batch: TensorDictBase) -> TensorDictBase:
         """The buffer's items: ``[sequences, sequence_length]`` (recurrent) or ``[transitions]``."""
