@@ -758,7 +758,7 @@ def test_torchrl_gym_env_builds_and_checks_the_procgen_ids():
         try:
             check_env_specs(env)
             rollout = env.rollout(6)
-            assert rollout["pixels"].shape == (6, 64, 64, 3)
+            assert rollout["observation"].shape == (6, 64, 64, 3)
         finally:
             env.close()
 
