@@ -757,8 +757,8 @@ def test_torchrl_gym_env_builds_and_checks_the_procgen_ids():
         env = GymEnv(env_id)
         try:
             check_env_specs(env)
-            rollout = env.rollout(6)
-            assert rollout["observation"].shape == (6, 64, 64, 3)
+            rollout = env.rollout(6)  # stops early where the episode ends
+            assert rollout["pixels"].shape[1:] == (64, 64, 3) and 1 <= rollout.batch_size[0] <= 6
         finally:
             env.close()
 
