@@ -133,12 +133,14 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
 
 
 def atomic_write_json(path: Path, obj: Any) -> bytes:
+    """Write ``obj`` as JSON to ``path`` atomically (:func:`atomic_write_bytes`); returns the bytes written."""
     data = json.dumps(obj, indent=1, sort_keys=True).encode()
     atomic_write_bytes(path, data)
     return data
 
 
 def checkpoint_exists(run_dir: str | Path) -> bool:
+    """Whether ``run_dir`` holds a checkpoint to resume from."""
     return (Path(run_dir) / CHECKPOINT_DIR / TRAINER_FILE).is_file()
 
 

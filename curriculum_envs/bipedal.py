@@ -14,15 +14,15 @@
 
 The task space is ACCEL's (Parker-Holder et al., 2022), in this order, each larger = harder:
 
-====================  =========  ================================================
+===================== =========  ================================================
 axis                  bounds     meaning (sizes in terrain steps, 14/30 m each)
-====================  =========  ================================================
+===================== =========  ================================================
 ground_roughness      [0, 10]    multiplier of the grass height changes
 pit_gap_low/high      [0, 10]    open width of a pit, drawn U(low, high)
 stump_height_low/high [0, 5]     height of a stump, drawn U(low, high)
 stair_height_low/high [0, 5]     rise of each stair step, drawn U(low, high)
 stair_steps           {1..9}     number of steps drawn from {0, ..., stair_steps − 1}
-====================  =========  ================================================
+===================== =========  ================================================
 
 Each low/high pair is sorted before use, so every θ in the box is playable. θ_e (all lows) is
 flat grass with no obstacle; θ_t (all highs) is ``BipedalWalkerMax``.

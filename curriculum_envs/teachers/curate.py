@@ -451,6 +451,7 @@ class CurriculumUpdate:
     returns: list[float | None] | None = None
 
     def to_dict(self) -> dict[str, Any]:
+        """The settings as plain JSON values."""
         return {
             "kind": self.kind,
             "use_diff": self.use_diff,

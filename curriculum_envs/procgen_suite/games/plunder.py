@@ -152,6 +152,7 @@ class PlunderJuicePenalty(StepHook):
         self.replays = 0  # steps replaced by the modified game's step
 
     def start(self, slot: int, measured_task: np.ndarray, state: bytes) -> None:
+        """A new episode in ``slot``: remember its penalty and, unless it is vanilla's, its start state."""
         theta_2 = int(measured_task[1])
         self.penalty[slot] = 0.01 * theta_2
         self._before[slot] = None if theta_2 == _VANILLA_THETA_2 else state
@@ -164,6 +165,7 @@ class PlunderJuicePenalty(StepHook):
         return 0 if done else (friendly_kills(probe, after) or 0)  # a probe that ends would end anyway
 
     def after_step(self, env: Any, outcome: StepOutcome) -> None:
+        """Replay the steps that destroyed friendly ships with the juice penalty of θ_2."""
         for i, before in enumerate(self._before):
             if before is None:
                 continue
@@ -188,6 +190,7 @@ class PlunderJuicePenalty(StepHook):
         return self._stepper.read(env, slot)
 
     def close(self) -> None:
+        """Close the scratch env used for replays."""
         if self._stepper is not None:
             self._stepper.close()
 
