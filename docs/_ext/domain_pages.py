@@ -113,7 +113,7 @@ def draw_bipedal(path: Path) -> None:
 
     space = BIPEDAL_TASK_SPACE
     env = ParametricBipedalWalker()
-    fig, axes = plt.subplots(3, 1, figsize=(12, 6.5))
+    fig, axes = plt.subplots(3, 1, figsize=(12, 6.5), sharex=True, sharey=True)
     try:
         for ax, label, theta in zip(axes, ("θ_e", "middle", "θ_t"), bipedal_triplet(space)):
             env.reset(options={"task": theta, "level_seed": 0})
@@ -122,11 +122,9 @@ def draw_bipedal(path: Path) -> None:
                 ax.add_patch(Polygon(poly, closed=True, facecolor=np.array(colour) / 255, edgecolor="none"))
             ax.plot(walker.terrain_x, walker.terrain_y, color="black", linewidth=0.6)
             ax.set_xlim(min(walker.terrain_x), max(walker.terrain_x))
-            low = min(min(y for _, y in poly) for poly, _ in walker.terrain_poly)
-            ax.set_ylim(low, max(walker.terrain_y) + 2)
-            ax.set_aspect("equal")
-            ax.set_yticks([])
+            ax.set_ylabel("y (m)")
             ax.set_title(f"{label}: θ = {_task(space, theta)}", fontsize=9)
+        ax.set_ylim(0, max(max(line.get_ydata()) for ax in axes for line in ax.get_lines()) + 1)
     finally:
         env.close()
     axes[-1].set_xlabel("x (m)")
@@ -182,7 +180,7 @@ def domains() -> list[Domain]:
             ids_pattern=r"(Parametric|Curriculum)BipedalWalker\w*-v\d+",
             picture="docs/pictures/bipedalwalker.png",
             picture_caption="The whole track of level seed 0 at θ_e, the middle of every axis and θ_t.",
-            picture_key={"renderer": "bipedal-terrain", "seed": 0},
+            picture_key={"renderer": "bipedal-terrain-profile", "seed": 0},
             draw=draw_bipedal,
             example_id="CurriculumBipedalWalker-v0",
             extra=zero_shot_section(bipedal),
@@ -281,7 +279,8 @@ def task_space_section(domain: Domain) -> list[str]:
     lines += ["", "Axes are ordered by difficulty (larger = harder): θ_e is every axis's low, θ_t the declared target.", ""]
     defaults = first.teacher_defaults
     if defaults:
-        lines += ["Teacher settings declared on this space (keyword arguments override them):", "", "| teacher | settings |", "|---|---|"]
+        where = f"the {modes[0]} task space" if modes[0] else "this task space"
+        lines += [f"Teacher settings declared on {where} (keyword arguments override them):", "", "| teacher | settings |", "|---|---|"]
         for teacher, settings in defaults.items():
             shown = ", ".join(f"`{key}={value!r}`" for key, value in settings.items())
             lines.append(f"| `{teacher}` | {shown} |")

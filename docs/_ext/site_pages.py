@@ -72,8 +72,9 @@ def _directive_for(obj: object) -> str:
 def exports_block(package: str) -> str:
     """One short entry per name a package re-exports, pointing at the module that defines it.
 
-    The entries make ``curriculum_envs.TaskSpace`` a target of its own, so references written
-    against the package resolve, and the full documentation stays on the defining module's page.
+    The entries are not targets of their own (each object has one, on its defining module's page);
+    a reference written against the package, ``curriculum_envs.TaskSpace``, resolves there through
+    :func:`resolve_by_python`.
     """
     module = importlib.import_module(package)
     lines = []
@@ -87,6 +88,7 @@ def exports_block(package: str) -> str:
         canonical = f"{home}.{obj.__qualname__}"
         lines += [
             f".. {_directive_for(obj)}:: {name}",
+            "   :no-index:",
             "",
             f"   {summary(obj)} Defined in :mod:`{home}`: :py:obj:`{canonical}`.",
             "",
@@ -162,6 +164,77 @@ def write_cli_page() -> None:
     write_if_changed(GENERATED / "cli.md", "\n".join(parts))
 
 
+def readme_section(pattern: str) -> tuple[str, str | None] | None:
+    """The README heading matching ``pattern`` (case-insensitive) and the next heading of its level."""
+    lines = (ROOT / "README.md").read_text().splitlines()
+    for index, line in enumerate(lines):
+        match = re.match(r"(#+) ", line)
+        if match and re.search(pattern, line, flags=re.I):
+            level = len(match.group(1))
+            following = (other for other in lines[index + 1 :] if re.match(rf"#{{1,{level}}} ", other))
+            return line, next(following, None)
+    return None
+
+
+def include_readme(heading: str, until: str | None) -> list[str]:
+    """A MyST include of the README between two headings, its links kept relative to the README."""
+    options = [f":start-after: {heading}"] + ([f":end-before: {until}"] if until else [])
+    return ["```{include} ../../README.md", *options, ":relative-docs: .", ":relative-images:", "```", ""]
+
+
+def write_guarantees_page() -> None:
+    """Write ``generated/guarantees.md``: the README's guarantees section, and where each is enforced."""
+    lines = ["# Guarantees", ""]
+    section = readme_section(r"guarantee")
+    if section is not None:
+        lines += include_readme(*section)
+    else:
+        lines += [
+            "What the package promises about runs, bad input and data files, and where it is enforced.",
+            "The full statements are in the guide: [checkpoints and resuming](/README.md#training-with-the-reference-learner-agents_torchrl),",
+            "[what every teacher checks](/README.md#teachers), [task spaces are data](/README.md#task-spaces).",
+            "",
+        ]
+    lines += [
+        "## Where it is enforced",
+        "",
+        "- **A kill costs at most one checkpoint interval.** {mod}`agents_torchrl.checkpoint` writes every checkpoint",
+        "  atomically and verifies it on load; a corrupt or mismatched one is a one-line",
+        "  {class}`~curriculum_envs.errors.CheckpointError`. `curate-train --resume` continues from the last complete one.",
+        "- **Bad input is refused before it changes state**, with an error naming the value and what was expected:",
+        "  {class}`~curriculum_envs.errors.InvalidTaskError` and {class}`~curriculum_envs.errors.TaskSpaceError` for tasks",
+        "  and declarations, {class}`~curriculum_envs.errors.UnknownNameError` and",
+        "  {class}`~curriculum_envs.errors.UnknownSettingError` for names and settings. Every teacher checks what it",
+        "  learns from ({meth}`~curriculum_envs.teachers.Teacher.observe`) and whose state it loads",
+        "  ({meth}`~curriculum_envs.teachers.Teacher.load_state_dict`).",
+        "- **Data files never run code.** Task spaces ({meth}`~curriculum_envs.spaces.TaskSpace.from_file`), configs",
+        "  ({mod}`agents_torchrl.config`) and checkpoints are TOML, YAML or JSON read as data; the model weights load with",
+        "  `torch.load(weights_only=True)`.",
+        "",
+    ]
+    write_if_changed(GENERATED / "guarantees.md", "\n".join(lines))
+
+
+def write_experiments_page() -> None:
+    """Write ``generated/experiments.md``: every page and plot of ``docs/experiments``."""
+    folder = ROOT / "docs" / "experiments"
+    pages = sorted(folder.glob("*.md"))
+    plots = sorted(folder.glob("*.png"))
+    lines = [
+        "# Experiment results",
+        "",
+        "Runs of the paper's experiments with the reference learner (`curate-experiment`). The commands, machines",
+        "and tables are in [Benchmarks: Paper experiment](/benchmarks/README.md#paper-experiment-multiroom-table-1).",
+        "",
+    ]
+    if pages:
+        lines += ["```{toctree}", ":maxdepth: 1", "", *(f"/docs/experiments/{page.stem}" for page in pages), "```", ""]
+    for plot in plots:
+        title = plot.stem.replace("-", " ")
+        lines += [f"## {title}", "", f"![{title}](/docs/experiments/{plot.name})", ""]
+    write_if_changed(GENERATED / "experiments.md", "\n".join(lines))
+
+
 def generate(app: Sphinx) -> None:
     """``builder-inited``: write every generated page before Sphinx reads the sources."""
     import domain_pages
@@ -169,6 +242,8 @@ def generate(app: Sphinx) -> None:
 
     write_api_pages()
     write_cli_page()
+    write_guarantees_page()
+    write_experiments_page()
     domain_pages.write_domain_pages(GENERATED / "domains", pictures=app.config.site_pictures)
     teacher_pages.write_teachers_page(GENERATED / "teachers.md", results=app.config.site_results, cache=ROOT / "build" / "docs-cache")
 
@@ -209,43 +284,64 @@ def _where(obj: object) -> str:
         return getattr(target, "__qualname__", repr(target))
 
 
-def lookup(module_name: str | None, class_name: str | None, target: str) -> object | None:
-    """What ``target`` names where it is written: in its class, then in its module's namespace.
+MISSING = object()
+"""What :func:`lookup` returns for a name that exists nowhere (None is a legitimate value)."""
 
+
+def lookup(module_name: str | None, class_name: str | None, target: str) -> object:
+    """What ``target`` names where it is written, or :data:`MISSING`.
+
+    Looked up in its class, its module's namespace, the packages above the module, as a fully
+    qualified name, and finally in every module of the two packages (when exactly one has it).
     A docstring's ``:class:`CheckpointError``` means the ``CheckpointError`` its module imports;
     Sphinx alone only finds names documented in that same module.
     """
-    if not module_name:
-        return None
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError:
-        return None
-    scopes = []
-    if class_name:
-        owner = _follow(module, class_name)
-        if owner is not None:
-            scopes.append(owner)
-    scopes.append(module)
+    scopes: list[object] = []
+    if module_name:
+        with contextlib.suppress(ImportError):
+            module = importlib.import_module(module_name)
+            if class_name:
+                owner = _follow(module, class_name)
+                if owner is not MISSING:
+                    scopes.append(owner)
+            scopes.append(module)
+            parts = module_name.split(".")
+            scopes += [importlib.import_module(".".join(parts[:end])) for end in range(len(parts) - 1, 0, -1)]
     for scope in scopes:
         found = _follow(scope, target)
-        if found is not None:
+        if found is not MISSING:
             return found
+    head, _, rest = target.partition(".")
     with contextlib.suppress(ImportError):  # a fully qualified name
-        head, _, rest = target.partition(".")
         return _follow(importlib.import_module(head), rest) if rest else importlib.import_module(head)
-    return None
+    candidates = []
+    for name in module_names():
+        found = _follow(importlib.import_module(name), target)
+        if found is not MISSING and all(found is not other for other in candidates):
+            candidates.append(found)
+    if len(candidates) == 1:
+        return candidates[0]
+    if not candidates and "." not in target:  # a submodule named by its last part (``:mod:`evaluate```)
+        modules = [name for name in module_names() if name.rsplit(".", 1)[-1] == target]
+        if len(modules) == 1:
+            return importlib.import_module(modules[0])
+    return MISSING
 
 
-def _follow(scope: object, dotted: str) -> object | None:
+def _follow(scope: object, dotted: str) -> object:
     obj = scope
-    for part in dotted.split("."):
+    for part in dotted.split(".") if dotted else []:
         if inspect.ismodule(obj) and not hasattr(obj, part):
             with contextlib.suppress(ImportError):
                 importlib.import_module(f"{obj.__name__}.{part}")
-        obj = inspect.getattr_static(obj, part, None) if inspect.isclass(obj) else getattr(obj, part, None)
-        if obj is None:
-            return None
+        if inspect.isclass(obj):
+            owner, obj = obj, inspect.getattr_static(obj, part, MISSING)
+            if obj is MISSING and part in getattr(owner, "__dataclass_fields__", {}):
+                obj = None  # a dataclass field without a default: real, documented by its class
+        else:
+            obj = getattr(obj, part, MISSING)
+        if obj is MISSING:
+            return MISSING
     return obj
 
 
@@ -273,10 +369,14 @@ def resolve_by_python(app: Sphinx, env, node, contnode):
         return None
     target = node["reftarget"].lstrip("~.")
     obj = lookup(node.get("py:module"), node.get("py:class"), target)
-    if obj is None:
+    domain = env.get_domain("py")
+    if obj is MISSING:  # a method named alone from its module's docstring: the one documented object of that name
+        matches = [name for name in domain.objects if name.endswith("." + target)]
+        if len(matches) == 1:
+            entry = domain.objects[matches[0]]
+            return make_refnode(app.builder, node["refdoc"], entry.docname, entry.node_id, contnode, matches[0])
         return None
     full = qualified_name(obj)
-    domain = env.get_domain("py")
     if full is not None:
         if full in domain.modules:
             entry = domain.modules[full]
@@ -308,7 +408,7 @@ def inherited_from_elsewhere(app: Sphinx, what: str, name: str, obj: object, opt
     if what != "method" or getattr(obj, "__doc__", None) or not lines:
         return
     owner_name, _, attribute = name.rpartition(".")
-    owner = lookup(owner_name.rpartition(".")[0], None, owner_name.rpartition(".")[2])
+    owner = lookup(owner_name.rpartition(".")[0], None, owner_name.rpartition(".")[2]) if "." in owner_name else MISSING
     if not inspect.isclass(owner):
         return
     for base in owner.__mro__[1:]:

@@ -10,6 +10,7 @@ suite's fast build) leaves it out.
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import importlib.util
 import inspect
@@ -40,6 +41,17 @@ REFERENCES = {
     "Parameterized Environments*, CoRL 2019.",
 }
 """Where each teacher comes from, by canonical name."""
+
+TITLES = {
+    "curate": "CURATE",
+    "incremental": "Incremental curriculum",
+    "domain_randomization": "Domain randomization",
+    "target": "Target only (no curriculum)",
+    "robust_plr": "Robust PLR (PLR⊥)",
+    "accel": "ACCEL",
+    "alp_gmm": "ALP-GMM",
+}
+"""The heading of each teacher's section."""
 
 
 def teacher_classes() -> dict[str, type]:
@@ -90,13 +102,23 @@ def domain_defaults(name: str) -> list[str]:
     return ["Declared by the domains (they override the defaults above):", "", *lines, ""] if lines else []
 
 
+def code_of(path: Path) -> str:
+    """A module's code without its docstrings and comments: what the numbers can depend on."""
+    tree = ast.parse(path.read_text())
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if isinstance(body, list) and body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str):
+            node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree)
+
+
 def sources_hash() -> str:
-    """Hash of every source file the comparison's numbers depend on."""
+    """Hash of the code (not the docs) of every module the comparison's numbers depend on."""
     package = ROOT / "curriculum_envs"
     files = sorted([*(package / "teachers").glob("*.py"), package / "student.py", package / "spaces.py", package / "multiroom.py", BENCHMARK])
     digest = hashlib.sha256()
     for path in files:
-        digest.update(path.read_bytes())
+        digest.update(code_of(path).encode())
     return digest.hexdigest()[:16]
 
 
@@ -194,7 +216,7 @@ def write_teachers_page(path: Path, results: str, cache: Path) -> None:
     for name, (cls, aliases) in teacher_classes().items():
         names = ", ".join(f"`{n}`" for n in [name, *aliases])
         lines += [
-            f"## {cls.__name__}",
+            f"## {TITLES.get(name, cls.__name__)}",
             "",
             f"Names: {names}. Class: {{class}}`{cls.__module__}.{cls.__qualname__}`.",
             "",
