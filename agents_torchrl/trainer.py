@@ -282,6 +282,7 @@ class Trainer:
         self.paths = RunDir(self.run_dir)
         self.device = _torch_device(config.device)
         self.hash = config_hash(self.resolved)
+        self._created_run_dir = not self.run_dir.exists()  # a refused run leaves no folder behind
         check_writable(self.run_dir, "the run's checkpoints and logs")
         self._lock: RunLock | None = RunLock.acquire(self.run_dir)  # until run() ends or close()
         try:
@@ -353,6 +354,11 @@ class Trainer:
             torch.set_num_threads(self._previous_threads)
             self._previous_threads = None
         self._release_lock()
+        if self._created_run_dir:
+            try:
+                self.run_dir.rmdir()  # only if nothing was written into it
+            except OSError:
+                pass
 
     def _build(self, config: TrainConfig, resume: bool, checkpoint: dict[str, Any] | None,
                counters: dict[str, Any]) -> None:

@@ -38,6 +38,12 @@ from curriculum_envs.teachers import Teacher
 __all__ = ["CurriculumEnv", "CurriculumVectorEnv"]
 
 
+def _handed_out(obs: Any) -> Any:
+    """The observations for the caller: a dict of its own (clients such as TorchRL's GymWrapper
+    replace its entries in place), over the same arrays."""
+    return dict(obs) if isinstance(obs, dict) else obs
+
+
 class CurriculumVectorEnv(VectorEnv):
     """N slots whose tasks one teacher chooses; a plain ``VectorEnv`` to the agent.
 
@@ -189,7 +195,7 @@ class CurriculumVectorEnv(VectorEnv):
         self._autoreset[indices] = False
         self._needs_reset[indices] = False
         self._obs = obs
-        return obs, curriculum.ledger.running_infos(infos)
+        return _handed_out(obs), curriculum.ledger.running_infos(infos)
 
     # ------------------------------------------------------------------- step
     def step(self, actions: Any):
@@ -242,7 +248,7 @@ class CurriculumVectorEnv(VectorEnv):
             self._autoreset[:] = False
         ledger.running_infos(infos)
         self._obs = obs
-        return obs, rewards, terminations, truncations, infos
+        return _handed_out(obs), rewards, terminations, truncations, infos
 
     def report_scores(self, episode_ids: Iterable[int], scores: Iterable[float]) -> int:
         """The learner feedback channel: per-episode scores (e.g. PLR's positive value loss).

@@ -78,8 +78,8 @@ def test_ppo_on_multiroom_with_curate_feeds_the_teacher(monkeypatch, tmp_path):
         assert set(info["terminal_observation"]) == {"image", "direction"}
         assert info["terminal_observation"]["image"].shape == (3, 7, 7)  # after SB3's VecTransposeImage
         assert info["episode_task"].shape == (1,) and 1 <= info["episode_task"][0] <= 4
-        # MultiRoom's only ending besides the goal is the 80-step limit
-        assert info["TimeLimit.truncated"] == (info["episode"]["l"] == 80)
+        # MultiRoom's only ending besides the goal is the 80-step limit (a goal on step 80 is a success)
+        assert info["TimeLimit.truncated"] == (info["episode"]["l"] == 80 and info["episode"]["r"] == 0)
     assert len(model.ep_info_buffer) > 0  # SB3 logs ep_rew_mean without a VecMonitor
     env.close()
 

@@ -483,6 +483,7 @@ def test_corrupt_or_mismatched_checkpoints_raise_checkpoint_error(tmp_path):
     import hashlib
 
     trainer_json["sha256"]["model.pt"] = hashlib.sha256(model[: len(model) // 2]).hexdigest()
+    trainer_json["record_sha256"] = ckpt._record_digest(trainer_json)  # re-hashed on purpose
     (folder / "trainer.json").write_text(json.dumps(trainer_json))
     with pytest.raises(CheckpointError, match="cannot be loaded"):
         ckpt.load_checkpoint(out)

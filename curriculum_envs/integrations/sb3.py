@@ -158,6 +158,7 @@ class CurriculumSB3VecEnv(VecEnv):
         """The Sync/AsyncVectorEnv holding the sub-envs (for get_attr, env_method, ...)."""
         base = venv.unwrapped
         inner = getattr(base, "env", None)
+        inner = getattr(inner, "env", inner)  # a slot adapter (VectorSlots) holds the vector env
         if isinstance(inner, (SyncVectorEnv, AsyncVectorEnv)):
             return inner
         return base if isinstance(base, (SyncVectorEnv, AsyncVectorEnv)) else None
