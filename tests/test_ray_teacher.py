@@ -137,8 +137,9 @@ def test_workers_in_two_processes_share_one_teacher(cluster):
     observed = [tuple(map(_hashable, episode)) for episode in remote.call("log")]
     assert all(len(report["finished"]) > 50 for report in reports)
     assert all(report["sent"] == len(report["finished"]) for report in reports)
-    # every finished episode exactly once, with the task it was played on
-    assert Counter(observed) == Counter(played)
+    # every finished episode exactly once, with the task it was played on; the actor keeps each
+    # client's episode ids apart (client number << 40), the clients number theirs from 0
+    assert Counter((*episode[:-1], episode[-1] % 2**40) for episode in observed) == Counter(played)
     assert len(set(observed)) == len(observed)
     for task, episode_return, _, _ in observed:
         assert episode_return == echo_return(np.array(task))
