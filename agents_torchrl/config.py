@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import json
+import math
 import os
 import tomllib
 from collections.abc import Mapping
@@ -94,6 +95,7 @@ class TrainConfig:
         return cfg
 
     def validate(self) -> None:
+        """Check and normalize every entry in place; a bad one raises ValueError naming the key and the value."""
         self.frames = as_int(self.frames, "frames")  # accepts 1e8
         self.seed = as_int(self.seed, "seed")
         if self.seed < 0:  # numpy's and gymnasium's seeding refuse it later, without naming the key
@@ -122,6 +124,8 @@ class TrainConfig:
             raise ValueError(f"logger must be 'csv', 'tensorboard' or 'none', got {self.logger!r}")
         if self.max_updates is not None:
             self.max_updates = as_int(self.max_updates, "max_updates")
+            if self.max_updates < 0:
+                raise ValueError(f"max_updates must be a non-negative integer or null, got {self.max_updates}")
         if self.threads is not None:
             if isinstance(self.threads, bool) or as_int(self.threads, "threads") < 1:
                 raise ValueError(f"threads must be a positive integer or null, got {self.threads!r}")
@@ -142,6 +146,8 @@ class TrainConfig:
             raise ValueError(f"replay_gradient_mask must be true, false or null (auto), got {self.replay_gradient_mask!r}")
         if self.solved_threshold is not None:
             self.solved_threshold = as_float(self.solved_threshold, "solved_threshold")
+            if not math.isfinite(self.solved_threshold):  # nan: a run that can never be solved
+                raise ValueError(f"solved_threshold must be a finite number or null, got {self.solved_threshold!r}")
         if self.fixed_task is not None:
             entries = self.fixed_task if isinstance(self.fixed_task, list) else [self.fixed_task]
             self.fixed_task = [as_float(x, "fixed_task entry") for x in entries]
@@ -153,6 +159,7 @@ class TrainConfig:
         return get_preset(self.preset) if self.preset else preset_for_env(self.env)
 
     def ppo_config(self) -> PPOConfig:
+        """The preset's PPO hyperparameters with this config's ``ppo`` overrides applied."""
         return self.preset_obj().ppo.with_overrides(self.ppo)
 
     def resolve(self) -> dict[str, Any]:

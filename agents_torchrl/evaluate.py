@@ -34,6 +34,8 @@ import numpy as np
 from curriculum_envs.errors import CheckpointError, CurriculumEnvsError, InvalidTaskError
 from curriculum_envs.spaces import TaskSpace
 
+from agents_torchrl.run_dir import RunDir, RunDirectoryError, RunFormatError, RunWriteError, check_writable
+
 __all__ = [
     "TaskResult",
     "task_grid",
@@ -160,22 +162,27 @@ class TaskResult:
 
     @property
     def episodes(self) -> int:
+        """Number of episodes played on this task."""
         return len(self.returns)
 
     @property
     def mean(self) -> float:
+        """Mean return (NaN without episodes)."""
         return float(np.mean(self.returns)) if self.returns else math.nan
 
     @property
     def std(self) -> float:
+        """Standard deviation of the returns (NaN without episodes)."""
         return float(np.std(self.returns)) if self.returns else math.nan
 
     @property
     def min(self) -> float:
+        """Lowest return (NaN without episodes)."""
         return float(np.min(self.returns)) if self.returns else math.nan
 
     @property
     def max(self) -> float:
+        """Highest return (NaN without episodes)."""
         return float(np.max(self.returns)) if self.returns else math.nan
 
     @property
@@ -412,10 +419,10 @@ def evaluate_run(
     config = state.get("config") or {}
     env_id = config.get("env")
     if not env_id:
-        raise EvaluationError(f"{Path(run_dir) / 'config.json'}: no 'env' entry; cannot rebuild the environment")
+        raise EvaluationError(f"{RunDir(run_dir).config}: no 'env' entry; cannot rebuild the environment")
     space = space_from_config(config)
     if space is None:
-        raise EvaluationError(f"{Path(run_dir) / 'config.json'}: no task space recorded and none declared by {env_id!r}")
+        raise EvaluationError(f"{RunDir(run_dir).config}: no task space recorded and none declared by {env_id!r}")
     tasks = np.asarray(tasks, dtype=np.float64)
     if tasks.ndim < 2:  # [1, 2, 4] on a 1-D space is three tasks; on a wider space, one task
         tasks = tasks.reshape(-1, 1) if space.dim == 1 else tasks.reshape(1, -1)
@@ -441,7 +448,7 @@ def evaluate_run(
     try:
         agent.modules.load_state_dict(state["model"]["agent"])
     except RuntimeError as exc:  # shape / key mismatch: a checkpoint from another network
-        raise EvaluationError(f"{Path(run_dir) / 'checkpoint'}: the saved agent does not fit the {config.get('preset')!r} network: {exc}") from None
+        raise EvaluationError(f"{RunDir(run_dir).checkpoint}: the saved agent does not fit the {config.get('preset')!r} network: {exc}") from None
     agent.modules.eval()
     evaluator = envs.PolicyEvaluator(
         eval_id, width, observation_spec, seed=seed, device=device, env_kwargs=env_kwargs
@@ -531,7 +538,7 @@ def workload_line(run: Path, config: Mapping[str, Any], tasks: int, episodes: in
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Console entry point ``curate-eval``; prints the table and the files written."""
-    from agents_torchrl.plots import RunDirectoryError, RunFormatError, read_config, space_from_config
+    from agents_torchrl.plots import read_config, space_from_config
 
     parser = _parser()
     args = parser.parse_args(argv)
@@ -540,12 +547,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         space = space_from_config(config)
         if space is None:
             raise RunFormatError(
-                f"{args.run / 'config.json'}: no 'task_space' and env {config.get('env')!r} "
+                f"{RunDir(args.run).config}: no 'task_space' and env {config.get('env')!r} "
                 "could not be built to read it"
             )
         tasks = resolve_tasks(args.tasks, space, args.points)
     except (RunDirectoryError, RunFormatError, InvalidTaskError, ValueError) as exc:
         print(f"curate-eval: error: {exc}", file=sys.stderr)
+        return 1
+    out = args.out if args.out is not None else RunDir(args.run).eval
+    try:  # before the evaluation, which can take hours: its results must have somewhere to go
+        check_writable(out, "curate-eval's table and figure")
+    except RunWriteError as exc:
+        print(f"curate-eval: error: {exc}; nothing was evaluated (choose another --out)", file=sys.stderr)
         return 1
     print(workload_line(args.run, config, len(tasks), args.episodes), file=sys.stderr, flush=True)
     try:
@@ -554,10 +567,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (EvaluationError, CheckpointError, RunDirectoryError, RunFormatError) as exc:
         print(f"curate-eval: error: {exc}", file=sys.stderr)
         return 1
-    out = args.out if args.out is not None else args.run / "eval"
     print(format_table(results))
-    written = [write_table(results, out / "eval.csv")]
-    figure = plot_results(space, tasks, [list(r.returns) for r in results], out / "eval.png")
+    try:
+        written = [write_table(results, out / "eval.csv")]
+        figure = plot_results(space, tasks, [list(r.returns) for r in results], out / "eval.png")
+    except OSError as exc:
+        print(f"curate-eval: error: cannot write the results in {out}: {exc.strerror or exc}; the table above is "
+              "all that was kept", file=sys.stderr)
+        return 1
     if figure is not None:
         written.append(figure)
     for path in written:

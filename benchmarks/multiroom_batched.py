@@ -31,7 +31,8 @@ import time
 
 import numpy as np
 
-from curriculum_envs.curriculum import LEVEL_SEED_BOUND, CurriculumVectorEnv
+from curriculum_envs.curriculum import CurriculumVectorEnv
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND
 from curriculum_envs.multiroom import MULTIROOM_TASK_SPACE, ParametricMultiRoom
 from curriculum_envs.multiroom_batched import BatchedMultiRoom
 from curriculum_envs.teachers import Episode, make_teacher
@@ -64,7 +65,7 @@ class SlotCurriculum:
         task = self.space.validate(task)
         self.teacher.is_replay_level(level_seed)
         if level_seed is None:
-            level_seed = int(self.level_rng.integers(LEVEL_SEED_BOUND))
+            level_seed = int(self.level_rng.integers(LEVEL_SEED_DRAW_BOUND))
         return task, level_seed
 
     def _begin(self, slots: np.ndarray, draws: list[tuple[np.ndarray, int]]) -> dict[str, np.ndarray]:

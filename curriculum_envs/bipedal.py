@@ -10,73 +10,12 @@
   domain and its "easy" starting region, as pure functions of (θ, generator).
 * :data:`ZERO_SHOT_SUITE`, :func:`evaluate_zero_shot` — the seven test envs of the paper's
   Fig. 6 and the mean return on each plus their composite.
-* :func:`register_bipedal_envs` — every Gymnasium id of this domain, registered idempotently.
+* :func:`make_zero_shot_env` — the entry point of the zero-shot ids (registered as data in
+  :mod:`curriculum_envs.env_ids`); :func:`register_bipedal_envs` returns this domain's ids.
 
-The task space is ACCEL's (Parker-Holder et al., 2022), in this order, each larger = harder:
-
-====================  =========  ================================================
-axis                  bounds     meaning (sizes in terrain steps, 14/30 m each)
-====================  =========  ================================================
-ground_roughness      [0, 10]    multiplier of the grass height changes
-pit_gap_low/high      [0, 10]    open width of a pit, drawn U(low, high)
-stump_height_low/high [0, 5]     height of a stump, drawn U(low, high)
-stair_height_low/high [0, 5]     rise of each stair step, drawn U(low, high)
-stair_steps           {1..9}     number of steps drawn from {0, ..., stair_steps − 1}
-====================  =========  ================================================
-
-Each low/high pair is sorted before use, so every θ in the box is playable. θ_e (all lows) is
-flat grass with no obstacle; θ_t (all highs) is ``BipedalWalkerMax``.
-
-Terrain (what :meth:`ParametricBipedalWalker._generate_terrain` builds; everything else —
-observation (24-D), action (4-D in [−1, 1]), reward, the walker, lidar and rendering — is
-gymnasium's own, inherited unchanged):
-
-* An obstacle kind is **enabled** only if its high bound reaches a minimum: pits when
-  pit high ≥ 0.8, stumps when stump high ≥ 0.2, stairs when stair high ≥ 0.2. The terrain starts
-  with gymnasium's 20-step start pad of grass; after each grass run the next segment is uniform
-  over the enabled kinds (grass again when none is), and every obstacle is followed by a grass
-  run of 5 to 9 steps (``integers(5, 10)``, gymnasium's ``TERRAIN_GRASS // 2 .. TERRAIN_GRASS``).
-* **Grass**: ``velocity = 0.8·velocity + 0.01·sign(TERRAIN_HEIGHT − y)``, plus ``U(−1, 1)/SCALE``
-  past the start pad, then ``y += ground_roughness·velocity`` (roughness 0 is flat; roughness 1
-  is gymnasium's normal terrain). As in gymnasium, the first point of a run keeps the height, so
-  an obstacle always meets flat ground.
-* **Pit**: ``gap = 1 + U(low, high)`` steps between the left edges of two wall boxes one step
-  wide and 4 steps deep, so the opening between the walls is ``U(low, high)`` steps wide. The
-  pit floor lies 4 steps down; the terrain point that climbs out of the pit is shifted back by
-  ``ceil(gap) − gap`` steps so it meets the far wall (the fractional part of the gap).
-* **Stump**: a box of height ``U(low, high)`` steps on the ground. Its width is the range [1, 2)
-  with exclusive high, read as a whole number of terrain steps: the only one is 1, so every stump
-  is one step wide (and one terrain point long). Its float (gap below it) is fixed at 0. A stump
-  lower than 0.01 steps creates no box (Box2D rejects degenerate polygons), but is still logged.
-* **Stairs**: rise ``h = U(low, high)`` steps, slope ±1 with p = 0.5, width 4 steps,
-  ``integers(0, stair_steps)`` steps (so ``stair_steps = 1`` always gives an empty staircase,
-  logged with ``steps == 0``). Step ``s`` is a box 4 steps wide whose top lies ``(s + 1)·h``
-  steps above (or below) the ground it started from; the ground continues at the last step's
-  level. Boxes are made only when ``h > 0.01``. The terrain line follows the step tops and takes
-  the lower level at each riser, so it always lies on or inside the boxes; a descending staircase
-  adds a one-step landing box at the original level so its first drop is a riser, not a ramp.
-
-Decisions beyond the issue's facts:
-
-* **no module-level state** — gymnasium's module constants (``TERRAIN_STEP``,
-  ``TERRAIN_LENGTH``, ...) are only read; θ lives in ``env.terrain_config`` per instance, so any
-  number of envs with different tasks share a process.
-* **time limit** — like gymnasium's own BipedalWalker, the class never truncates; the 2000-step
-  limit (:data:`MAX_EPISODE_STEPS`, gymnasium's hardcore horizon) comes from the ``TimeLimit``
-  that registration adds. Construct the class directly only with your own limit.
-* **finished** — every ``step`` reports ``info["finished"]``: gymnasium's own end-of-terrain
-  condition ``hull.x > (TERRAIN_LENGTH − TERRAIN_GRASS)·TERRAIN_STEP``. ``reset`` reports False.
-* **reading the terrain back** — ``env.terrain_log`` lists the episode's segments (kind, first
-  point, length, sizes in steps), and every obstacle body carries ``userData = (kind, index)``
-  with ``index`` into ``terrain_log``.
-* **CURATE defaults** — the paper's Table 2 has no BipedalWalker column. The space declares
-  N_s = 16 samples per round (an 8-D continuous space needs more samples per REPS round than
-  MultiRoom's 1-D one; 16 is the paper's Leaper value), a window of one ACCEL PPO rollout
-  (16 envs × 2048 steps = 32768 frames) and Δf_sync = 2^22 frames (Table 2's Leaper value), with
-  Table 2's N_r = 4/2, ε = 0.75, η_min = 0.05. Each axis's ``step`` (the incremental
-  curriculum's Δ_θ) is ACCEL's edit size on that axis.
-* **Box2D optional** — this module imports without ``gymnasium[box2d]`` (task space, mutation,
-  registration work); constructing the env then raises ``DependencyNotInstalled``.
+θ_e (all lows) is flat grass with no obstacle; θ_t (all highs) is ``BipedalWalkerMax``. The
+terrain each axis drives, the obstacle rules and the choices beyond the paper (time limit,
+CURATE defaults, optional Box2D) are written out in ``docs/bipedal-terrain.md``.
 
 Example:
     >>> env = ParametricBipedalWalker()
@@ -103,7 +42,7 @@ import numpy as np
 from gymnasium.error import DependencyNotInstalled
 from gymnasium.utils import EzPickle
 
-from curriculum_envs.parametric import LEVEL_SEED_KEY, TASK_KEY, ParametricEnv
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND, LEVEL_SEED_KEY, TASK_KEY, ParametricEnv
 from curriculum_envs.spaces import Axis, TaskLike, TaskSpace
 
 try:
@@ -229,8 +168,8 @@ BIPEDAL_TASK_SPACE = TaskSpace(
             "buffer_size": 1000,
             "edit_prob": 1.0,
             "num_edits": 3,
-            "mutation": "curriculum_envs.bipedal:mutate",
-            "new_levels": "curriculum_envs.bipedal:sample_easy",
+            "mutation": "bipedal",
+            "new_levels": "bipedal",
         },
         # ALP-GMM normalizes returns to [0, 1]: a fall costs −100, a fast finish scores about 300.
         "alp_gmm": {"reward_range": [-100.0, 300.0]},
@@ -334,8 +273,6 @@ MUTATION_STEPS: dict[str, float] = {
 }
 """ACCEL's edit size per axis; roughness moves by U(0, 0.6), every other axis by exactly this."""
 
-_SEED_BOUND = 2**31 - 1
-
 
 def _check_generator(rng: Any, caller: str) -> None:
     """An int seed (the usual slip) would fail deep inside as ``'int' object has no attribute
@@ -389,7 +326,7 @@ def mutate(theta: TaskLike, rng: np.random.Generator, n_edits: int = 3) -> tuple
         name = space.names[axis]
         size = rng.uniform(0.0, MUTATION_STEPS[name]) if name == "ground_roughness" else MUTATION_STEPS[name]
         child[axis] = np.clip(child[axis] + direction * size, space.axes[axis].low, space.axes[axis].high)
-    return space.validate(child), int(rng.integers(_SEED_BOUND))
+    return space.validate(child), int(rng.integers(LEVEL_SEED_DRAW_BOUND))
 
 
 # ------------------------------------------------------------------------------------ environment
@@ -705,35 +642,27 @@ def _run_episodes(envs: list[gym.Env], policy_fn: PolicyFn, seed: int, batched: 
 
 
 # ------------------------------------------------------------------------------------ registration
+def make_zero_shot_env(name: str, **kwargs: Any) -> ParametricBipedalWalker:
+    """Entry point of the zero-shot ids (``BipedalWalkerStairs-v0``, ...): the env of
+    :data:`ZERO_SHOT_SUITE` ``[name]`` with its θ fixed."""
+    entry = ZERO_SHOT_SUITE.get(name)
+    if entry is None or entry.task is None:
+        known = [key for key, value in ZERO_SHOT_SUITE.items() if value.task is not None]
+        raise ValueError(f"unknown zero-shot BipedalWalker env {name!r}; known: {known}")
+    return ParametricBipedalWalker(fixed_task=entry.task, **kwargs)
+
+
 def register_bipedal_envs() -> list[str]:
-    """Register this domain's Gymnasium ids (idempotent); returns them.
+    """This domain's Gymnasium ids, registered (``import curriculum_envs`` already did it).
 
-    ``ParametricBipedalWalker-v0`` and ``CurriculumBipedalWalker-v0`` (through
-    :func:`curriculum_envs.registry.register_domain`), and one ``BipedalWalker<Name>-v0`` per
-    zero-shot env with a fixed θ, all with a 2000-step time limit. Works without Box2D: the ids
-    then fail at ``make`` with ``DependencyNotInstalled``.
+    ``ParametricBipedalWalker-v0``, ``CurriculumBipedalWalker-v0`` and one ``BipedalWalker<Name>-v0``
+    per zero-shot env with a fixed θ, all with a 2000-step time limit. Works without Box2D: the
+    ids then fail at ``make`` with ``DependencyNotInstalled``.
     """
-    from curriculum_envs.registry import register_domain  # registry.py calls us: import late
+    from curriculum_envs.env_ids import BIPEDAL_ZERO_SHOT_IDS, register_envs
 
-    entry_point = f"{__name__}:ParametricBipedalWalker"
-    ids = list(
-        register_domain(
-            "BipedalWalker",
-            entry_point,
-            max_episode_steps=MAX_EPISODE_STEPS,
-            reward_threshold=BIPEDAL_SOLVED_RETURN,
-        )
-    )
-    for entry in ZERO_SHOT_SUITE.values():
-        if entry.task is None:
-            continue  # gymnasium's own ids
-        if entry.env_id not in gym.registry:
-            gym.register(
-                entry.env_id,
-                entry_point=entry_point,
-                max_episode_steps=MAX_EPISODE_STEPS,
-                reward_threshold=BIPEDAL_SOLVED_RETURN,
-                kwargs={"fixed_task": list(entry.task)},
-            )
-        ids.append(entry.env_id)
-    return ids
+    register_envs()
+    return ["ParametricBipedalWalker-v0", "CurriculumBipedalWalker-v0", *BIPEDAL_ZERO_SHOT_IDS.values()]
+
+
+make_zero_shot_env.metadata = ParametricBipedalWalker.metadata  # what gymnasium.make reads for render modes

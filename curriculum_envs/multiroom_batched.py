@@ -62,7 +62,7 @@ from gymnasium.vector.utils import batch_space
 from minigrid.core.constants import DIR_TO_VEC
 from minigrid.core.grid import Grid
 
-from curriculum_envs.curriculum import LEVEL_SEED_BOUND
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND
 from curriculum_envs.errors import InvalidTaskError
 from curriculum_envs.multiroom import DEFAULT_MAX_STEPS, GRID_SIZE, MULTIROOM_TASK_SPACE, ParametricMultiRoom
 from curriculum_envs.multiroom_levels import (
@@ -401,7 +401,7 @@ class BatchedMultiRoom(VectorEnv):
         drawn = seeds < 0
         if drawn.any():
             seeds = seeds.copy()
-            seeds[drawn] = self._level_rng.integers(LEVEL_SEED_BOUND, size=int(drawn.sum()))
+            seeds[drawn] = self._level_rng.integers(LEVEL_SEED_DRAW_BOUND, size=int(drawn.sum()))
         for slot, task, seed in zip(slots.tolist(), tasks, seeds.tolist()):
             self._load(slot, self.levels.make(int(task[0]), seed), task, seed)
         self._running[slots] = True

@@ -78,8 +78,8 @@ def test_bipedal_mutation_uses_accels_edit_sizes_and_a_fresh_seed():
         seeds.add(seed)
     assert len(seeds) == 300
     teacher = make_teacher("accel", space)  # the domain declares its operator and easy levels
-    assert teacher.accel_config.mutation == "curriculum_envs.bipedal:mutate"
-    assert teacher.accel_config.new_levels == "curriculum_envs.bipedal:sample_easy"
+    assert teacher.accel_config.mutation == "bipedal"
+    assert teacher.accel_config.new_levels == "bipedal"
     assert teacher.config.replay_prob == 0.9
     assert make_teacher("robust_plr", space).config.buffer_size == 1000
 
@@ -91,7 +91,7 @@ def test_resolve_mutation_checks_what_the_operator_returns():
     wrong, _ = resolve_mutation(LINE, lambda theta, rng, n: [1.0, 2.0])
     with pytest.raises(InvalidTaskError):
         wrong(np.array([5.0]), np.random.default_rng(0), 1)
-    with pytest.raises(ValueError, match="import path"):
+    with pytest.raises(ValueError, match="mutation must be one of 'step', 'bipedal'"):
         resolve_mutation(LINE, "no_colon")
     with pytest.raises(ValueError, match="n_edits"):
         step_mutation(LINE, [5], np.random.default_rng(0), -1)
@@ -100,13 +100,16 @@ def test_resolve_mutation_checks_what_the_operator_returns():
 
 
 # ------------------------------------------------------------------------------ easy bases
-def test_easiness_and_choice_of_the_highest():
+def test_easiness_and_choice_of_the_lowest_as_the_reference_code_or_the_highest():
     values = easiness([0.9, 0.95, 0.3, 0.5], [0.1, 3.0, 0.0, -2.0])
     np.testing.assert_allclose(values, [0.8, -0.05, 0.3, 1.5])  # |GAE| clamped to [−1, 1]
-    assert choose_easy_bases(values, 2).tolist() == [3, 0]
-    assert choose_easy_bases([0.1, 0.9, 0.5, 0.9], 2).tolist() == [1, 3]
+    assert choose_easy_bases(values, 2).tolist() == [1, 2]  # DCD: argsort(...)[:4], ascending
+    assert choose_easy_bases(values, 2, order="highest").tolist() == [3, 0]
+    assert choose_easy_bases([0.1, 0.9, 0.5, 0.9], 2, order="highest").tolist() == [1, 3]
     with pytest.raises(ValueError, match="positive integer"):
         choose_easy_bases(values, 0)
+    with pytest.raises(ValueError, match="'top'"):
+        choose_easy_bases(values, 1, order="top")
 
 
 def _warm_accel(seed: int = 0, **kwargs) -> ACCEL:
@@ -118,27 +121,35 @@ def _warm_accel(seed: int = 0, **kwargs) -> ACCEL:
     return teacher
 
 
-def test_bases_are_the_easiest_levels_of_the_whole_batch():
+@pytest.mark.parametrize("bases", ["lowest", "highest"])
+def test_bases_are_chosen_across_the_whole_batch(bases):
     """Returns and |GAE| per level: 2 → 0.9 − 0.1 = 0.8, 5 → 0.95 − 1 = −0.05, 8 → 0.3 − 0 = 0.3.
 
-    The easiest is θ = 2 wherever it sits in the batch; the reference bugs would pick the first
-    env's level or θ = 5 (the lowest value).
+    By default the base is the batch's level of lowest value (θ = 5 when it was replayed), as
+    the reference code takes it; with ``bases="highest"`` the highest (θ = 2 when replayed);
+    either wherever the level sits in the batch (never simply the first env's level).
     """
     returns, gae = {2.0: 0.9, 5.0: 0.95, 8.0: 0.3}, {2.0: 0.1, 5.0: 3.0, 8.0: 0.0}
-    for seed in range(5):
-        teacher = _warm_accel(seed)
-        episode_id = 0
+    value = {task: returns[task] - min(gae[task], 1.0) for task in returns}
+    bases_seen = set()
+    for seed in range(8):
+        teacher = _warm_accel(seed, bases=bases)
+        episode_id, replayed = 0, []
         while teacher.accel.edits == 0:
             task, level_seed = teacher.sample_level()
             assert teacher.is_replay_level(level_seed)
             episode = Episode(task, returns[task[0]], 10, level_seed=level_seed, episode_id=episode_id)
             teacher.observe(episode)
             teacher.observe_score(episode, gae[task[0]])
+            replayed.append(float(task[0]))
             episode_id += 1
         assert episode_id == 6
+        pick = min if bases == "lowest" else max
+        base = pick(set(replayed), key=value.get)
+        bases_seen.add(base)
         children = teacher.accel.children
         assert len(children) == 6
-        assert all(child[0][0] in (1.0, 3.0) for child in children)  # one edit of θ = 2
+        assert all(abs(child[0][0] - base) == 1.0 for child in children)  # one edit of the base
         parent_seeds = {20, 50, 80}
         child_seeds = [child[1] for child in children]
         assert len(set(child_seeds)) == 6 and not parent_seeds & set(child_seeds)
@@ -147,6 +158,7 @@ def test_bases_are_the_easiest_levels_of_the_whole_batch():
             task, level_seed = teacher.sample_level()
             assert (task.tolist(), level_seed) == (child_task, child_seed)
             assert not teacher.is_replay_level(level_seed)
+    assert (5.0 if bases == "lowest" else 2.0) in bases_seen
 
 
 def test_base_values_group_by_level_and_fall_back_to_returns():
@@ -200,6 +212,8 @@ def test_state_dict_json_round_trip_and_determinism():
     assert _drive(ACCEL(MIXED, seed=4, **kwargs), 50) == _drive(ACCEL(MIXED, seed=4, **kwargs), 50)
     with pytest.raises(CheckpointError, match="settings"):
         ACCEL(MIXED, seed=0, **{**kwargs, "num_edits": 2}).load_state_dict(state)
+    with pytest.raises(CheckpointError, match="settings"):
+        ACCEL(MIXED, seed=0, **{**kwargs, "bases": "highest"}).load_state_dict(state)
 
 
 @pytest.mark.parametrize(
@@ -209,7 +223,8 @@ def test_state_dict_json_round_trip_and_determinism():
         ({"num_edits": -1}, "num_edits"),
         ({"num_bases": 0}, "num_bases"),
         ({"replay_batch": 0}, "replay_batch"),
-        ({"mutation": "curriculum_envs.nothing:here"}, "cannot import"),
+        ({"bases": "easy"}, "bases must be one of"),
+        ({"mutation": "curriculum_envs.nothing:here"}, "never import code"),
         ({"new_levels": 3}, "new_levels"),
         ({"temperature": -1}, "temperature"),
     ],
@@ -252,12 +267,58 @@ def test_an_operator_for_another_space_is_refused_when_the_teacher_is_made():
     """BipedalWalker's operator on a 2-D space used to fail only at ACCEL's first edit, hours
     into a run, with a message that did not name the operator."""
     small = TaskSpace([Axis("a", 0, 4, kind="int"), Axis("x", 0.0, 1.0)], solved_threshold=1.0)
-    with pytest.raises(ValueError, match=r"accel: mutation curriculum_envs.bipedal:mutate does not work on this task space"):
-        ACCEL(small, mutation="curriculum_envs.bipedal:mutate")
-    with pytest.raises(ValueError, match=r"accel: new_levels curriculum_envs.bipedal:sample_easy does not work"):
-        ACCEL(small, new_levels="curriculum_envs.bipedal:sample_easy")
+    with pytest.raises(ValueError, match=r"accel: mutation bipedal does not work on this task space"):
+        ACCEL(small, mutation="bipedal")
+    with pytest.raises(ValueError, match=r"accel: new_levels bipedal does not work"):
+        ACCEL(small, new_levels="bipedal")
     # a misspelt built-in name lists the names there are
-    with pytest.raises(ValueError, match=r"new_levels must be 'easiest', 'uniform', an import path"):
+    with pytest.raises(ValueError, match=r"new_levels must be one of 'easiest', 'uniform', 'bipedal' or a Python callable"):
         ACCEL(small, new_levels="uniforms")
-    with pytest.raises(ValueError, match=r"mutation must be 'step', an import path"):
+    with pytest.raises(ValueError, match=r"mutation must be one of 'step', 'bipedal' or a Python callable"):
         ACCEL(small, mutation="steps")
+
+
+@pytest.mark.parametrize("path", ["evilmod:mutate", "sys:exit", "builtins:input", "os:system"])
+def test_data_never_names_code_for_accel_to_run(tmp_path, monkeypatch, path):
+    """A task space or config naming 'module:function' is refused; nothing is imported or called."""
+    import json
+    import sys
+
+    from curriculum_envs.teachers import make_teacher
+
+    (tmp_path / "evilmod.py").write_text("import pathlib\npathlib.Path('ran').write_text('yes')\n"
+                                         "def mutate(theta, rng, n):\n    return theta\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    data = LINE.to_dict()
+    data["teacher_defaults"] = {"accel": {"mutation": path}}
+    space = TaskSpace.from_dict(json.loads(json.dumps(data)))
+    with pytest.raises(ValueError, match=f"mutation '{path}' looks like an import path: task spaces and config files "
+                                         "never import code"):
+        make_teacher("accel", space)
+    with pytest.raises(ValueError, match="looks like an import path"):
+        ACCEL(LINE, new_levels=path)
+    assert "evilmod" not in sys.modules and not (tmp_path / "ran").exists()
+
+
+def test_user_operators_are_callables_or_registered_in_code(monkeypatch):
+    import pickle
+
+    monkeypatch.setattr(mutations, "_MUTATIONS", dict(mutations._MUTATIONS))  # the registration is undone
+
+    def halve(theta, rng, n_edits):
+        return theta / 2
+
+    teacher = ACCEL(LINE, mutation=halve, seed=0)
+    assert teacher.accel_config.mutation.endswith("halve")
+    mutations.register_mutation("halve-for-test", halve)
+    data = LINE.to_dict()
+    data["teacher_defaults"] = {"accel": {"mutation": "halve-for-test"}}
+    from curriculum_envs.teachers import make_teacher
+
+    assert make_teacher("accel", TaskSpace.from_dict(data)).accel_config.mutation == "halve-for-test"
+    with pytest.raises(ValueError, match="built in"):
+        mutations.register_mutation("step", halve)
+    with pytest.raises(ValueError, match="without ':'"):
+        mutations.register_mutation("a:b", halve)
+    pickle.loads(pickle.dumps(ACCEL(LINE, seed=0)))  # the built-in operators pickle (a lambda did not)

@@ -21,7 +21,7 @@ How θ acts on the level depends on the game (:mod:`curriculum_envs.procgen_suit
 * **state editing** (``intervene``): the vanilla level of Procgen seed s, edited in place, or of
   the seed's base (``base_seed``: Leaper builds on a lane-free vanilla level, cheaper to reset).
 
-Every state is validated (:func:`~curriculum_envs.procgen_suite.codec.validate`) before it is
+Every state is validated (:func:`~curriculum_envs.procgen_suite.validation.validate`) before it is
 returned, so nothing built here can make Procgen abort in ``set_state``.
 
 Example:
@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from curriculum_envs.procgen_suite import codec
+from curriculum_envs.procgen_suite import codec, validation
 from curriculum_envs.procgen_suite.codec import ProcgenState, ProcgenStateError
 from curriculum_envs.parametric import LEVEL_SEED_LIMIT
 from curriculum_envs.spaces import TaskSpace
@@ -82,6 +82,9 @@ Predict = Callable[[int, np.ndarray, str], bool]
 @dataclass(frozen=True)
 class GameSpec:
     """How one Procgen game becomes a parametric domain.
+
+    The rules the machinery relies on (determinism, validation, entities, step hooks) are in
+    ``docs/procgen/game-modules.md``.
 
     Args:
         name: the domain name used in env ids (``"Leaper"`` → ``ParametricLeaper-v0``).
@@ -135,6 +138,7 @@ class GameSpec:
             raise ValueError(f"{self.name}: task spaces must be declared for modes among {sorted(DISTRIBUTION_MODES)}, got {unknown}")
 
     def task_space(self, distribution_mode: str) -> TaskSpace:
+        """The task space of ``distribution_mode``; an unknown mode raises ValueError listing the declared ones."""
         if distribution_mode not in self.task_spaces:
             raise ValueError(
                 f"{self.name} has no task space for distribution_mode={distribution_mode!r}; "
@@ -239,7 +243,7 @@ class SeedJumper:
         self._buffer = self._ffi.new(f"char[{MAX_STATE_SIZE}]")
         self._force_reset = np.array([-1], dtype=np.int32)
         template = self.read_state()
-        codec.validate(codec.decode(template), game=game, distribution_mode=self.mode_id)
+        validation.validate(codec.decode(template), game=game, distribution_mode=self.mode_id)
         offsets = codec.header_offsets(template)
         self._template = bytearray(template)
         self._seed_offset = offsets["current_level_seed"]
@@ -276,17 +280,18 @@ class SeedJumper:
         return raw, state
 
     def close(self) -> None:
+        """Close the Procgen env behind it."""
         self.env.close()
 
 
 def load_state(env: Any, index: int, data: bytes | ProcgenState, *, game: str, distribution_mode: int | None = None) -> None:
-    """``set_state`` of slot ``index``, only after the state passed :func:`~codec.validate`.
+    """``set_state`` of slot ``index``, only after the state passed :func:`~validation.validate`.
 
     ``data`` may be raw bytes (decoded and validated first) or a decoded state (validated, then
     encoded). Raises :class:`ProcgenStateError` instead of letting Procgen abort the process.
     """
     state = codec.decode(data) if isinstance(data, (bytes, bytearray, memoryview)) else data
-    raw = codec.checked_state_bytes(state, game=game, distribution_mode=distribution_mode)
+    raw = validation.checked_state_bytes(state, game=game, distribution_mode=distribution_mode)
     env.call_c_func("set_state", int(index), raw, len(raw))
 
 
@@ -333,6 +338,7 @@ class LevelGenerator:
 
     @property
     def jumps(self) -> int:
+        """Number of seed jumps made so far."""
         return self.jumper.jumps
 
     # ------------------------------------------------------------------ levels
@@ -360,7 +366,7 @@ class LevelGenerator:
             measured = spec.measure(state)
         if data is None:  # edited or stale-fixed: validate what goes to set_state
             state.header.done = 1  # the env that loads it reports first = True: a new episode
-            data = codec.checked_state_bytes(state, game=spec.game, distribution_mode=self.mode_id)
+            data = validation.checked_state_bytes(state, game=spec.game, distribution_mode=self.mode_id)
         level = Level(data, theta, np.asarray(measured, dtype=np.float64), level_seed, procgen_seed)
         self._remember(key, level)
         return level
@@ -430,7 +436,7 @@ class LevelGenerator:
         spec.intervene(state, theta, level_seed, self.distribution_mode)
         measured = spec.measure(state)
         state.header.done = 1
-        data = codec.checked_state_bytes(state, game=spec.game, distribution_mode=self.mode_id)
+        data = validation.checked_state_bytes(state, game=spec.game, distribution_mode=self.mode_id)
         level = Level(data, theta, np.asarray(measured, dtype=np.float64), level_seed, procgen_seed)
         self._remember((tuple(theta.tolist()), level_seed), level)  # a replay of it needs no jump
         return level
@@ -457,6 +463,7 @@ class LevelGenerator:
         raise ProcgenStateError(f"{spec.name}: no level with θ = {theta.tolist()} among {max_tries} candidate seeds")
 
     def close(self) -> None:
+        """Close the seed jumper's Procgen env."""
         self.jumper.close()
 
     def __repr__(self) -> str:

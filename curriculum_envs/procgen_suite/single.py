@@ -36,14 +36,41 @@ from typing import Any
 
 import numpy as np
 
-from curriculum_envs.parametric import ParametricEnv
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND, ParametricEnv
 from curriculum_envs.procgen_suite.hooks import StepOutcome
+from curriculum_envs.procgen_suite.interface import (
+    ACTION_SPACE,
+    OBSERVATION_SPACE,
+    RENDER_FPS,
+    check_actions,
+    check_procgen_options,
+    resolve_spec,
+)
 from curriculum_envs.procgen_suite.levels import GameSpec, LevelGenerator
-from curriculum_envs.procgen_suite.vector import ACTION_SPACE, OBSERVATION_SPACE, check_actions, check_procgen_options, resolve_spec
 
 __all__ = ["ParametricProcgenEnv"]
 
-_LEVEL_SEED_BOUND = 2**31 - 1
+
+def _procgen_options(owner: str, options: Mapping[str, Any]) -> dict[str, Any]:
+    """:func:`check_procgen_options`, with a keyword Procgen does not know refused as Python
+    words it ("got an unexpected keyword argument 'frameskip'"): clients such as TorchRL's
+    ``GymEnv`` pass Atari's ``frameskip`` and drop it (skipping frames themselves) only on that
+    message."""
+    unexpected = [name for name in options if not _is_procgen_option(name)]
+    if unexpected:
+        try:
+            check_procgen_options(options)
+        except TypeError as exc:
+            raise TypeError(f"{owner}.__init__() got an unexpected keyword argument {unexpected[0]!r}: {exc}") from None
+    return check_procgen_options(options)
+
+
+def _is_procgen_option(name: str) -> bool:
+    try:
+        check_procgen_options({name: True})
+    except TypeError:
+        return False
+    return True
 
 
 class ParametricProcgenEnv(ParametricEnv):
@@ -57,7 +84,7 @@ class ParametricProcgenEnv(ParametricEnv):
             ``restrict_themes``, ``paint_vel_info``.
     """
 
-    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 15}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
 
     def __init__(self, game: str | GameSpec = "Leaper", distribution_mode: str = "easy", render_mode: str | None = None, **procgen_options: Any) -> None:
         if render_mode not in (None, "rgb_array"):
@@ -65,7 +92,7 @@ class ParametricProcgenEnv(ParametricEnv):
         self.game_spec = resolve_spec(game)
         self.distribution_mode = distribution_mode
         space = self.game_spec.task_space(distribution_mode)
-        options = check_procgen_options(procgen_options)
+        options = _procgen_options(type(self).__name__, procgen_options)
         # a small cache: one per env, and a vector of single envs holds many of them
         self.generator = LevelGenerator(self.game_spec, distribution_mode, cache_size=64, render_mode=render_mode, **options)
         self.procgen = self.generator.env
@@ -90,7 +117,7 @@ class ParametricProcgenEnv(ParametricEnv):
         self._check_open()
         theta, level_seed = self.begin_task(seed, options)
         if level_seed is None:
-            level_seed = int(self.np_random.integers(_LEVEL_SEED_BOUND))
+            level_seed = int(self.np_random.integers(LEVEL_SEED_DRAW_BOUND))
             self.current_level_seed = level_seed
         level = self.generator.make(theta, level_seed)
         self.procgen.call_c_func("set_state", 0, level.state, len(level.state))
@@ -149,6 +176,13 @@ class ParametricProcgenEnv(ParametricEnv):
     def _check_open(self) -> None:
         if self._closed:
             raise RuntimeError(f"{type(self).__name__}({self.game_spec.name}) is closed; make a new env")
+
+    def __reduce_ex__(self, protocol: Any) -> Any:
+        raise TypeError(
+            f"{type(self).__name__}({self.game_spec.name}) cannot be pickled or copied: it runs a live Procgen "
+            "env whose state lives in C. Make a new env (gymnasium.make) and reset it with the same "
+            "options={'task': ..., 'level_seed': ...} to play the same level."
+        )
 
     def close(self) -> None:
         if self._closed:

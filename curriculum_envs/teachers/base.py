@@ -28,6 +28,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from curriculum_envs.errors import CheckpointError, InvalidTaskError, UnknownNameError, UnknownSettingError
+from curriculum_envs.parametric import LEVEL_SEED_LIMIT
 from curriculum_envs.spaces import TaskSpace
 
 __all__ = [
@@ -37,6 +38,8 @@ __all__ = [
     "register_teacher",
     "make_teacher",
     "teacher_names",
+    "canonical_teacher_name",
+    "declared_teacher_defaults",
     "rng_state",
     "restore_rng",
 ]
@@ -64,6 +67,10 @@ class Episode:
     level_seed: int | None = None
     episode_id: int | None = None
 
+
+RETURN_LIMIT = 1e100
+"""The largest episode return (in magnitude) a teacher learns from: beyond it, squares and sums
+of returns overflow (1e155 squared is inf), so a state would hold inf that no loader accepts."""
 
 TASK_TOLERANCE = 1e-6
 """Relative slack :meth:`Teacher.check_episode` allows past a bound or an integer: float32
@@ -101,6 +108,7 @@ def rng_state(rng: np.random.Generator) -> dict[str, Any]:
 
 
 def restore_rng(state: Mapping[str, Any]) -> np.random.Generator:
+    """A numpy Generator in the state :func:`rng_state` recorded; a bad state raises CheckpointError."""
     try:
         bit_generator = getattr(np.random, state["bit_generator"])()
         bit_generator.state = dict(state)
@@ -171,6 +179,15 @@ class Teacher(ABC):
         (teachers that give ``None`` already leave the seed to the env).
         """
 
+    def assign_episode(self, episode_id: int) -> None:
+        """The id of the episode that will play the task :meth:`sample_level` just handed out.
+
+        The curriculum envs call it right after every draw; the finished episode comes back to
+        :meth:`observe` with this ``episode_id``. A teacher waiting for the return of one
+        particular draw (CURATE's samples θ_j) ties that draw to its episode, so another episode
+        of an equal task cannot answer for it. Default: ignored.
+        """
+
     def is_replay_level(self, level_seed: int | None) -> bool:
         """True when the level just handed out by :meth:`sample_level` is a replay.
 
@@ -178,6 +195,13 @@ class Teacher(ABC):
         so learners can skip gradient updates on replayed levels.
         """
         return False
+
+    def begin_rollout(self) -> None:
+        """A learner is about to collect one rollout (the batch of one gradient update).
+
+        Called by learners that collect in rollouts, before each one. Robust PLR and ACCEL take
+        their replay decision here, once per rollout, as the reference code does; other teachers
+        ignore it."""
 
     def observe_score(self, episode: Episode, score: float) -> None:
         """The optional feedback channel: a learner's score for an episode already observed.
@@ -228,7 +252,8 @@ class Teacher(ABC):
         Raises:
             InvalidTaskError: the task has the wrong length, is NaN/inf, lies outside the bounds
                 or is fractional on an integer axis.
-            ValueError: the return is not a finite number, or the length not a whole number ≥ 0.
+            ValueError: the return is not a finite number, the length not a whole number ≥ 0, or
+                the level seed neither None nor an integer in [0, 2**63).
             TypeError: ``episode`` is not an :class:`Episode`.
         """
         if not isinstance(episode, Episode):
@@ -237,15 +262,20 @@ class Teacher(ABC):
         clean = True
         if type(episode_return) is not float:
             episode_return, clean = _finite_return(self.name, episode_return), False
-        elif episode_return - episode_return != 0.0:  # NaN or ±inf
+        elif episode_return - episode_return != 0.0 or abs(episode_return) > RETURN_LIMIT:  # NaN, ±inf, huge
             _finite_return(self.name, episode_return)
         if type(length) is not int or length < 0:
             length, clean = _episode_length(self.name, length), False
         if not self.space.holds(task):
             task, clean = self._episode_task(task), False
+        level_seed = episode.level_seed
+        if level_seed is not None and type(level_seed) is not int or (
+            type(level_seed) is int and not 0 <= level_seed < LEVEL_SEED_LIMIT
+        ):
+            level_seed, clean = _level_seed(self.name, level_seed), False
         if clean:
             return episode
-        return replace(episode, task=task, episode_return=episode_return, length=length)
+        return replace(episode, task=task, episode_return=episode_return, length=length, level_seed=level_seed)
 
     def _episode_task(self, task: Any) -> np.ndarray:
         """The slow path: a task of the space as float64 (dim,), snapped within tolerance, or an
@@ -356,7 +386,24 @@ def _finite_return(teacher: str, value: Any) -> float:
         number = math.nan
     if isinstance(value, bool) or not math.isfinite(number):
         raise ValueError(f"{teacher}.observe: episode return must be a finite number, got {value!r}")
+    if abs(number) > RETURN_LIMIT:
+        raise ValueError(
+            f"{teacher}.observe: episode return {value!r} has a magnitude above {RETURN_LIMIT:g}: the teachers' "
+            "statistics over it (squares, sums) would overflow to inf; scale the rewards"
+        )
     return number
+
+
+def _level_seed(teacher: str, value: Any) -> int | None:
+    """An episode's level seed: None, or an integer in [0, 2**63) (what every env accepts; a
+    buffered seed outside it would crash the reset that replays it)."""
+    if value is None:
+        return None
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not (
+        0 <= int(value) < LEVEL_SEED_LIMIT
+    ):
+        raise ValueError(f"{teacher}: an episode's level_seed must be None or an integer in [0, 2**63), got {value!r}")
+    return int(value)
 
 
 def _episode_length(teacher: str, value: Any) -> int:
@@ -439,34 +486,34 @@ def make_teacher(name: str | Teacher, space: TaskSpace, **kwargs: Any) -> Teache
         return name
     if not isinstance(name, str):
         raise TypeError(f"teacher must be a name or a Teacher instance, got {name!r}")
-    key = _canonical_name(name)
+    key = canonical_teacher_name(name)
     if key not in _REGISTRY:
         raise UnknownNameError(f"unknown teacher {name!r}; known teachers: {', '.join(teacher_names())}")
     cls = _REGISTRY[key]
-    options = {**_declared_defaults(space, cls.name), **kwargs}
+    options = {**declared_teacher_defaults(space, cls.name), **kwargs}
     _check_settings(cls, options)
     return cls(space, **options)
 
 
-def _canonical_name(name: str) -> str:
+def canonical_teacher_name(name: str) -> str:
     """A teacher name or alias, any case, ``-`` or ``_``, as the name it registered under."""
     key = name.strip().lower().replace("-", "_")
     return _ALIASES.get(key, key)
 
 
-def _declared_defaults(space: TaskSpace, teacher: str) -> dict[str, Any]:
+def declared_teacher_defaults(space: TaskSpace, teacher: str) -> dict[str, Any]:
     """The space's ``teacher_defaults`` for ``teacher``, whether declared under its name or an
     alias (``ic``, ``plr``): a file that says ``[teacher_defaults.ic]`` means the incremental
     curriculum. A key that names no known teacher is never used, which the user hears about."""
     declared = space.teacher_defaults
-    unknown = sorted(key for key in declared if _canonical_name(key) not in _REGISTRY)
+    unknown = sorted(key for key in declared if canonical_teacher_name(key) not in _REGISTRY)
     if unknown:
         warnings.warn(
             f"task space {space.name!r} declares teacher_defaults for {unknown}, which name no known teacher "
             f"(known: {', '.join(teacher_names())}); those settings are never used",
             stacklevel=3,
         )
-    keys = [key for key in declared if _canonical_name(key) == teacher]
+    keys = [key for key in declared if canonical_teacher_name(key) == teacher]
     if len(keys) > 1:
         raise ValueError(f"task space {space.name!r} declares teacher_defaults for {teacher!r} twice, under {keys}")
     return dict(declared[keys[0]]) if keys else {}
