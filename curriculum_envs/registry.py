@@ -110,6 +110,18 @@ def make_curriculum_env(
     return CurriculumEnv(env, teacher, teacher_kwargs=teacher_kwargs, seed=seed)
 
 
+class _SubEnv:
+    """``gym.make(base_id, **kwargs)`` as a picklable module-level callable: a worker process that
+    starts from a fresh interpreter (spawn, forkserver) imports this package, and with it the
+    ids, when it unpickles the constructor."""
+
+    def __init__(self, base_id: str, kwargs: dict[str, Any]) -> None:
+        self.base_id, self.kwargs = base_id, kwargs
+
+    def __call__(self) -> gym.Env:
+        return gym.make(self.base_id, **self.kwargs)
+
+
 def make_curriculum_vector_env(
     base_id: str,
     num_envs: int = 1,
@@ -136,11 +148,8 @@ def make_curriculum_vector_env(
             slots, teacher, teacher_kwargs=teacher_kwargs, autoreset_mode=autoreset_mode, seed=seed
         )
 
-    def make_sub_env() -> gym.Env:
-        return gym.make(base_id, **env_kwargs)
-
     return CurriculumVectorEnv(
-        [make_sub_env] * num_envs,
+        [_SubEnv(base_id, dict(env_kwargs))] * num_envs,
         teacher,
         teacher_kwargs=teacher_kwargs,
         asynchronous=asynchronous,

@@ -291,7 +291,7 @@ def test_two_workers_every_finished_episode_reaches_the_teacher_once_with_its_ta
     try:
         from gymnasium.vector import AsyncVectorEnv
 
-        inner = trainer.vec.env
+        inner = trainer.vec.env.env  # the slot adapter's gymnasium vector env
         assert isinstance(inner, AsyncVectorEnv)
         pids = {process.pid for process in inner.processes}
         assert len(pids) == 2 and os.getpid() not in pids  # two real worker processes
