@@ -219,8 +219,8 @@ def _check_numeric(path: Path, column: str, cells: Sequence[Any]) -> None:
     """Raise :class:`RunFormatError` naming the row, column and value of a text cell in a
     numeric column (one that holds a number elsewhere, or a column plots need).
 
-    Such a column used to be dropped whole as a "text column", and the run was then reported
-    as having ``no column 'train_return'`` although the header has it.
+    Dropping such a column as a "text column" would report the run as having ``no column
+    'train_return'`` although the header has it, so the bad cell is named instead.
     """
     text = [(i, c) for i, c in enumerate(cells) if isinstance(c, str)]
     if not text or (len(text) == len(cells) and column not in REQUIRED_METRICS):

@@ -1,4 +1,4 @@
-"""Fidelity of the part-2 Procgen Curriculum Suite games: requested θ against θ read back.
+"""Fidelity of the Procgen Curriculum Suite game modules: requested θ against θ read back.
 
 For every game of ``games.PART2_SPECS`` and both distribution modes, levels are generated over
 a grid of tasks × level seeds (every value of 1-D axes up to 30 values; otherwise the corners
@@ -213,7 +213,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, default=8, help="level seeds per task")
     parser.add_argument("--stat-seeds", type=int, default=64, help="level seeds per task for games with distribution axes")
-    parser.add_argument("--games", default="", help="comma-separated game names (default: all part-2 games)")
+    parser.add_argument("--games", default="", help="comma-separated game names (default: every game module)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the task grid and the level seeds")
     args = parser.parse_args()
     wanted = {g.strip() for g in args.games.split(",") if g.strip()}

@@ -29,7 +29,7 @@ Three measurements, each side by side with its baseline in the same run:
   ends), beside the same env on Procgen's default levels: how much of the *levels* factor a
   teacher's choice of levels costs in simulation and rendering alone.
 
-Goals (issue 4): level start median < 1 ms; vector env ≥ 0.9× bare Procgen.
+Goals: level start median < 1 ms; vector env ≥ 0.9× bare Procgen.
 
 Usage::
 

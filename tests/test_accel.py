@@ -264,8 +264,8 @@ def test_children_keep_their_own_seeds_when_the_env_offers_one():
 
 
 def test_an_operator_for_another_space_is_refused_when_the_teacher_is_made():
-    """BipedalWalker's operator on a 2-D space used to fail only at ACCEL's first edit, hours
-    into a run, with a message that did not name the operator."""
+    """BipedalWalker's operator on a 2-D space is refused when the teacher is made, naming the
+    operator, not at ACCEL's first edit hours into a run."""
     small = TaskSpace([Axis("a", 0, 4, kind="int"), Axis("x", 0.0, 1.0)], solved_threshold=1.0)
     with pytest.raises(ValueError, match=r"accel: mutation bipedal does not work on this task space"):
         ACCEL(small, mutation="bipedal")

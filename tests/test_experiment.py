@@ -137,8 +137,8 @@ def test_plan_runs_and_train_commands(tmp_path):
 )
 def test_bad_arguments_are_refused_before_any_run_starts(tmp_path, capsys, flags, message):
     """A usage error (exit 2, one error line) from the experiment itself, before any trainer
-    process starts: these used to start every run, each failing alone (or, for an empty
-    --methods, to run all seven methods)."""
+    process starts, instead of every run failing alone (or an empty --methods running all
+    seven methods)."""
     out = tmp_path / "exp"
     with pytest.raises(SystemExit) as exited:
         main(["--budget", "tiny", "--methods", "dr", *flags, "--no-plots", "--out", str(out)])
@@ -245,8 +245,8 @@ def test_a_directory_with_files_no_trainer_wrote_is_refused_and_left_alone(tmp_p
 
 
 def test_a_signal_stops_the_queue_and_reaches_the_running_trainer(tmp_path):
-    """SIGTERM to curate-experiment used to leave its trainer running as an orphan, and after a
-    Ctrl-C the queued runs still started."""
+    """SIGTERM to curate-experiment reaches its running trainer (no orphan), and no queued run
+    starts after it."""
     import signal
     import threading
     import time

@@ -1,4 +1,4 @@
-"""The part-2 games of the Procgen Curriculum Suite (issue 5), one parametrized set per game.
+"""The game modules of the Procgen Curriculum Suite, one parametrized set per game.
 
 For every finished game (``games.PART2_SPECS``) and both distribution modes: the θ read back from
 a generated level equals the request on every corner of Θ and on random interior tasks; the same

@@ -106,7 +106,7 @@ def test_malformed_space_declarations():
         TaskSpace.from_dict({"axes": {"a": [0, 1]}})
     with pytest.raises(TaskSpaceError, match=r"axis 'name': expected a mapping.*got 'a'"):
         TaskSpace.from_dict({"axes": {"name": "a", "low": 0, "high": 1}})  # one axis written as the mapping
-    # found by a user audit: each used to pass silently or fail with a bare TypeError
+    # each must fail with an error naming the bad value, not pass silently or raise a bare TypeError
     with pytest.raises(TaskSpaceError, match=r"got one Axis: write TaskSpace\(\[Axis"):
         TaskSpace(Axis("a", 0, 3))
     with pytest.raises(TaskSpaceError, match=r"name must be text, got 5"):

@@ -4,7 +4,7 @@
 * :data:`MAZE` — maze size, [0, 6] / [0, 11], by seed conditioning.
 * :data:`GAME_SPECS` — name → spec, the table the registry and the benchmark read.
 
-Part 2 (issue 5) adds, one module each (:data:`PART2_SPECS`): :data:`BIGFISH`,
+These games add, one module each (:data:`PART2_SPECS`): :data:`BIGFISH`,
 :data:`BOSSFIGHT`, :data:`CHASER`, :data:`DODGEBALL`, :data:`MINER`, :data:`STARPILOT`,
 :data:`JUMPER`, :data:`CLIMBER`, :data:`CAVEFLYER`, :data:`FRUITBOT`, :data:`COINRUN`,
 :data:`NINJA`, :data:`HEIST`, :data:`PLUNDER`; each module's docstring states its realization
@@ -19,7 +19,7 @@ from __future__ import annotations
 from curriculum_envs.procgen_suite.games.leaper import LEAPER
 from curriculum_envs.procgen_suite.games.maze import MAZE
 
-# part 2 (issue 5)
+# the games with a module of their own
 from curriculum_envs.procgen_suite.games.bigfish import BIGFISH
 from curriculum_envs.procgen_suite.games.bossfight import BOSSFIGHT
 from curriculum_envs.procgen_suite.games.caveflyer import CAVEFLYER
@@ -39,7 +39,7 @@ PART2_SPECS = (
     BIGFISH, BOSSFIGHT, CHASER, DODGEBALL, MINER, STARPILOT, JUMPER, CLIMBER, CAVEFLYER, FRUITBOT, COINRUN, NINJA, HEIST,
     PLUNDER,
 )  # fmt: skip
-"""The finished part-2 games (issue 5), in the order they were done."""
+"""The games with a module of their own, in registration order."""
 
 __all__ = [
     "LEAPER", "MAZE", "GAME_SPECS", "PART2_SPECS", "BIGFISH", "BOSSFIGHT", "CHASER", "DODGEBALL", "MINER",

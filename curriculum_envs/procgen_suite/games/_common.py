@@ -1,9 +1,9 @@
-"""Small shared pieces of the part-2 game modules (issue 5): task-space builder, seed streams,
+"""Small shared pieces of the game modules: task-space builder, seed streams,
 Procgen's ``std::mt19937`` draws, fixed per-item uniforms.
 
 * :func:`int_space` — a TaskSpace of integer axes with the suite's R_S, Δθ (:func:`axis_step`)
   and Table 2's teacher settings at the game's rollout length (:func:`teacher_defaults`).
-* :data:`SOLVED_THRESHOLD` — R_S of every part-2 game (8.0, as Leaper in Table 2; see below).
+* :data:`SOLVED_THRESHOLD` — R_S of every game with a module of its own (8.0, as Leaper in Table 2; see below).
 * :func:`condition_candidates` — the Procgen seed stream of a level seed for seed conditioning.
 * :func:`mt_draws` — the first raw outputs of the generator Procgen seeds with a level seed.
 * :func:`fixed_uniform` — one uniform in [0, 1) per (level seed, item), for nested thinning.
@@ -48,7 +48,7 @@ __all__ = [
 ]  # fmt: skip
 
 SOLVED_THRESHOLD = 8.0
-"""R_S of the part-2 games (see the module docstring for why)."""
+"""R_S of the games with a module of their own (see the module docstring for why)."""
 
 
 def axis_step(low: int, high: int) -> int:
