@@ -42,6 +42,7 @@ import numpy as np
 from gymnasium.error import DependencyNotInstalled
 from gymnasium.utils import EzPickle
 
+from curriculum_envs.actions import check_action
 from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND, LEVEL_SEED_KEY, TASK_KEY, ParametricEnv
 from curriculum_envs.spaces import Axis, TaskLike, TaskSpace
 
@@ -376,13 +377,34 @@ class ParametricBipedalWalker(_WalkerBase, ParametricEnv):
             options = {**(options or {}), TASK_KEY: self.fixed_task}
         theta, _ = self.begin_task(seed, options)
         self.terrain_config = TerrainConfig.from_task(theta)
+        self._new_world()
         # np_random is seeded by begin_task (from the level seed when pinned); seed=None keeps
         # gymnasium from reseeding it. gymnasium's reset calls _generate_terrain below.
         obs, info = super().reset(seed=None)
         return obs, {**info, **self.task_info(), "finished": False}
 
+    def _new_world(self) -> None:
+        """Replace gymnasium's Box2D world, which it keeps across resets, by a fresh one.
+
+        Destroying the bodies does not return a world to its first state: its broad-phase tree
+        and body lists keep the shape that earlier episodes gave them, the solver then meets the
+        contacts in another order, and the same (θ, level seed) drifts apart within a few steps.
+        Robust PLR and ACCEL replay levels, and gymnasium's ``check_env`` compares two seeded
+        resets, so every episode starts in a world of its own.
+        """
+        self._destroy()
+        self.world = _walker.Box2D.b2World()
+
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """gymnasium's step, plus ``info["finished"]``: the hull passed the end of the terrain."""
+        """gymnasium's step, plus ``info["finished"]``: the hull passed the end of the terrain.
+
+        The action is checked first (:func:`~curriculum_envs.actions.check_action`): NaN, a shape
+        other than (4,) or text is an :class:`~curriculum_envs.errors.InvalidActionError` and the
+        world is not stepped. Values beyond [−1, 1] are clipped to it: gymnasium's walker reads
+        only ``sign(a)`` and ``clip(|a|, 0, 1)`` (motor speed, torque and the torque cost), so a
+        clipped action plays exactly as the unclipped one would.
+        """
+        action = check_action(self.action_space, action, clip=True)
         obs, reward, terminated, truncated, info = super().step(action)
         info["finished"] = bool(self.hull.position[0] > self.finish_x)
         return obs, reward, terminated, truncated, info

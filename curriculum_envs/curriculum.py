@@ -24,6 +24,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
+from curriculum_envs.actions import check_batch_size
 from curriculum_envs.episodes import Curriculum, Draw
 from curriculum_envs.parametric import (
     LEVEL_SEED_KEY,
@@ -206,19 +207,20 @@ class CurriculumVectorEnv(VectorEnv):
                 + ("; with autoreset DISABLED call reset(options={'reset_mask': mask}) for finished sub-envs"
                    if self.autoreset_mode == AutoresetMode.DISABLED else "")
             )
-        if isinstance(actions, (np.ndarray, list)) and len(actions) != self.num_envs:
-            raise ValueError(f"step got {len(actions)} actions for {self.num_envs} sub-envs; expected one per sub-env")
+        check_batch_size(self.single_action_space, actions, self.num_envs)
         mode = self.autoreset_mode
-        restart_infos = None
+        restarting: list[int] = []
         active = None
         if mode == AutoresetMode.NEXT_STEP and self._autoreset.any():
-            # the slots that finished last step start their next episode now (reward 0)
             restarting = np.flatnonzero(self._autoreset).tolist()
-            _, restart_infos = self._start(restarting)
             active = ~self._autoreset
+        # The slot env checks the actions before it moves anything, so a refused step changes no
+        # state; only then do the slots that finished last step start their next episode (reward 0).
         obs, rewards, terminations, truncations, infos = self.env.step_slots(actions, active)
         infos = dict(infos)  # the one copy of the step: every entry below is added to it in place
-        if restart_infos:
+        if restarting:
+            started_obs, restart_infos = self._start(restarting)
+            write_rows(self.single_observation_space, obs, restarting, started_obs)
             merge_infos(infos, restart_infos)
         ledger = self.curriculum.ledger
         ledger.episode_return += rewards

@@ -11,6 +11,7 @@ __all__ = [
     "CurriculumEnvsError",
     "TaskSpaceError",
     "InvalidTaskError",
+    "InvalidActionError",
     "UnknownNameError",
     "UnknownSettingError",
     "CheckpointError",
@@ -27,6 +28,11 @@ class TaskSpaceError(CurriculumEnvsError, ValueError):
 
 class InvalidTaskError(CurriculumEnvsError, ValueError):
     """A task θ does not belong to its task space (wrong length, out of bounds, NaN, ...)."""
+
+
+class InvalidActionError(CurriculumEnvsError, ValueError):
+    """An action does not belong to the env's action space (wrong shape, NaN, not an action number);
+    raised before the env is stepped, so the env stays usable."""
 
 
 class UnknownNameError(CurriculumEnvsError, LookupError):

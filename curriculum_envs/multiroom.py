@@ -37,8 +37,10 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
+from minigrid.core.actions import Actions
 from minigrid.envs.multiroom import MultiRoomEnv
 
+from curriculum_envs.actions import check_action
 from curriculum_envs.parametric import ParametricEnv
 from curriculum_envs.spaces import Axis, TaskSpace
 
@@ -49,6 +51,7 @@ __all__ = [
     "MIN_ROOM_SIZE",
     "MAX_ROOM_SIZE",
     "DEFAULT_MAX_STEPS",
+    "ACTION_NAMES",
 ]
 
 GRID_SIZE = 13
@@ -62,6 +65,9 @@ MAX_ROOM_SIZE = 7
 
 DEFAULT_MAX_STEPS = 80
 """Episode horizon, the same for every θ."""
+
+ACTION_NAMES = tuple(action.name for action in Actions)
+"""minigrid's seven actions, by number: left, right, forward, pickup, drop, toggle, done."""
 
 MULTIROOM_TASK_SPACE = TaskSpace(
     [Axis("rooms", 1, 4, kind="int", step=1, description="number of rooms")],
@@ -174,6 +180,13 @@ class ParametricMultiRoom(MultiRoomEnv, ParametricEnv):
         # here keeps minigrid from reseeding it.
         obs, info = super().reset(seed=None)
         return obs, {**info, **self.task_info(), "rooms": len(self.rooms)}
+
+    def step(self, action: Any) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+        """minigrid's step, after a check of the action: one integer in 0..6 (left, right,
+        forward, pickup, drop, toggle, done), else an
+        :class:`~curriculum_envs.errors.InvalidActionError` naming it. minigrid counts the step
+        before it reads the action, so an unknown one would still use up a step of the episode."""
+        return super().step(check_action(self.action_space, action, labels=ACTION_NAMES))
 
     def _gen_grid(self, width: int, height: int) -> None:
         """minigrid's generator with min = max = θ, and a check that θ rooms were placed.

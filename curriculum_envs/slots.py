@@ -36,8 +36,9 @@ from typing import Any, Protocol, runtime_checkable
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv, VectorEnv
-from gymnasium.vector.utils import concatenate, create_empty_array, iterate
+from gymnasium.vector.utils import concatenate, create_empty_array
 
+from curriculum_envs.actions import check_actions
 from curriculum_envs.parametric import LEVEL_SEED_KEY, TASK_KEY
 
 __all__ = ["SlotVectorEnv", "VectorSlots", "read_row", "write_rows", "merge_infos", "select_rows"]
@@ -222,13 +223,15 @@ class VectorSlots(VectorEnv):
         return concatenate(self.single_observation_space, rows, batch), infos
 
     def step_slots(self, actions: Any, active: np.ndarray | None = None):
-        if active is None or active.all():
-            if isinstance(self.env, AsyncVectorEnv):
-                return self.env.step(actions)
+        """Step the active slots, after every one of their actions is checked
+        (:func:`~curriculum_envs.actions.check_actions`): a bad action is refused before any
+        sub-env moves or any worker is sent a message (an exception in one of gymnasium's async
+        workers ends it, and every later call of the vector env would fail)."""
+        if active is not None and active.all():
             active = None
-        per_slot = list(iterate(self.action_space, actions))
-        if len(per_slot) != self.num_envs:
-            raise ValueError(f"step got {len(per_slot)} actions for {self.num_envs} sub-envs; expected one per sub-env")
+        per_slot = check_actions(self.single_action_space, actions, self.num_envs, active)
+        if active is None and isinstance(self.env, AsyncVectorEnv):
+            return self.env.step(actions)
         n = self.num_envs
         rewards = np.zeros(n, dtype=np.float64)
         terminated = np.zeros(n, dtype=bool)

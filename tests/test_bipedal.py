@@ -35,7 +35,7 @@ from curriculum_envs.bipedal import (
     register_bipedal_envs,
     sample_easy,
 )
-from curriculum_envs.errors import InvalidTaskError
+from curriculum_envs.errors import InvalidActionError, InvalidTaskError
 from curriculum_envs.parametric import task_space_of
 from curriculum_envs.teachers import make_teacher
 
@@ -323,6 +323,80 @@ def test_same_task_and_level_seed_give_identical_terrain() -> None:
     np.testing.assert_array_equal(obs_a, obs_b)
     first.reset(options={"task": theta, "level_seed": 12})
     assert terrain_signature(first) != signature
+
+
+def _trajectory(env: ParametricBipedalWalker, theta, level_seed: int, actions: np.ndarray) -> tuple[np.ndarray, ...]:
+    obs, _ = env.reset(options={"task": theta, "level_seed": level_seed})
+    observations, rewards = [obs], []
+    for action in actions:
+        obs, reward, terminated, truncated, _ = env.step(action)
+        observations.append(obs)
+        rewards.append(reward)
+        if terminated or truncated:
+            break
+    return np.array(observations), np.array(rewards)
+
+
+def test_a_level_replays_identically_after_other_episodes() -> None:
+    """The same (θ, level seed) and actions give the same trajectory whatever was played before:
+    Robust PLR and ACCEL replay levels, and the Box2D world gymnasium keeps across resets made
+    the walker drift apart after a few episodes of other terrain."""
+    rng = np.random.default_rng(0)
+    theta = task(ground_roughness=4, stump_height_high=1.4, stair_height_high=1.2, stair_steps=4)
+    actions = rng.uniform(-1, 1, size=(60, 4))
+    env = ParametricBipedalWalker()
+    first = _trajectory(env, theta, 7, actions)
+    assert len(first[1]) > 40  # long enough for contacts with the ground and obstacles
+    for episode in range(24):  # other terrain, other lengths, between the replays
+        other = BIPEDAL_TASK_SPACE.sample(rng)
+        _trajectory(env, other, int(rng.integers(1000)), rng.uniform(-1, 1, size=(int(rng.integers(1, 40)), 4)))
+        if episode % 6 == 5:
+            again = _trajectory(env, theta, 7, actions)
+            np.testing.assert_array_equal(again[0], first[0], err_msg=f"after {episode + 1} other episodes")
+            np.testing.assert_array_equal(again[1], first[1])
+    env.close()
+
+
+@pytest.mark.filterwarnings("ignore:.*different from the unwrapped:UserWarning")
+@pytest.mark.parametrize("teacher", ["target", "accel", "curate"])
+def test_curriculum_bipedal_walker_passes_gymnasium_env_checker(teacher: str) -> None:
+    """check_env steps twice from a reset with seed 123, after resets of its own with other seeds."""
+    env = gym.make("CurriculumBipedalWalker-v0", teacher=teacher)
+    check_env(env, skip_render_check=True)
+    env.close()
+
+
+def test_bad_actions_are_refused_by_name_and_the_walker_goes_on(env: ParametricBipedalWalker) -> None:
+    env.reset(options={"task": THETA_E, "level_seed": 5})
+    reference = ParametricBipedalWalker()
+    reference.reset(options={"task": THETA_E, "level_seed": 5})
+    for bad, message in [
+        (np.array([np.nan, 0, 0, 0]), r"holds NaN; expected a float array of shape \(4,\)"),
+        (np.zeros(5), r"has shape \(5,\); expected a float array of shape \(4,\)"),
+        (np.zeros(3), r"has shape \(3,\); expected a float array of shape \(4,\)"),
+        ([[0.0, 0.0], [0.0, 0.0]], r"has shape \(2, 2\)"),
+        ("left", r"holds <U4 values"),
+    ]:
+        with pytest.raises(InvalidActionError, match=message):
+            env.step(bad)
+    # nothing was stepped: the walker goes on exactly as one that never saw the bad actions
+    for action in np.random.default_rng(1).uniform(-1, 1, size=(20, 4)):
+        np.testing.assert_array_equal(env.step(action)[0], reference.step(action)[0])
+    reference.close()
+
+
+def test_actions_beyond_the_bounds_play_as_the_bounds(env: ParametricBipedalWalker) -> None:
+    """gymnasium's walker reads sign(a) and clip(|a|, 0, 1) only: an action beyond [-1, 1] is its
+    clipped value, infinities included, in the observation and in the torque cost alike."""
+    clipped = ParametricBipedalWalker()
+    for walker in (env, clipped):
+        walker.reset(options={"task": THETA_E, "level_seed": 2})
+    for action in np.random.default_rng(2).uniform(-4, 4, size=(15, 4)):
+        action[0] = np.inf if action[0] > 0 else -np.inf
+        big, small = env.step(action), clipped.step(np.clip(action, -1, 1))
+        np.testing.assert_array_equal(big[0], small[0])
+        assert big[1] == small[1]
+    clipped.close()
 
 
 def test_envs_in_one_process_do_not_interfere() -> None:
