@@ -41,6 +41,7 @@ __all__ = [
     "task_grid",
     "parse_tasks",
     "resolve_tasks",
+    "check_device",
     "format_table",
     "write_table",
     "plot_results",
@@ -365,6 +366,15 @@ class EvaluationError(CurriculumEnvsError, RuntimeError):
     """The checkpoint cannot be evaluated (trainer modules missing, no checkpoint, ...)."""
 
 
+def check_device(name: Any) -> str:
+    """``name`` as a torch device string, or a ValueError naming it and torch's device types
+    (torch's own RuntimeError reached the user as a traceback, after the checkpoint was read)."""
+    _trainer_modules()  # the learner's stack, with its install hint when it is missing
+    from agents_torchrl.trainer import torch_device
+
+    return str(torch_device(name))
+
+
 def _trainer_modules() -> tuple[Any, Any, Any]:
     """The trainer's checkpoint / models / envs modules, imported only when a model is played."""
     try:
@@ -410,6 +420,7 @@ def evaluate_run(
     from agents_torchrl.plots import space_from_config
 
     checkpoint, models, envs = _trainer_modules()
+    device = check_device(device)
     state = checkpoint.load_checkpoint(run_dir)
     config = state.get("config") or {}
     env_id = config.get("env")
@@ -546,7 +557,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "could not be built to read it"
             )
         tasks = resolve_tasks(args.tasks, space, args.points)
-    except (RunDirectoryError, RunFormatError, InvalidTaskError, ValueError) as exc:
+        check_device(args.device)  # a misspelt --device is said now, not after the checkpoint is read
+    except (RunDirectoryError, RunFormatError, InvalidTaskError, EvaluationError, ValueError) as exc:
         print(f"curate-eval: error: {exc}", file=sys.stderr)
         return 1
     out = args.out if args.out is not None else RunDir(args.run).eval

@@ -81,7 +81,7 @@ from agents_torchrl.ppo import GRADIENT_MASK_KEY, PPOUpdater
 from agents_torchrl.run_dir import RunDir, RunLock, RunWriteError, atomic_write_json, atomic_write_text, check_writable, read_text
 from agents_torchrl.scores import EpisodeScores
 
-__all__ = ["Trainer", "train", "METRIC_COLUMNS", "episode_statistics", "teacher_wants_replay_mask"]
+__all__ = ["Trainer", "train", "METRIC_COLUMNS", "episode_statistics", "teacher_wants_replay_mask", "torch_device"]
 
 METRIC_COLUMNS = [
     "update",
@@ -137,21 +137,25 @@ def _rng_from_json(text: str) -> torch.Tensor:
     return torch.frombuffer(bytearray(base64.b64decode(text)), dtype=torch.uint8).clone()
 
 
-def _torch_device(name: Any) -> torch.device:
+def torch_device(name: Any) -> torch.device:
     """``torch.device(name)``, else a ValueError naming the value and torch's device types.
 
     torch raises a bare RuntimeError (``Expected one of cpu, cuda, ... at start of device
-    string: bogus``) that the CLI would print as a traceback; a misspelt ``--device`` is a
-    usage error, so it becomes one line naming what was given and what is accepted.
+    string: bogus``) that a console script would print as a traceback; a misspelt ``--device`` is
+    a usage error, so it becomes one line naming what was given and what is accepted. A CUDA
+    device on a machine without one is refused the same way, before any model is built.
     """
     try:
-        return torch.device(name)
+        device = torch.device(name)
     except (RuntimeError, TypeError, ValueError) as exc:
         found = re.search(r"Expected one of (.+?) device type", str(exc))
         types = f"; torch's device types: {found.group(1)}" if found else ""
         raise ValueError(
             f"device {name!r} is not a torch device: expected e.g. 'cpu', 'cuda', 'cuda:1' or 'mps'{types}"
         ) from None
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"device {name!r}: no CUDA device is available here (torch.cuda.is_available() is False)")
+    return device
 
 
 class _CounterReader:
@@ -280,7 +284,7 @@ class Trainer:
         self.ppo = config.ppo_config()
         self.run_dir = Path(config.out)
         self.paths = RunDir(self.run_dir)
-        self.device = _torch_device(config.device)
+        self.device = torch_device(config.device)
         self.hash = config_hash(self.resolved)
         self._created_run_dir = not self.run_dir.exists()  # a refused run leaves no folder behind
         check_writable(self.run_dir, "the run's checkpoints and logs")

@@ -13,7 +13,14 @@ Importing the package registers its env ids with Gymnasium (``ParametricMultiRoo
 from __future__ import annotations
 
 from curriculum_envs.curriculum import CurriculumEnv, CurriculumVectorEnv
-from curriculum_envs.errors import CheckpointError, InvalidTaskError, TaskSpaceError, UnknownNameError, UnknownSettingError
+from curriculum_envs.errors import (
+    CheckpointError,
+    InvalidActionError,
+    InvalidTaskError,
+    TaskSpaceError,
+    UnknownNameError,
+    UnknownSettingError,
+)
 from curriculum_envs.parametric import ParametricEnv, ParametricWrapper, task_space_of
 from curriculum_envs.env_ids import register_envs
 from curriculum_envs.registry import curriculum_ids, register_domain
@@ -36,6 +43,7 @@ __all__ = [
     "curriculum_ids",
     "TaskSpaceError",
     "InvalidTaskError",
+    "InvalidActionError",
     "UnknownNameError",
     "UnknownSettingError",
     "CheckpointError",

@@ -35,7 +35,7 @@ import numpy as np
 from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND, LEVEL_SEED_KEY, TASK_KEY
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers import Episode, Teacher, make_teacher
-from curriculum_envs.teachers.base import canonical_teacher_name, declared_teacher_defaults
+from curriculum_envs.teachers.base import RETURN_LIMIT, canonical_teacher_name, declared_teacher_defaults
 
 __all__ = ["resolve_teacher", "Draw", "EpisodeLedger", "Curriculum", "RefusedEpisodeWarning"]
 
@@ -320,6 +320,11 @@ class Curriculum:
         for episode_id, score in zip(ids, values):
             if isinstance(score, bool) or not isinstance(score, (int, float)) or not math.isfinite(score):
                 raise ValueError(f"score of episode {episode_id} must be a finite number, got {score!r}; no score was applied")
+            if abs(score) > RETURN_LIMIT:  # a teacher's saved state could not be read back
+                raise ValueError(
+                    f"score of episode {episode_id} must have a magnitude of at most {RETURN_LIMIT:g}, got {score!r}; "
+                    "no score was applied"
+                )
             whole = isinstance(episode_id, int) and not isinstance(episode_id, bool)
             if not (whole or isinstance(episode_id, float) and episode_id.is_integer()):
                 raise ValueError(f"episode ids are integers (info['finished_episode_id']), got {episode_id!r}; no score was applied")

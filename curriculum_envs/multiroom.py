@@ -140,6 +140,8 @@ class ParametricMultiRoom(MultiRoomEnv, ParametricEnv):
     """
 
     metadata: dict[str, Any] = {**MultiRoomEnv.metadata, "task_space": MULTIROOM_TASK_SPACE}
+    fixed_settings = _FIXED_ARGUMENTS
+    """minigrid's arguments this env refuses: they are part of the setting."""
 
     def __init__(self, render_mode: str | None = None, max_steps: int = DEFAULT_MAX_STEPS, **kwargs: Any) -> None:
         fixed = sorted(_FIXED_ARGUMENTS & set(kwargs))

@@ -14,6 +14,8 @@ about, so nobody trains with 32 independent curricula by accident.
 
 from __future__ import annotations
 
+import difflib
+import inspect
 import sys
 import warnings
 from collections.abc import Mapping
@@ -24,7 +26,7 @@ from gymnasium.vector import AutoresetMode
 
 from curriculum_envs.curriculum import CurriculumEnv, CurriculumVectorEnv
 from curriculum_envs.env_ids import domain, env_ids
-from curriculum_envs.errors import UnknownNameError
+from curriculum_envs.errors import UnknownNameError, UnknownSettingError
 from curriculum_envs.teachers import Teacher
 
 __all__ = [
@@ -33,6 +35,7 @@ __all__ = [
     "make_curriculum_vector_env",
     "curriculum_ids",
     "IndependentCurriculaWarning",
+    "env_settings",
 ]
 
 _REGISTERED: list[str] = []  # ids of domains registered with register_domain
@@ -84,6 +87,61 @@ def _check_base_id(base_id: str) -> None:
         raise UnknownNameError(f"unknown parametric env {base_id!r}; registered: {', '.join(curriculum_ids())}")
 
 
+_MAKE_SETTINGS = frozenset({"max_episode_steps", "disable_env_checker"})
+"""What ``gymnasium.make`` reads itself before the entry point sees the rest."""
+
+
+def _keyword_names(creator: Any) -> frozenset[str] | None:
+    """The keywords ``creator`` (a class or function) takes, following ``**kwargs`` up a class's
+    MRO to the ``__init__`` that closes them; None when they stay open (any keyword may be read)."""
+    names: set[str] = set()
+    functions = [c.__dict__["__init__"] for c in creator.__mro__ if "__init__" in c.__dict__] if inspect.isclass(creator) else [creator]
+    for function in functions:
+        try:
+            parameters = inspect.signature(function).parameters.values()
+        except (TypeError, ValueError):
+            return None
+        kinds = {p.kind for p in parameters}
+        names.update(p.name for p in parameters if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self")
+        if inspect.Parameter.VAR_KEYWORD not in kinds:
+            return frozenset(names)
+    return None
+
+
+def env_settings(env_id: str) -> frozenset[str] | None:
+    """The keyword settings ``gymnasium.make(env_id, ...)`` accepts: ``gymnasium.make``'s own and
+    its entry point's (less the ``fixed_settings`` an env class declares it refuses), or None when
+    the entry point takes any keyword (it then checks them itself).
+
+    Example:
+        >>> sorted(env_settings("ParametricBipedalWalker-v0"))
+        ['disable_env_checker', 'fixed_task', 'max_episode_steps', 'render_mode']
+    """
+    entry_point = gym.spec(env_id).entry_point
+    try:
+        creator = gym.envs.registration.load_env_creator(entry_point) if isinstance(entry_point, str) else entry_point
+    except (ImportError, AttributeError, ValueError):
+        return None
+    names = _keyword_names(creator)
+    if names is None:
+        return None
+    return (names - frozenset(getattr(creator, "fixed_settings", ()))) | _MAKE_SETTINGS
+
+
+def _check_env_kwargs(base_id: str, env_kwargs: Mapping[str, Any]) -> None:
+    """Refuse settings the parametric env does not take, naming them and the accepted ones, before
+    any env is built (minigrid's ``__init__() got an unexpected keyword argument`` names neither
+    the id nor what it takes; in a worker process it ends the worker)."""
+    accepted = env_settings(base_id)
+    unknown = sorted(set(env_kwargs) - accepted) if accepted is not None else []
+    if unknown:
+        close = [match for key in unknown for match in difflib.get_close_matches(key, accepted, n=1)]
+        hint = f" (did you mean {', '.join(repr(m) for m in close)}?)" if close else ""
+        raise UnknownSettingError(
+            f"{base_id} takes no setting {', '.join(repr(k) for k in unknown)}{hint}; it accepts {sorted(accepted)}"
+        )
+
+
 def make_curriculum_env(
     base_id: str,
     teacher: str | Teacher = "curate",
@@ -93,6 +151,7 @@ def make_curriculum_env(
 ) -> CurriculumEnv:
     """Entry point of ``Curriculum<Domain>-v0``: a single env with its own teacher."""
     _check_base_id(base_id)
+    _check_env_kwargs(base_id, env_kwargs)
     stacklevel = _gymnasium_vectorizer_stacklevel()
     if stacklevel is not None:
         native = "procgen_suite" in str(gym.spec(base_id).entry_point)
@@ -148,6 +207,7 @@ def make_curriculum_vector_env(
             slots, teacher, teacher_kwargs=teacher_kwargs, autoreset_mode=autoreset_mode, seed=seed
         )
 
+    _check_env_kwargs(base_id, env_kwargs)
     return CurriculumVectorEnv(
         [_SubEnv(base_id, dict(env_kwargs))] * num_envs,
         teacher,

@@ -85,3 +85,58 @@ def test_run_settings_that_cannot_be_meant_are_refused(changes, message):
 
     with pytest.raises(ValueError, match=message):
         TrainConfig.from_dict({"env": "CurriculumMultiRoom-v0", **changes}).validate()
+
+
+@pytest.mark.parametrize("increment", ["1", ["1"], [b"1"], True, None, [[1], [1, 2]]])
+def test_an_increment_that_is_not_a_number_is_refused(increment):
+    """'1' in a config file is text: numpy would read it as 1.0, so it would pass unnoticed."""
+    if increment is None:  # None means the space's own steps
+        assert make_teacher("incremental", MULTIROOM_TASK_SPACE, increment=None).increment.tolist() == [1.0]
+        return
+    with pytest.raises(ValueError, match=r"increment Δ_θ must be a number, got "):
+        make_teacher("incremental", MULTIROOM_TASK_SPACE, increment=increment)
+
+
+@pytest.mark.parametrize("task", [["3"], "3", {"rooms": "3"}, np.array(["3"])])
+def test_a_task_written_as_text_is_refused(task):
+    with pytest.raises(ValueError, match="task (.* holds text|must be an array)"):
+        MULTIROOM_TASK_SPACE.validate(task)
+    teacher = make_teacher("dr", MULTIROOM_TASK_SPACE, seed=0)
+    with pytest.raises(ValueError):
+        teacher.observe(Episode(task, 0.5, 10))
+    assert teacher.episodes_observed == 0
+
+
+@pytest.mark.parametrize("name", ["robust_plr", "accel"])
+def test_a_learner_score_its_own_loader_would_refuse_is_refused(name):
+    """A score of 1e200 was kept, and the teacher's saved state then failed to load."""
+    teacher = make_teacher(name, MULTIROOM_TASK_SPACE, seed=0)
+    episode = Episode(np.array([2.0]), 0.5, 10, level_seed=3)
+    teacher.observe(episode)
+    before = json.dumps(teacher.state_dict(), sort_keys=True)
+    for score in (1e200, -1e200, 1e101):
+        with pytest.raises(ValueError, match=f"{name}: a learner score must have a magnitude of at most 1e\\+100"):
+            teacher.observe_score(episode, score)
+    assert json.dumps(teacher.state_dict(), sort_keys=True) == before
+    teacher.observe_score(episode, 1e99)
+    make_teacher(name, MULTIROOM_TASK_SPACE, seed=0).load_state_dict(json.loads(json.dumps(teacher.state_dict())))
+
+
+def test_a_score_of_absurd_size_reported_through_the_env_applies_none():
+    import gymnasium as gym
+
+    import curriculum_envs  # noqa: F401  (the ids)
+
+    envs = gym.make_vec("CurriculumMultiRoom-v0", num_envs=2, teacher="robust_plr", max_episode_steps=2)
+    envs.reset(seed=0)
+    ids = []
+    while len(ids) < 2:
+        *_, infos = envs.step(np.zeros(2, dtype=np.int64))
+        if "finished_episode_id" in infos:
+            ids += infos["finished_episode_id"][infos["_finished_episode_id"]].tolist()
+    before = json.dumps(envs.teacher.state_dict(), sort_keys=True)
+    with pytest.raises(ValueError, match=r"score of episode \d+ must have a magnitude of at most 1e\+100, got 1e\+200; no score"):
+        envs.report_scores(ids[:2], [0.5, 1e200])
+    assert json.dumps(envs.teacher.state_dict(), sort_keys=True) == before
+    assert envs.report_scores(ids[:2], [0.5, 0.25]) == 2
+    envs.close()

@@ -324,3 +324,51 @@ def test_episode_replay_is_the_finished_episodes_flag_in_same_step_mode():
         started = np.where(done, infos["replay"], started)
     assert checked > 40 and differs > 0, (checked, differs)  # info["replay"] there is the next episode's
     envs.close()
+
+
+@pytest.mark.parametrize("asynchronous", [False, True])
+def test_a_bad_action_is_refused_before_any_sub_env_moves(asynchronous):
+    """One bad action among good ones is named with its sub-env, nothing is stepped (in async mode
+    no worker is sent it: one that raises ends, and every later call would fail), and the vector
+    env goes on with the same tasks, levels and observations as one that never saw it."""
+    kwargs = dict(num_envs=3, teacher="dr", max_episode_steps=5)  # episodes end: NEXT_STEP restarts are pending
+    envs = gym.make_vec("CurriculumMultiRoom-v0", asynchronous=asynchronous, **kwargs)
+    clean = gym.make_vec("CurriculumMultiRoom-v0", **kwargs)
+    envs.reset(seed=0)
+    clean.reset(seed=0)
+    refused = [
+        (np.array([2, 7, 1]), r"sub-env 1: action 7 is not an action of Discrete\(7\): expected one integer in 0\.\.6"),
+        (np.array([[2, 1], [1, 1], [0, 0]]), r"sub-env 0: action array\(\[2, 1\]\) is not an action"),
+        (np.array([1, 1, -3]), r"sub-env 2: action -3 is not an action"),
+        ((1, 1), "step got 2 actions for 3 sub-envs; expected one per sub-env"),
+        ((1, 1, 1, 1), "step got 4 actions for 3 sub-envs"),
+        (2, "step got one action 2 for 3 sub-envs"),
+    ]
+    rng = np.random.default_rng(0)
+    for step in range(14):
+        bad, message = refused[step % len(refused)]
+        with pytest.raises(curriculum_envs.InvalidActionError, match=message):
+            envs.step(bad)
+        actions = rng.integers(0, 3, size=3)
+        (obs, rewards, terminated, truncated, infos), expected = envs.step(actions), clean.step(actions)
+        np.testing.assert_array_equal(obs["image"], expected[0]["image"])
+        np.testing.assert_array_equal(infos["task"], expected[4]["task"])
+        np.testing.assert_array_equal(infos["level_seed"], expected[4]["level_seed"])
+        np.testing.assert_array_equal(truncated, expected[3])
+    assert envs.episodes_finished == clean.episodes_finished >= 6
+    envs.close()
+    clean.close()
+
+
+def test_tuple_actions_get_the_batch_size_check_on_a_tuple_action_space():
+    from gymnasium import spaces
+
+    from curriculum_envs.actions import check_actions
+
+    space = spaces.Tuple((spaces.Discrete(3), spaces.Box(-1, 1, (2,))))
+    per_slot = check_actions(space, (np.array([0, 2]), np.zeros((2, 2))), 2)
+    assert [int(a[0]) for a in per_slot] == [0, 2] and per_slot[1][1].shape == (2,)
+    with pytest.raises(curriculum_envs.InvalidActionError, match="step got 3 actions for 2 sub-envs"):
+        check_actions(space, (np.array([0, 2, 1]), np.zeros((2, 2))), 2)
+    with pytest.raises(curriculum_envs.InvalidActionError, match="must be a tuple of 2 batches"):
+        check_actions(space, np.array([0, 2]), 2)

@@ -162,6 +162,20 @@ def test_main_reports_bad_tasks_before_loading_a_model(
     assert "outside its bounds" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("device, message", [("bogus", "device 'bogus' is not a torch device: expected e.g. 'cpu'"),
+                                             ("cpu:x", "device 'cpu:x' is not a torch device")])
+def test_main_reports_a_bad_device_before_loading_a_model(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], device: str, message: str
+) -> None:
+    pytest.importorskip("torch")
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps({"env": "Toy-v0", "teacher": "curate", "task_space": ROOMS.to_dict()}))
+    assert evaluate.main([str(run), "--tasks", "1", "--device", device]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("curate-eval: error: ") and message in err and "Traceback" not in err and "\n" not in err, err
+
+
 # ------------------------------------------------------------------- end to end (trained)
 @pytest.fixture(scope="module")
 def trained_run(tmp_path_factory: pytest.TempPathFactory) -> Path:

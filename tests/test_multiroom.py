@@ -11,7 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from minigrid.core.constants import DIR_TO_VEC
 
-from curriculum_envs.errors import InvalidTaskError
+from curriculum_envs.errors import InvalidActionError, InvalidTaskError
 from curriculum_envs.multiroom import (
     MAX_ROOM_SIZE,
     MIN_ROOM_SIZE,
@@ -245,3 +245,24 @@ def test_setting_arguments_cannot_be_overridden() -> None:
         ParametricMultiRoom(width=25)
     with pytest.raises(ValueError, match="max_steps"):
         ParametricMultiRoom(max_steps=0)
+
+
+@pytest.mark.parametrize(
+    "action, shown",
+    [(7, "7"), (-1, "-1"), ([2, 1], r"\[2, 1\]"), (np.array([2, 1]), r"array\(\[2, 1\]\)"), (2.5, "2.5"),
+     ("left", "'left'"), (True, "True"), (None, "None")],
+)
+def test_a_bad_action_is_refused_by_name_and_uses_no_step(env: ParametricMultiRoom, action, shown: str) -> None:
+    env.reset(options={"task": [2], "level_seed": 3})
+    before = layout(env), env.unwrapped.step_count
+    with pytest.raises(InvalidActionError, match=rf"action {shown} is not an action of Discrete\(7\): expected one "
+                                                 r"integer in 0\.\.6 \(0 left, 1 right, 2 forward, .*6 done\)"):
+        env.step(action)
+    assert (layout(env), env.unwrapped.step_count) == before  # minigrid counts a step before it reads the action
+
+
+def test_every_form_of_an_action_number_is_taken(env: ParametricMultiRoom) -> None:
+    env.reset(options={"task": [1], "level_seed": 0})
+    for action in (LEFT, np.int64(RIGHT), np.array(LEFT), np.array([RIGHT]), float(LEFT)):
+        env.step(action)
+    assert env.unwrapped.step_count == 5

@@ -284,7 +284,9 @@ class Teacher(ABC):
         except InvalidTaskError as exc:
             problem = exc
         try:
-            array = np.asarray(task, dtype=np.float64).reshape(-1)
+            array = np.asarray(task)
+            # numbers only: numpy reads the text '3' as 3.0, but validate refused it as text
+            array = array.astype(np.float64).reshape(-1) if array.dtype.kind in "iuf" else None
         except (TypeError, ValueError):
             array = None
         if array is not None and array.shape == (self.space.dim,) and np.isfinite(array).all():

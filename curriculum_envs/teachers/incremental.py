@@ -164,11 +164,18 @@ def generate_incremental_curriculum(
 
 
 def _increment(space: TaskSpace, increment: float | Sequence[float]) -> np.ndarray:
-    """Δ_θ as a float array of the space's dim (a number applies to every axis), or a ValueError."""
+    """Δ_θ as a float array of the space's dim (a number applies to every axis), or a ValueError.
+
+    Text (``'1'``, ``['1']``) is refused: numpy would read it as the number, so a quoted value in
+    a config file would pass unnoticed while every other setting rejects it."""
     try:
-        delta = np.broadcast_to(np.asarray(increment, dtype=np.float64), (space.dim,)).copy()
+        values = np.asarray(increment)
+        if values.dtype.kind not in "iuf":  # text, bools, None, ragged lists
+            raise TypeError(increment)
+        delta = np.broadcast_to(values.astype(np.float64), (space.dim,)).copy()
     except (TypeError, ValueError):
-        raise ValueError(f"increment Δ_θ must be a number or {space.dim} numbers (one per axis {list(space.names)}), got {increment!r}") from None
+        expected = "a number" if space.dim == 1 else f"a number or {space.dim} numbers (one per axis {list(space.names)})"
+        raise ValueError(f"increment Δ_θ must be {expected}, got {increment!r}") from None
     if not (np.isfinite(delta).all() and (delta > 0).all()):
         raise ValueError(f"increment Δ_θ must be positive and finite on every axis, got {increment!r}")
     return delta

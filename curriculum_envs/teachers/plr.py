@@ -93,7 +93,7 @@ import numpy as np
 from curriculum_envs.errors import CheckpointError
 from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND, LEVEL_SEED_LIMIT
 from curriculum_envs.spaces import TaskSpace
-from curriculum_envs.teachers.base import Episode, Teacher, register_teacher
+from curriculum_envs.teachers.base import RETURN_LIMIT, Episode, Teacher, register_teacher
 from curriculum_envs.teachers.plr_weights import (
     maxmc_score,
     neighbour_baseline,
@@ -562,6 +562,8 @@ class RobustPLR(Teacher):
             value = math.nan
         if not math.isfinite(value):
             raise ValueError(f"{self.name}: a learner score must be a finite number, got {score!r}")
+        if abs(value) > RETURN_LIMIT:  # the saved state's reader would refuse it, and the checkpoint with it
+            raise ValueError(f"{self.name}: a learner score must have a magnitude of at most {RETURN_LIMIT:g}, got {score!r}")
         score = value
         episode = self.check_episode(episode)  # the same task key observe() used
         self.state.learner_scores += 1
