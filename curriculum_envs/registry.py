@@ -8,8 +8,9 @@
 point and builds ONE :class:`~curriculum_envs.curriculum.CurriculumVectorEnv` whose single
 teacher serves all sub-envs; ``asynchronous=True`` puts the sub-envs in worker processes.
 Gymnasium's explicit ``vectorization_mode="sync"/"async"`` instead builds ``num_envs``
-independent single curriculum envs, each with its own teacher: that case is detected and warned
-about, so nobody trains with 32 independent curricula by accident.
+independent single curriculum envs, each with its own teacher, and so do SB3's ``DummyVecEnv`` /
+``SubprocVecEnv`` / ``make_vec_env`` over the id: those cases are detected and warned about
+(:class:`IndependentCurriculaWarning`), so nobody trains with 32 independent curricula by accident.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import difflib
 import inspect
 import sys
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -50,19 +51,46 @@ class IndependentCurriculaWarning(UserWarning):
     """A vector env was built from single curriculum envs: each sub-env has its own teacher."""
 
 
-def _gymnasium_vectorizer_stacklevel() -> int | None:
-    """When gymnasium's per-env vectorization (``make_vec`` or an async worker) is building
-    this env: the ``stacklevel`` that makes a warning issued in its caller point at the code
-    that called ``make_vec`` (so the one warning of all sub-envs is shown once); else None."""
+_VECTORIZERS: dict[tuple[str, str], Callable[[dict[str, Any]], Any]] = {
+    ("make_vec", "gymnasium/envs/registration.py"): lambda local: local.get("num_envs"),
+    ("__init__", "stable_baselines3/common/vec_env/dummy_vec_env.py"): lambda local: len(local.get("env_fns") or ()),
+    ("make_vec_env", "stable_baselines3/common/env_util.py"): lambda local: local.get("n_envs"),
+}
+"""Functions that build several copies of one env in this process, each read for how many."""
+
+_WORKERS = frozenset({
+    ("_async_worker", "gymnasium/vector/async_vector_env.py"),
+    ("_worker", "stable_baselines3/common/vec_env/subproc_vec_env.py"),
+})
+"""Worker-process loops of gymnasium's AsyncVectorEnv and SB3's SubprocVecEnv."""
+
+
+def _where(code: Any) -> tuple[str, str]:
+    return code.co_name, code.co_filename.replace("\\", "/")
+
+
+def _vectorizer_stacklevel() -> int | None:
+    """When a per-env vectorizer (gymnasium's ``make_vec`` or async worker, SB3's
+    ``DummyVecEnv`` / ``make_vec_env`` or ``SubprocVecEnv`` worker) is building this env among
+    others: the ``stacklevel`` that makes a warning issued in its caller point at the code that
+    called the vectorizer (so the one warning of all sub-envs is shown once); else None. A
+    vectorizer of one env builds one teacher, as it should: no warning."""
     frame, depth = sys._getframe(2), 2  # the caller of make_curriculum_env is stacklevel 2
+    outermost: tuple[int, Any] | None = None
     while frame is not None:
-        code = frame.f_code
-        if code.co_name in ("make_vec", "_async_worker") and "gymnasium" in code.co_filename:
-            if code.co_name == "make_vec" and frame.f_back is not None:
-                return depth + 1  # make_vec's caller
-            return depth  # an async worker has no caller of ours: point at it
+        name, filename = _where(frame.f_code)
+        if any(name == n and filename.endswith(f) for n, f in _WORKERS):
+            return depth  # a worker has no caller of ours: point at it
+        for (n, f), count in _VECTORIZERS.items():
+            if name == n and filename.endswith(f):
+                outermost = (depth, count(frame.f_locals))
         frame, depth = frame.f_back, depth + 1
-    return None
+    if outermost is None:
+        return None
+    depth, count = outermost
+    if isinstance(count, int) and count <= 1:
+        return None
+    return depth + 1  # the vectorizer's caller
 
 
 def _gymnasium_make_time_limit() -> int | None:
@@ -152,15 +180,17 @@ def make_curriculum_env(
     """Entry point of ``Curriculum<Domain>-v0``: a single env with its own teacher."""
     _check_base_id(base_id)
     _check_env_kwargs(base_id, env_kwargs)
-    stacklevel = _gymnasium_vectorizer_stacklevel()
+    stacklevel = _vectorizer_stacklevel()
     if stacklevel is not None:
         native = "procgen_suite" in str(gym.spec(base_id).entry_point)
         warnings.warn(
-            f"building {base_id.replace('Parametric', 'Curriculum', 1)} inside gymnasium's sync/async vectorization: every "
-            "sub-env gets its own independent teacher. For one teacher serving all sub-envs, call "
+            f"building {base_id.replace('Parametric', 'Curriculum', 1)} inside a per-env vectorization (gymnasium's "
+            "sync/async vectorization_mode, SB3's DummyVecEnv / SubprocVecEnv / make_vec_env): every sub-env gets its "
+            "own independent teacher. For one teacher serving all sub-envs, call "
             "gymnasium.make_vec(id, num_envs=N, teacher=...) without vectorization_mode "
-            + ("(one native Procgen env then steps all N slots in Procgen's own threads)." if native else
-               "(add asynchronous=True for worker processes)."),
+            + ("(one native Procgen env then steps all N slots in Procgen's own threads)" if native else
+               "(add asynchronous=True for worker processes)")
+            + "; for SB3, curriculum_envs.integrations.sb3.make_sb3_vec_env(id, num_envs=N, ...).",
             IndependentCurriculaWarning,
             stacklevel=stacklevel,
         )

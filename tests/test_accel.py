@@ -322,3 +322,29 @@ def test_user_operators_are_callables_or_registered_in_code(monkeypatch):
     with pytest.raises(ValueError, match="without ':'"):
         mutations.register_mutation("a:b", halve)
     pickle.loads(pickle.dumps(ACCEL(LINE, seed=0)))  # the built-in operators pickle (a lambda did not)
+
+
+@pytest.mark.parametrize("env_id", ["CurriculumMultiRoom-v0", "CurriculumBipedalWalker-v0"])
+def test_an_env_holding_an_accel_teacher_pickles_and_goes_on_where_it_was(env_id):
+    """Both domains' operators (step edits, BipedalWalker's mutate and easy region) pickle, so an
+    env with its ACCEL teacher can be sent to a worker or saved whole; the copy draws what the
+    original draws."""
+    import pickle
+
+    import gymnasium as gym
+
+    import curriculum_envs  # noqa: F401  (the ids)
+
+    env = gym.make(env_id, teacher="accel", teacher_kwargs={"replay_prob": 0.5})
+    _, info = env.reset(seed=0)
+    teacher = env.get_wrapper_attr("teacher")
+    for k in range(6):  # a buffer with levels in it
+        teacher.observe(Episode(info["task"], 0.1 * k, 10, level_seed=k))
+        teacher.sample()
+    copy = pickle.loads(pickle.dumps(env))
+    restored = copy.get_wrapper_attr("teacher")
+    assert restored is not teacher and restored.state_dict() == teacher.state_dict()
+    for _ in range(4):
+        np.testing.assert_array_equal(copy.reset()[1]["task"], env.reset()[1]["task"])
+    env.close()
+    copy.close()

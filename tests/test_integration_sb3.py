@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import doctest
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -215,3 +216,32 @@ def test_ppo_cnn_policy_trains_on_a_procgen_curriculum_env(monkeypatch, tmp_path
         np.testing.assert_array_equal(info["measured_task"], info["task"])
     assert env.teacher.episodes_observed == len(seen.finished)
     env.close()
+
+
+def _independent_curricula_warnings(build) -> list:
+    from curriculum_envs.registry import IndependentCurriculaWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("default")  # Python's own filter: one warning per code location
+        envs = build()
+    envs.close()
+    return [w for w in caught if issubclass(w.category, IndependentCurriculaWarning)]
+
+
+def test_sb3_vectorizers_over_single_curriculum_envs_warn_once_at_the_callers_line():
+    """DummyVecEnv / make_vec_env over a Curriculum id build one teacher per sub-env, as
+    gymnasium's sync vectorization does: one warning, pointing at the line that built them, with
+    the one-teacher fix. One sub-env is one teacher, as it should be: no warning."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    def single():
+        return gym.make("CurriculumMultiRoom-v0", teacher="dr")
+
+    for build in (lambda: DummyVecEnv([single] * 3),
+                  lambda: make_vec_env("CurriculumMultiRoom-v0", n_envs=3, env_kwargs={"teacher": "dr"})):
+        (warning,) = _independent_curricula_warnings(build)
+        assert warning.filename == __file__, "the warning should point at the DummyVecEnv / make_vec_env call"
+        assert "own independent teacher" in str(warning.message) and "make_sb3_vec_env" in str(warning.message)
+    assert _independent_curricula_warnings(lambda: DummyVecEnv([single])) == []
+    assert _independent_curricula_warnings(lambda: make_sb3_vec_env("CurriculumMultiRoom-v0", num_envs=3, teacher="dr")) == []
