@@ -140,3 +140,36 @@ def test_a_score_of_absurd_size_reported_through_the_env_applies_none():
     assert json.dumps(envs.teacher.state_dict(), sort_keys=True) == before
     assert envs.report_scores(ids[:2], [0.5, 0.25]) == 2
     envs.close()
+
+
+def _leaves(obj, path=()):
+    """The paths of a state's entries (the first two items of each list)."""
+    if isinstance(obj, dict):
+        for key, value in obj.items():
+            yield from _leaves(value, path + (key,))
+    elif isinstance(obj, list) and obj:
+        for index, value in enumerate(obj[:2]):
+            yield from _leaves(value, path + (index,))
+    else:
+        yield path
+
+
+@pytest.mark.parametrize("name", ["curate", "incremental", "dr", "robust_plr", "accel", "alp_gmm"])
+def test_every_entry_of_a_saved_state_tampered_with_is_a_checkpoint_error(name):
+    """10**400 in any entry (the generator's state included) was a bare OverflowError naming
+    neither the entry nor the file: a tampered entry is refused as a CheckpointError or ValueError, or loads."""
+    teacher = make_teacher(name, MULTIROOM_TASK_SPACE, seed=0)
+    for k in range(12):
+        teacher.observe(Episode(teacher.sample(), 0.3 + 0.01 * k, 10, level_seed=k))
+    state = json.loads(json.dumps(teacher.state_dict()))
+    for path in _leaves(state):
+        for value in (10**400, "x"):
+            broken = json.loads(json.dumps(state))
+            entry = broken
+            for key in path[:-1]:
+                entry = entry[key]
+            entry[path[-1]] = value
+            try:
+                make_teacher(name, MULTIROOM_TASK_SPACE, seed=0).load_state_dict(broken)
+            except (CheckpointError, ValueError):
+                continue

@@ -107,13 +107,27 @@ def rng_state(rng: np.random.Generator) -> dict[str, Any]:
     return json.loads(json.dumps(rng.bit_generator.state))
 
 
+_BIT_GENERATORS = ("PCG64", "PCG64DXSM", "MT19937", "Philox", "SFC64")
+"""numpy's bit generators a saved state may name: a name from data is looked up here, never as
+any attribute of ``numpy.random`` (``"seed"`` would be called)."""
+
+
 def restore_rng(state: Mapping[str, Any]) -> np.random.Generator:
+    """The Generator of a :func:`rng_state`, or a CheckpointError naming what is wrong with it."""
     try:
-        bit_generator = getattr(np.random, state["bit_generator"])()
+        name = state["bit_generator"]
+        if name not in _BIT_GENERATORS:
+            raise ValueError(f"unknown bit generator {name!r}, expected one of {list(_BIT_GENERATORS)}")
+        bit_generator = getattr(np.random, name)()
         bit_generator.state = dict(state)
-    except (KeyError, TypeError, ValueError, AttributeError) as exc:
-        raise CheckpointError(f"corrupt random-generator state {state!r}: {exc}") from None
+    except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
+        raise CheckpointError(f"corrupt random-generator state {_short(state)}: {exc}") from None
     return np.random.Generator(bit_generator)
+
+
+def _short(value: Any, limit: int = 200) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 class Teacher(ABC):

@@ -361,7 +361,7 @@ class IncrementalCurriculum(Teacher):
                 window_return_sum=float(own["window_return_sum"]),
                 advances_at_frame=[int(f) for f in own.get("advances_at_frame", [])],
             )
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, OverflowError) as exc:  # 10**400 overflows a float
             raise CheckpointError(f"{self.name}: corrupt teacher state ({exc!r})") from None
         if stages.shape != self.stages.shape or not np.array_equal(stages, self.stages):
             raise CheckpointError(

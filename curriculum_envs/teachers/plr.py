@@ -101,7 +101,7 @@ from curriculum_envs.teachers.plr_weights import (
     replacement_slot,
     staleness_weights,
 )
-from curriculum_envs.teachers.readers import SettingReader, StateReader
+from curriculum_envs.teachers.readers import MAGNITUDE_LIMIT, SettingReader, StateReader
 
 __all__ = [
     "REPLAY_DECISIONS",
@@ -778,8 +778,10 @@ class RobustPLR(Teacher):
         try:
             tasks = np.asarray(value["tasks"], dtype=np.float64).reshape(-1, self.space.dim)
             returns = np.asarray(value["returns"], dtype=np.float64).reshape(-1)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):  # 10**400 overflows a float
             raise _bad("baseline", "holds non-numeric tasks or returns") from None
+        if returns.size and float(np.abs(returns).max()) > MAGNITUDE_LIMIT:
+            raise _bad("baseline", f"holds a return of magnitude above {MAGNITUDE_LIMIT:g}")
         if tasks.shape[0] != filled or returns.shape[0] != filled:
             raise _bad("baseline", f"must hold {filled} tasks and returns for count {count}")
         if not (np.isfinite(tasks).all() and np.isfinite(returns).all()) or ((tasks < 0) | (tasks > 1)).any():

@@ -41,6 +41,22 @@ def _is_real(value: Any) -> bool:
     return not isinstance(value, (bool, np.bool_)) and isinstance(value, _REAL)
 
 
+def _as_float(value: Any) -> float:
+    """``value`` as a float, NaN when it is no real number or too large for one (``10**400``
+    would raise a bare OverflowError that names neither the entry nor the file)."""
+    if not _is_real(value):
+        return math.nan
+    try:
+        return float(value)
+    except OverflowError:
+        return math.nan
+
+
+def _short(value: Any, limit: int = 120) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 class SettingReader:
     """Checks of one teacher's settings; every error is a ``ValueError`` naming ``owner``."""
 
@@ -66,7 +82,7 @@ class SettingReader:
     def number(self, value: Any, what: str, *, minimum: float = -math.inf, maximum: float = math.inf,
                strict: bool = False) -> float:
         """A finite number ≥ ``minimum`` (> with ``strict``) and ≤ ``maximum``."""
-        number = float(value) if _is_real(value) else math.nan
+        number = _as_float(value)
         low_ok = number > minimum if strict else number >= minimum
         if not (math.isfinite(number) and low_ok and number <= maximum):
             parts = []
@@ -79,7 +95,7 @@ class SettingReader:
 
     def fraction(self, value: Any, what: str) -> float:
         """A number in [0, 1]."""
-        if not _is_real(value) or not 0.0 <= float(value) <= 1.0:
+        if not 0.0 <= _as_float(value) <= 1.0:
             raise self.bad(what, "a number in [0, 1]", value)
         return float(value)
 
@@ -97,7 +113,7 @@ class SettingReader:
         if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Iterable):
             raise self.bad(what, "(low, high) with low < high", value)
         items = list(value)
-        if len(items) != 2 or not all(_is_real(v) and math.isfinite(float(v)) for v in items):
+        if len(items) != 2 or not all(math.isfinite(_as_float(v)) for v in items):
             raise self.bad(what, "(low, high) with low < high", value)
         low, high = float(items[0]), float(items[1])
         if not low < high:
@@ -136,8 +152,9 @@ class StateReader:
     def number(self, value: Any, what: str, *, optional: bool = False, limit: float = MAGNITUDE_LIMIT) -> float | None:
         if value is None and optional:
             return None
-        if not _is_real(value) or not math.isfinite(float(value)) or abs(float(value)) > limit:
-            raise self.bad(what, f"must be a finite number of magnitude ≤ {limit:g}, got {value!r}")
+        number = _as_float(value)
+        if not math.isfinite(number) or abs(number) > limit:
+            raise self.bad(what, f"must be a finite number of magnitude ≤ {limit:g}, got {_short(value)}")
         return float(value)
 
     def array(self, value: Any, shape: tuple[int, ...], what: str, *, limit: float = MAGNITUDE_LIMIT) -> np.ndarray:
