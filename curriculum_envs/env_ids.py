@@ -94,8 +94,8 @@ def domain(
 MULTIROOM = domain(
     "MultiRoom",
     "curriculum_envs.multiroom:ParametricMultiRoom",
-    # the batched MultiRoom (a SlotVectorEnv); make_vec("CurriculumMultiRoom-v0", batched=True) runs
-    # the curriculum over it (registry._SUB_ENV_DEFAULT keeps MiniGrid sub-envs the default for now)
+    # the batched MultiRoom (a SlotVectorEnv), also what make_vec("CurriculumMultiRoom-v0") runs the
+    # curriculum over; backend="minigrid" gives gymnasium's vector env of MiniGrid envs instead
     vector_entry_point="curriculum_envs.multiroom_batched:make_multiroom_vector_env",
 )
 

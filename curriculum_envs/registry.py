@@ -6,7 +6,9 @@
 
 ``gymnasium.make_vec("Curriculum...-v0", num_envs=32, teacher="curate")`` uses the vector entry
 point and builds ONE :class:`~curriculum_envs.curriculum.CurriculumVectorEnv` whose single
-teacher serves all sub-envs; ``asynchronous=True`` puts the sub-envs in worker processes.
+teacher serves all sub-envs. A domain with a batched vector env of its own (MultiRoom) runs the
+curriculum over it; ``backend="minigrid"``, ``asynchronous=True`` (sub-envs in worker processes)
+or ``max_episode_steps`` (a ``TimeLimit``) give gymnasium's vector env of single envs instead.
 Gymnasium's explicit ``vectorization_mode="sync"/"async"`` instead builds ``num_envs``
 independent single curriculum envs, each with its own teacher: that case is detected and warned
 about, so nobody trains with 32 independent curricula by accident.
@@ -37,10 +39,36 @@ __all__ = [
 
 _REGISTERED: list[str] = []  # ids of domains registered with register_domain
 
-_SUB_ENV_DEFAULT = frozenset({"ParametricMultiRoom-v0"})
-"""Parametric ids with a batched vector env whose curriculum id still runs over gymnasium's vector
-env of single envs unless ``make_vec(..., batched=True)`` asks for the batched one (their MiniGrid
-sub-envs are what ``call`` / ``get_attr`` users reach today)."""
+_SUB_ENV_BACKENDS = {"ParametricMultiRoom-v0": ("minigrid",)}
+"""Per parametric id with a batched vector env of its own: the ``backend=`` names that ask for
+gymnasium's vector env of single envs instead (``"minigrid"``: today's MiniGrid objects, reachable
+with ``call`` / ``get_attr``)."""
+
+_NATIVE_BACKENDS = {"ParametricMultiRoom-v0": ("batched",)}
+"""The ``backend=`` names of the batched vector env itself (the default when none is named)."""
+
+
+def _uses_native_slots(base_id: str, env_kwargs: Mapping[str, Any], asynchronous: bool) -> bool:
+    """Whether ``make_vec(Curriculum…)`` runs over the domain's own batched vector env.
+
+    It does whenever the parametric id has one, unless ``backend`` names the single-env backend,
+    ``asynchronous=True`` asks for worker processes or ``max_episode_steps`` asks for a ``TimeLimit``
+    (neither exists inside one batched env): those run over gymnasium's vector env of single envs.
+    """
+    backend = env_kwargs.get("backend")
+    native, single = _NATIVE_BACKENDS.get(base_id, ()), _SUB_ENV_BACKENDS.get(base_id, ())
+    if backend is not None and backend not in native + single:
+        expected = ", ".join(repr(b) for b in native + single) or "none (this domain has one backend)"
+        raise ValueError(f"{base_id}: backend must be one of {expected}, got {backend!r}")
+    if gym.spec(base_id).vector_entry_point is None or backend in single:
+        return False
+    if backend in native and (asynchronous or env_kwargs.get("max_episode_steps") is not None):
+        what = "asynchronous=True" if asynchronous else f"max_episode_steps={env_kwargs['max_episode_steps']!r}"
+        raise ValueError(
+            f"{base_id}: backend={backend!r} steps every slot in one process with its own horizon, so {what} does not "
+            f"apply; use backend={single[0]!r} for it" if single else f"{base_id}: {what} does not apply to backend={backend!r}"
+        )
+    return not asynchronous and env_kwargs.get("max_episode_steps") is None
 
 
 class IndependentCurriculaWarning(UserWarning):
@@ -140,14 +168,14 @@ def make_curriculum_vector_env(
         raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
     if max_episode_steps is not None:
         env_kwargs["max_episode_steps"] = max_episode_steps
-    batched = env_kwargs.pop("batched", None)
-    if gym.spec(base_id).vector_entry_point is not None and batched is not False and (batched or base_id not in _SUB_ENV_DEFAULT):
-        # a batched slot env of the domain's own
+    if _uses_native_slots(base_id, env_kwargs, asynchronous):
+        env_kwargs.pop("backend", None)
         slots = gym.make_vec(base_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **env_kwargs)
         return CurriculumVectorEnv(
             slots, teacher, teacher_kwargs=teacher_kwargs, autoreset_mode=autoreset_mode, seed=seed
         )
 
+    env_kwargs.pop("backend", None)
     return CurriculumVectorEnv(
         [_SubEnv(base_id, dict(env_kwargs))] * num_envs,
         teacher,

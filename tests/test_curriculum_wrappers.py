@@ -109,15 +109,17 @@ def test_async_multiroom_attribution_matches_rooms_placed(mode):
     assert [e.task[0] for e in teacher.observed] == finished
 
 
-def _sequence(asynchronous: bool, mode: AutoresetMode):
+def _sequence(asynchronous: bool, mode: AutoresetMode, backend: str = "minigrid"):
     envs = gym.make_vec(
-        "CurriculumMultiRoom-v0", num_envs=3, teacher="dr", asynchronous=asynchronous, autoreset_mode=mode, max_steps=10
+        "CurriculumMultiRoom-v0", num_envs=3, teacher="dr", asynchronous=asynchronous, autoreset_mode=mode,
+        max_steps=10, **({} if asynchronous else {"backend": backend}),
     )
     envs.reset(seed=11)
     seq = []
     for infos, done in drive(envs, 40, seed=5):
         for i in np.flatnonzero(done):
-            seq.append((i, float(infos["episode_task"][i][0]), int(infos["level_seed"][i]) if mode != AutoresetMode.SAME_STEP else None))
+            seq.append((i, float(infos["episode_task"][i][0]), float(infos["episode_return"][i]),
+                        int(infos["level_seed"][i]) if mode != AutoresetMode.SAME_STEP else None))
     grids = envs.call("grid")
     envs.close()
     return seq, [g.encode().tobytes() for g in grids]
@@ -131,6 +133,33 @@ def test_seeded_runs_are_deterministic_in_sync_and_async(mode):
     assert len(sync_a) >= 9
     assert sync_a == sync_b == async_a
     assert grids_a == grids_b == grids_c  # the same levels, not only the same tasks
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_the_batched_default_plays_the_episodes_of_minigrid_envs(mode):
+    """make_vec's default (the batched MultiRoom) and backend="minigrid" give the teacher the same
+    episodes: slots, tasks, returns, level seeds, and the same levels left in every slot."""
+    batched, grids_batched = _sequence(False, mode, backend="batched")
+    minigrid, grids_minigrid = _sequence(False, mode, backend="minigrid")
+    assert len(batched) >= 9
+    assert batched == minigrid
+    assert grids_batched == grids_minigrid
+
+
+def test_make_vec_runs_multiroom_on_the_batched_env_unless_asked_otherwise():
+    from curriculum_envs.multiroom_batched import BatchedMultiRoom
+
+    default = gym.make_vec("CurriculumMultiRoom-v0", num_envs=2, teacher="dr")
+    assert isinstance(default.env, BatchedMultiRoom)
+    for kwargs in ({"backend": "minigrid"}, {"asynchronous": True}, {"max_episode_steps": 30}):
+        envs = gym.make_vec("CurriculumMultiRoom-v0", num_envs=2, teacher="dr", **kwargs)
+        assert not isinstance(envs.env, BatchedMultiRoom), kwargs
+        envs.close()
+    default.close()
+    with pytest.raises(ValueError, match=r"backend must be one of 'batched', 'minigrid', got 'numpy'"):
+        gym.make_vec("CurriculumMultiRoom-v0", num_envs=2, backend="numpy")
+    with pytest.raises(ValueError, match=r"backend='batched'.*asynchronous=True does not apply.*backend='minigrid'"):
+        gym.make_vec("CurriculumMultiRoom-v0", num_envs=2, backend="batched", asynchronous=True)
 
 
 def test_disabled_mode_requires_reset_and_assigns_only_masked_envs():
