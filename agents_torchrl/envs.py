@@ -34,7 +34,7 @@ from torchrl.envs.gym_like import default_info_dict_reader
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 import curriculum_envs  # noqa: F401  (registers the env ids)
-from curriculum_envs.parametric import task_space_of
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND, task_space_of
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers.base import rng_state, restore_rng
 
@@ -342,7 +342,7 @@ class PolicyEvaluator:
         envs = self.envs[: len(episode_ids)]
         observations = []
         for env, episode in zip(envs, episode_ids):
-            level_seed = int(self.rng.integers(2**31 - 1))
+            level_seed = int(self.rng.integers(LEVEL_SEED_DRAW_BOUND))
             if tasks is not None and self.task_space is not None:
                 obs, _ = env.reset(options={"task": tasks[episode], "level_seed": level_seed})
             else:
@@ -392,7 +392,7 @@ class PolicyEvaluator:
         env = self._slot_envs.get(n)
         if env is None:
             env = self._slot_envs[n] = gym.make_vec(self.env_id, num_envs=n, **self.env_kwargs)
-        level_seeds = np.array([int(self.rng.integers(2**31 - 1)) for _ in range(n)], dtype=np.int64)
+        level_seeds = np.array([int(self.rng.integers(LEVEL_SEED_DRAW_BOUND)) for _ in range(n)], dtype=np.int64)
         observations, _ = env.start_slots(np.arange(n), np.asarray(tasks, dtype=np.float64), level_seeds)
         running = np.ones(n, dtype=bool)
         active = np.arange(n)  # slots still playing, in order

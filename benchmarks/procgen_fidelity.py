@@ -1,6 +1,6 @@
 """Fidelity of the Procgen Curriculum Suite game modules: requested θ against θ read back.
 
-For every game of ``games.PART2_SPECS`` and both distribution modes, levels are generated over
+For every game of ``games.OTHER_GAME_SPECS`` and both distribution modes, levels are generated over
 a grid of tasks × level seeds (every value of 1-D axes up to 30 values; otherwise the corners
 plus random interior tasks) and two numbers are printed per axis:
 
@@ -40,7 +40,7 @@ import time
 import numpy as np
 
 from curriculum_envs.procgen_suite import codec
-from curriculum_envs.procgen_suite.games import PART2_SPECS
+from curriculum_envs.procgen_suite.games import OTHER_GAME_SPECS
 from curriculum_envs.procgen_suite.games.climber import ENEMY as CLIMBER_ENEMY
 from curriculum_envs.procgen_suite.games.jumper import SPIKE
 from curriculum_envs.procgen_suite.games.starpilot import spawner_groups
@@ -220,7 +220,7 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     print("| game | mode | axis | kind | tasks × seeds | exact | stat: mean abs(θ̂ − θ) | ms/level |")
     print("|---|---|---|---|---|---|---|---|")
-    for spec in PART2_SPECS:
+    for spec in OTHER_GAME_SPECS:
         if wanted and spec.name not in wanted:
             continue
         for mode in ("easy", "hard"):

@@ -1,7 +1,7 @@
-"""Issue 8 item 3: the time to start a Procgen θ-level (reset) against a fresh env per seed.
+"""The time to start a Procgen θ-level (reset) against a fresh env per seed.
 
-This is the level-start half of :mod:`procgen_levels` (the same code, nothing else), kept as
-its own script for the issue that asks for it::
+This is the level-start half of :mod:`procgen_levels` (the same code, nothing else), as a
+script of its own for that one question::
 
     python benchmarks/procgen_reset.py                  # every game, easy, 300 starts each
     python benchmarks/procgen_reset.py --games Maze --mode hard --starts 1000

@@ -1,6 +1,6 @@
 """The game modules of the Procgen Curriculum Suite, one parametrized set per game.
 
-For every finished game (``games.PART2_SPECS``) and both distribution modes: the θ read back from
+For every finished game (``games.OTHER_GAME_SPECS``) and both distribution modes: the θ read back from
 a generated level equals the request on every corner of Θ and on random interior tasks; the same
 (θ, level seed) gives identical bytes; random play runs on every corner; θ_e is easier than θ_t
 for a random policy (the game's own metric); and the "-T" ids pay only the completion bonus.
@@ -21,7 +21,7 @@ pytest.importorskip("procgen")
 import gymnasium as gym  # noqa: E402
 
 from curriculum_envs.procgen_suite import codec, validation  # noqa: E402
-from curriculum_envs.procgen_suite.games import GAME_SPECS, PART2_SPECS  # noqa: E402
+from curriculum_envs.procgen_suite.games import GAME_SPECS, OTHER_GAME_SPECS  # noqa: E402
 from curriculum_envs.procgen_suite.games.terminal_ids import (  # noqa: E402
     NEEDS_MORE_THAN_THE_BONUS,
     TERMINAL_GAMES,
@@ -33,7 +33,7 @@ from curriculum_envs.procgen_suite.single import ParametricProcgenEnv  # noqa: E
 from curriculum_envs.procgen_suite.vector import ProcgenCurriculumVectorEnv  # noqa: E402
 from curriculum_envs.teachers import Teacher  # noqa: E402
 
-NAMES = [spec.name for spec in PART2_SPECS]
+NAMES = [spec.name for spec in OTHER_GAME_SPECS]
 MODES = ("easy", "hard")
 
 # How a random policy shows that θ_e is easier than θ_t: (metric, episodes, step cap).
@@ -663,7 +663,7 @@ def test_vector_slot_with_a_step_hook_plays_like_the_single_env(name):
 
 
 @pytest.mark.parametrize("mode", MODES)
-@pytest.mark.parametrize("name", [s.name for s in PART2_SPECS if s.intervene is not None])
+@pytest.mark.parametrize("name", [s.name for s in OTHER_GAME_SPECS if s.intervene is not None])
 def test_level_built_from_a_natural_reset_equals_the_jumped_one(generators, name, mode):
     """The vector env's route (edit the level Procgen just reset a slot to) gives the bytes of
     make(θ, seed): the intervention depends on nothing a natural reset leaves stale."""

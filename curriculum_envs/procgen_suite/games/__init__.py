@@ -4,7 +4,7 @@
 * :data:`MAZE` — maze size, [0, 6] / [0, 11], by seed conditioning.
 * :data:`GAME_SPECS` — name → spec, the table the registry and the benchmark read.
 
-These games add, one module each (:data:`PART2_SPECS`): :data:`BIGFISH`,
+The fourteen other games, one module each (:data:`OTHER_GAME_SPECS`): :data:`BIGFISH`,
 :data:`BOSSFIGHT`, :data:`CHASER`, :data:`DODGEBALL`, :data:`MINER`, :data:`STARPILOT`,
 :data:`JUMPER`, :data:`CLIMBER`, :data:`CAVEFLYER`, :data:`FRUITBOT`, :data:`COINRUN`,
 :data:`NINJA`, :data:`HEIST`, :data:`PLUNDER`; each module's docstring states its realization
@@ -19,7 +19,7 @@ from __future__ import annotations
 from curriculum_envs.procgen_suite.games.leaper import LEAPER
 from curriculum_envs.procgen_suite.games.maze import MAZE
 
-# the games with a module of their own
+# the fourteen other games
 from curriculum_envs.procgen_suite.games.bigfish import BIGFISH
 from curriculum_envs.procgen_suite.games.bossfight import BOSSFIGHT
 from curriculum_envs.procgen_suite.games.caveflyer import CAVEFLYER
@@ -35,16 +35,16 @@ from curriculum_envs.procgen_suite.games.ninja import NINJA
 from curriculum_envs.procgen_suite.games.plunder import PLUNDER
 from curriculum_envs.procgen_suite.games.starpilot import STARPILOT
 
-PART2_SPECS = (
+OTHER_GAME_SPECS = (
     BIGFISH, BOSSFIGHT, CHASER, DODGEBALL, MINER, STARPILOT, JUMPER, CLIMBER, CAVEFLYER, FRUITBOT, COINRUN, NINJA, HEIST,
     PLUNDER,
 )  # fmt: skip
-"""The games with a module of their own, in registration order."""
+"""The fourteen games beside Leaper and Maze, in registration order."""
 
 __all__ = [
-    "LEAPER", "MAZE", "GAME_SPECS", "PART2_SPECS", "BIGFISH", "BOSSFIGHT", "CHASER", "DODGEBALL", "MINER",
+    "LEAPER", "MAZE", "GAME_SPECS", "OTHER_GAME_SPECS", "BIGFISH", "BOSSFIGHT", "CHASER", "DODGEBALL", "MINER",
     "STARPILOT", "JUMPER", "CLIMBER", "CAVEFLYER", "FRUITBOT", "COINRUN", "NINJA", "HEIST", "PLUNDER",
 ]  # fmt: skip
 
-GAME_SPECS = {spec.name: spec for spec in (LEAPER, MAZE, *PART2_SPECS)}
+GAME_SPECS = {spec.name: spec for spec in (LEAPER, MAZE, *OTHER_GAME_SPECS)}
 """Domain name (as in the env ids) → GameSpec."""

@@ -37,6 +37,7 @@ import numpy as np
 
 from curriculum_envs.procgen_suite.codec import SPACE, Entity, ProcgenState
 from curriculum_envs.procgen_suite.games._common import condition_candidates, teacher_defaults
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND
 from curriculum_envs.procgen_suite.levels import GameSpec
 from curriculum_envs.spaces import Axis, TaskSpace
 
@@ -81,7 +82,6 @@ def measure_leaper(state: ProcgenState) -> np.ndarray:
 
 
 _MT = np.random.MT19937(0)  # re-seeded per call: numpy's legacy seeding is std::mt19937(seed)
-_SEED_LIMIT = 2**31 - 1  # a base seed s must leave room for the one-seed reset range [s, s + 1)
 
 
 def vanilla_lane_counts(procgen_seed: int, mode: str) -> tuple[int, int]:
@@ -107,7 +107,7 @@ def base_seed_leaper(level_seed: int, mode: str) -> int:
     """The Procgen seed level seed ``level_seed`` is built on: the first seed of its stream
     whose vanilla level has no lanes (the module docstring says why)."""
     for candidate in condition_candidates(level_seed, "leaper"):
-        if candidate < _SEED_LIMIT and vanilla_lane_counts(candidate, mode) == (0, 0):
+        if candidate < LEVEL_SEED_DRAW_BOUND and vanilla_lane_counts(candidate, mode) == (0, 0):
             return candidate
     raise AssertionError("unreachable: the stream is endless")  # pragma: no cover
 
