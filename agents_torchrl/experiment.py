@@ -66,6 +66,8 @@ __all__ = [
     "format_table",
     "run_status",
     "plan_runs",
+    "method_settings",
+    "describe_settings",
     "train_command",
     "main",
 ]
@@ -88,7 +90,8 @@ METHODS: dict[str, Method] = {
         Method("curate", "curate", {}, "CURATE (ours)"),
         # Sec. 5.2: CURATE with R_S = 0.3 on training tasks (the target is still judged at 0.7).
         Method("curate-0.3", "curate", {"solved_threshold": 0.3}, "CURATE, R_S = 0.3"),
-        Method("ic", "incremental", {}, "Incremental"),
+        # App. C: "we keep Δ_θ as 1 for all dimensions", whatever step a space declares.
+        Method("ic", "incremental", {"increment": 1.0}, "Incremental"),
         Method("dr", "domain_randomization", {}, "Domain Rand."),
         Method("robust_plr", "robust_plr", {}, "Robust PLR"),
         Method("accel", "accel", {}, "ACCEL"),
@@ -184,6 +187,39 @@ class RunSpec:
     teacher_kwargs: Mapping[str, Any]
     frames: int
     settings: Mapping[str, Any]
+
+
+def method_settings(domain: Domain, methods: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """Per method, the teacher settings its runs get on ``domain``: the task space's declared
+    ``teacher_defaults`` for that teacher, then the method's own (the teacher's other
+    settings keep the defaults its docstring gives)."""
+    import gymnasium as gym
+
+    from curriculum_envs.parametric import task_space_of
+    from curriculum_envs.teachers.base import canonical_teacher_name, declared_teacher_defaults
+
+    from agents_torchrl.envs import evaluation_env_id
+
+    env = gym.make(evaluation_env_id(domain.env))
+    try:
+        space = task_space_of(env)
+    finally:
+        env.close()
+    settings = {}
+    for name in methods:
+        method = METHODS[name]
+        teacher = canonical_teacher_name(method.teacher)
+        settings[name] = {**declared_teacher_defaults(space, teacher), **method.teacher_kwargs}
+    return settings
+
+
+def describe_settings(settings: Mapping[str, Mapping[str, Any]]) -> str:
+    """One line per method: ``name (teacher): key=value, ...``."""
+    lines = []
+    for name, values in settings.items():
+        shown = ", ".join(f"{k}={v}" for k, v in values.items()) or "the teacher's defaults"
+        lines.append(f"  {name} ({METHODS[name].teacher}): {shown}")
+    return "\n".join(lines)
 
 
 def _budget_frames(domain: Domain, budget: Budget, frames_per_batch: int) -> int:
@@ -648,6 +684,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         statement += f"; extra settings {args.set}"
     print(f"curate-experiment: {statement}")
     print(f"methods: {', '.join(methods)}; {args.jobs} job(s); output {out}")
+    print(f"teacher settings on {domain.name} (the paper's for this domain):\n{describe_settings(method_settings(domain, methods))}")
     runs = plan_runs(domain, methods, seeds, out, frames, settings)
     runner = _Runs(_child_environment(args.jobs), say)
     handled = (signal.SIGINT, signal.SIGTERM)

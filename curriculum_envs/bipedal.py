@@ -138,8 +138,10 @@ BIPEDAL_TASK_SPACE = TaskSpace(
     name="BipedalWalker",
     teacher_defaults={
         # Not in Table 2 (no BipedalWalker column): N_s as on Leaper, a window of one ACCEL PPO
-        # rollout (16 envs × 2048 steps), Δf_sync = 2^22 frames as on Leaper.
+        # rollout (16 envs × 2048 steps), Δf_sync = 2^22 frames as on Leaper. Sec. 5.3: "CURATE
+        # uses 25% off-curriculum sampling of previously solved tasks".
         "curate": {
+            "off_curriculum": 0.25,
             "samples_per_round": 16,
             "sync_frames": 4194304,
             "window_frames": 32768,

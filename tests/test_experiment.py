@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -271,3 +272,28 @@ def test_a_signal_stops_the_queue_and_reaches_the_running_trainer(tmp_path):
     assert child.poll() is not None  # no orphan: the trainer ended with the experiment
     assert runner.not_started == [second] and not second.out.exists()
     assert runner.stopped == [first] and any(m.startswith("stop   dr seed 0") for m in messages)
+
+
+def test_each_method_runs_with_the_papers_settings_for_its_domain_and_the_output_says_them(tmp_path, capsys):
+    """App. C: IC's Δ_θ is 1 on every axis; Sec. 5.2: IC on the Procgen suite and Sec. 5.3: CURATE
+    on BipedalWalker sample 25 % of their episodes off-curriculum; the plan printed names them."""
+    from agents_torchrl.experiment import DOMAINS, method_settings
+    from curriculum_envs.teachers import make_teacher
+
+    leaper = method_settings(DOMAINS["leaper"], ["ic", "curate"])
+    assert leaper["ic"]["increment"] == 1.0 and leaper["ic"]["off_curriculum"] == 0.25
+    assert leaper["curate"].get("off_curriculum", 0.0) == 0.0
+    bipedal = method_settings(DOMAINS["bipedal"], ["curate"])
+    assert bipedal["curate"]["off_curriculum"] == 0.25
+    multiroom = method_settings(DOMAINS["multiroom"], ["ic"])
+    assert multiroom["ic"].get("off_curriculum", 0.0) == 0.0
+    # Δ_θ = 1 whatever step the space declares: BipedalWalker's axes step by 0.2-0.4
+    space = gym.make("ParametricBipedalWalker-v0").unwrapped.metadata["task_space"]
+    ic = make_teacher("ic", space, increment=1.0)
+    assert np.all(np.abs(np.diff(ic.stages, axis=0)).max(axis=1) <= 1.0 + 1e-9)
+    assert len(ic.stages) < len(make_teacher("ic", space).stages)
+
+    out = tmp_path / "plan"
+    assert main(["--domain", "leaper", "--budget", "tiny", "--methods", "ic", "--no-run", "--no-plots", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "ic (incremental): window_frames=32768, off_curriculum=0.25, increment=1.0" in printed

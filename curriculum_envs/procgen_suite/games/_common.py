@@ -73,15 +73,17 @@ def rollout_length(max_episode_steps: int) -> int:
 def teacher_defaults(max_episode_steps: int, num_envs: int = 64) -> dict[str, dict[str, int | float]]:
     """Table 2's Procgen (Leaper) teacher settings with the game's own rollout length: CURATE's
     N_s = 16, Δf_sync = 4.194M frames, N_r = 4 / 2, ε = 0.75, η_min = 0.05, and one R_D window
-    of num_envs × rollout frames (Leaper: 64 × 512) for CURATE and the incremental baseline;
-    Robust PLR and ACCEL get Procgen's PLR settings (L1 value loss, β 0.1, ρ 0.1)."""
+    of num_envs × rollout frames (Leaper: 64 × 512) for CURATE and the incremental baseline, whose
+    episodes are 25 % off-curriculum (Sec. 5.2: "for PCS, IC uses off-curriculum sampling, whereby
+    25% of the parallelized environments use previously solved tasks"); Robust PLR and ACCEL get
+    Procgen's PLR settings (L1 value loss, β 0.1, ρ 0.1)."""
     window = num_envs * rollout_length(max_episode_steps)
     return {
         "curate": {
             "samples_per_round": 16, "sync_frames": 4194304, "window_frames": window,
             "initial_rounds": 4, "rounds": 2, "epsilon": 0.75, "eta_min": 0.05,
         },
-        "incremental": {"window_frames": window},
+        "incremental": {"window_frames": window, "off_curriculum": 0.25},
         "robust_plr": dict(PROCGEN_PLR_DEFAULTS),
         "accel": dict(PROCGEN_PLR_DEFAULTS),
     }  # fmt: skip
