@@ -9,6 +9,10 @@ teacher look bad. Learners:
   target evaluation off, so only training frames count.
 * ``minimal-mlp`` — a single-file PPO (below): MLP 64-64 (Tanh) on image/10 and a one-hot
   direction, separate actor and critic.
+* ``minimal-conv`` — the same loop with the reference learner's network minus its LSTM (DCD's
+  encoder feeding both 32-unit heads): the feed-forward twin of ``minimal-lstm``.
+* ``minimal-conv-separate`` / ``minimal-mlp-shared`` — the shared-trunk question from both sides:
+  ``minimal-conv`` with an encoder each for actor and critic, ``minimal-mlp`` with one trunk.
 * ``minimal-lstm`` — the same loop with the reference learner's network (DCD's encoder,
   LSTM(256), 32-unit heads) and ``--bptt``-step truncated backpropagation.
 * ``minimal-lstm-separate`` — the same, but actor and critic each with their own encoder and
@@ -81,6 +85,7 @@ class Curve:
     frames: list[int] = field(default_factory=list)
     returns: list[float] = field(default_factory=list)
     lengths: list[float] = field(default_factory=list)
+    kls: list[float] = field(default_factory=list)  # KL(π_old ‖ π_new) on the batch after each update (minimal loops)
     seconds: float = 0.0
 
     label: str = ""
@@ -91,8 +96,9 @@ class Curve:
         self.returns.append(mean_return)
         self.lengths.append(mean_length)
         if self.report_every and len(self.frames) % self.report_every == 0:
+            kl = f", policy KL per update {self.kls[-1]:.1e}" if self.kls else ""
             print(f"  {self.label}: {frames / 1e6:.2f} M frames, training return {mean_return:.3f}, "
-                  f"episode length {mean_length:.1f}", file=sys.stderr, flush=True)
+                  f"episode length {mean_length:.1f}{kl}", file=sys.stderr, flush=True)
 
     def frames_to(self, level: float) -> int | None:
         for frames, value in zip(self.frames, self.returns):
@@ -132,23 +138,135 @@ class MlpAgent(nn.Module):
         return None
 
 
+class OneHotEncoder(nn.Module):
+    """DCD's encoder on a one-hot image: each cell's object (11), colour (6) and state (3) indices as
+    20 binary channels instead of the three indices / 10, then the same conv 3×3 → 16, ReLU, and
+    direction Linear(4 → 5)."""
+
+    SIZES = (11, 6, 3)
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.conv = nn.Conv2d(sum(self.SIZES), 16, kernel_size=3)
+        nn.init.xavier_uniform_(self.conv.weight), nn.init.zeros_(self.conv.bias)
+        self.direction_fc = nn.Linear(4, 5)
+        self.out_features = 16 * 5 * 5 + 5
+
+    def forward(self, image: torch.Tensor, direction: torch.Tensor) -> torch.Tensor:
+        batch = image.shape[:-3]
+        x = image.reshape(-1, 7, 7, 3).long()
+        planes = torch.cat([nn.functional.one_hot(x[..., i].clamp(0, n - 1), n) for i, n in enumerate(self.SIZES)], -1)
+        x = nn.functional.relu(self.conv(planes.float().permute(0, 3, 1, 2)).flatten(1))
+        d = self.direction_fc(nn.functional.one_hot(direction.reshape(-1).long(), 4).float())
+        return torch.cat([x, d], -1).reshape(*batch, self.out_features)
+
+
+class MlpEncoder(nn.Module):
+    """:class:`MlpAgent`'s input (flattened image/10 ‖ one-hot direction) through Tanh 64-64."""
+
+    out_features = 64
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.layers = nn.Sequential(nn.Linear(7 * 7 * 3 + 4, 64), nn.Tanh(), nn.Linear(64, 64), nn.Tanh())
+        for layer in (self.layers[0], self.layers[2]):
+            nn.init.orthogonal_(layer.weight, np.sqrt(2)), nn.init.zeros_(layer.bias)
+
+    def forward(self, image: torch.Tensor, direction: torch.Tensor) -> torch.Tensor:
+        x = torch.cat([image.flatten(-3).float() / 10.0, nn.functional.one_hot(direction.long(), 4).float()], -1)
+        return self.layers(x)
+
+
+class ConvAgent(nn.Module):
+    """The reference learner's network without its LSTM: DCD's encoder feeding both 32-unit heads."""
+
+    recurrent = False
+
+    encoder_cls: type[nn.Module] = MultiRoomEncoder
+
+    def __init__(self, num_actions: int = 7) -> None:
+        super().__init__()
+        self.encoder = self.encoder_cls()
+        self.actor, self.critic = _heads(self.encoder.out_features, num_actions)
+
+    def initial_state(self, batch: int) -> Any:
+        return None
+
+    def forward(self, image: torch.Tensor, direction: torch.Tensor, starts: torch.Tensor, state: Any):
+        features = self.encoder(image, direction)
+        return self.actor(features), self.critic(features).squeeze(-1), state
+
+
+class SeparateConvAgent(nn.Module):
+    """:class:`ConvAgent` with an encoder of its own for the actor and for the critic (no shared trunk)."""
+
+    recurrent = False
+
+    def __init__(self, num_actions: int = 7) -> None:
+        super().__init__()
+        self.actor_net, self.critic_net = ConvAgent(num_actions), ConvAgent(num_actions)
+
+    def initial_state(self, batch: int) -> Any:
+        return None
+
+    def forward(self, image: torch.Tensor, direction: torch.Tensor, starts: torch.Tensor, state: Any):
+        return self.actor_net(image, direction, starts, state)[0], self.critic_net(image, direction, starts, state)[1], state
+
+
+class SharedMlpAgent(nn.Module):
+    """:class:`MlpAgent`'s input and 64-64 Tanh layers as one trunk shared by a linear actor and critic."""
+
+    recurrent = False
+
+    def __init__(self, num_actions: int = 7) -> None:
+        super().__init__()
+        self.trunk = nn.Sequential(nn.Linear(7 * 7 * 3 + 4, 64), nn.Tanh(), nn.Linear(64, 64), nn.Tanh())
+        self.actor, self.critic = nn.Linear(64, num_actions), nn.Linear(64, 1)
+        for layer, gain in ((self.trunk[0], np.sqrt(2)), (self.trunk[2], np.sqrt(2)), (self.actor, 0.01), (self.critic, 1.0)):
+            nn.init.orthogonal_(layer.weight, gain), nn.init.zeros_(layer.bias)
+
+    def initial_state(self, batch: int) -> Any:
+        return None
+
+    def forward(self, image: torch.Tensor, direction: torch.Tensor, starts: torch.Tensor, state: Any):
+        x = torch.cat([image.flatten(-3).float() / 10.0, nn.functional.one_hot(direction.long(), 4).float()], -1)
+        features = self.trunk(x)
+        return self.actor(features), self.critic(features).squeeze(-1), state
+
+
+class OneHotConvAgent(ConvAgent):
+    """:class:`ConvAgent` on :class:`OneHotEncoder`."""
+
+    encoder_cls = OneHotEncoder
+
+
+def _heads(width: int, num_actions: int) -> tuple[nn.Sequential, nn.Sequential]:
+    """DCD's actor and critic heads (Linear → 32 Tanh → out) with DCD's initialization: orthogonal
+    √2 hidden layer, gain 0.01 (actor) / 1 (critic) output layer, zero biases."""
+    heads = []
+    for out, gain in ((num_actions, 0.01), (1, 1.0)):
+        head = nn.Sequential(nn.Linear(width, 32), nn.Tanh(), nn.Linear(32, out))
+        nn.init.orthogonal_(head[0].weight, np.sqrt(2)), nn.init.zeros_(head[0].bias)
+        nn.init.orthogonal_(head[2].weight, gain), nn.init.zeros_(head[2].bias)
+        heads.append(head)
+    return heads[0], heads[1]
+
+
 class LstmAgent(nn.Module):
     """The reference learner's layers (DCD's encoder, LSTM(256), 32-unit Tanh heads) in one module."""
 
     recurrent = True
 
+    encoder_cls: type[nn.Module] = MultiRoomEncoder
+
     def __init__(self, num_actions: int = 7) -> None:
         super().__init__()
-        self.encoder = MultiRoomEncoder()
+        self.encoder = self.encoder_cls()
         self.lstm = nn.LSTM(self.encoder.out_features, MULTIROOM_HIDDEN, batch_first=True)
-        self.actor = nn.Sequential(nn.Linear(MULTIROOM_HIDDEN, 32), nn.Tanh(), nn.Linear(32, num_actions))
-        self.critic = nn.Sequential(nn.Linear(MULTIROOM_HIDDEN, 32), nn.Tanh(), nn.Linear(32, 1))
+        self.actor, self.critic = _heads(MULTIROOM_HIDDEN, num_actions)
         # DCD's initialization, as the reference learner's (MultiRoomEncoder inits its conv)
         for name, param in self.lstm.named_parameters():
             nn.init.zeros_(param) if "bias" in name else nn.init.orthogonal_(param)
-        for head, gain in ((self.actor, 0.01), (self.critic, 1.0)):
-            nn.init.orthogonal_(head[0].weight, np.sqrt(2)), nn.init.zeros_(head[0].bias)
-            nn.init.orthogonal_(head[2].weight, gain), nn.init.zeros_(head[2].bias)
 
     def initial_state(self, batch: int) -> tuple[torch.Tensor, torch.Tensor]:
         return torch.zeros(1, batch, MULTIROOM_HIDDEN), torch.zeros(1, batch, MULTIROOM_HIDDEN)
@@ -164,6 +282,44 @@ class LstmAgent(nn.Module):
             outputs.append(y)
         features = torch.cat(outputs, 1)
         return self.actor(features), self.critic(features).squeeze(-1), (h, c)
+
+
+class OneHotLstmAgent(LstmAgent):
+    """:class:`LstmAgent` on :class:`OneHotEncoder`."""
+
+    encoder_cls = OneHotEncoder
+
+
+class MlpLstmAgent(LstmAgent):
+    """:class:`LstmAgent` on :class:`MlpEncoder` (the feed-forward loop's layers, then the LSTM)."""
+
+    encoder_cls = MlpEncoder
+
+
+class SkipLstmAgent(LstmAgent):
+    """:class:`LstmAgent` whose heads read the encoder's features beside the LSTM's output
+    (``[x ‖ h]``), so what the encoder learns reaches the policy without passing the LSTM."""
+
+    def __init__(self, num_actions: int = 7) -> None:
+        super().__init__(num_actions)
+        self.actor, self.critic = _heads(self.encoder.out_features + MULTIROOM_HIDDEN, num_actions)
+
+    def forward(self, image: torch.Tensor, direction: torch.Tensor, starts: torch.Tensor, state: Any):
+        x = self.encoder(image, direction)
+        h, c = state
+        outputs = []
+        for t in range(x.shape[1]):
+            keep = (~starts[:, t]).float().view(1, -1, 1)
+            y, (h, c) = self.lstm(x[:, t : t + 1], (h * keep, c * keep))
+            outputs.append(y)
+        features = torch.cat([x, torch.cat(outputs, 1)], -1)
+        return self.actor(features), self.critic(features).squeeze(-1), (h, c)
+
+
+class MlpSkipLstmAgent(SkipLstmAgent):
+    """:class:`SkipLstmAgent` on :class:`MlpEncoder`."""
+
+    encoder_cls = MlpEncoder
 
 
 class SeparateLstmAgent(nn.Module):
@@ -294,6 +450,11 @@ def minimal_ppo(agent_cls: type[nn.Module], rooms: int, seed: int, max_frames: i
                 loss.backward()
                 nn.utils.clip_grad_norm_(agent.parameters(), s.max_grad_norm)
                 optimizer.step()
+        with torch.no_grad():  # how far the update moved the policy on its own batch
+            st = None if seq_states is None else seq_states
+            logits, _, _ = agent(flat["image"], flat["direction"], flat["start"], st)
+            log_ratio = torch.distributions.Categorical(logits=logits).log_prob(flat["action"]) - flat["logp"]
+            curve.kls.append(float((log_ratio.exp() - 1 - log_ratio).mean()))
         frames += s.envs * s.rollout
         curve.add(frames, float(np.mean(finished_returns)) if finished_returns else 0.0,
                   float(np.mean(finished_lengths)) if finished_lengths else float(s.rollout))
@@ -346,14 +507,32 @@ def reference(rooms: int, seed: int, max_frames: int, s: Settings, stop_at: floa
         return trainer.curve
 
 
+MINIMAL_AGENTS: dict[str, type[nn.Module]] = {
+    "minimal-mlp": MlpAgent,
+    "minimal-mlp-shared": SharedMlpAgent,
+    "minimal-conv": ConvAgent,
+    "minimal-conv-separate": SeparateConvAgent,
+    "minimal-conv-onehot": OneHotConvAgent,
+    "minimal-lstm": LstmAgent,
+    "minimal-lstm-separate": SeparateLstmAgent,
+    "minimal-lstm-onehot": OneHotLstmAgent,
+    "minimal-lstm-mlp": MlpLstmAgent,
+    "minimal-lstm-skip": SkipLstmAgent,
+    "minimal-lstm-mlp-skip": MlpSkipLstmAgent,
+}
+"""The minimal loop's networks by learner name."""
+
+
+def _minimal(agent_cls: type[nn.Module]) -> Callable[..., Curve]:
+    def learner(rooms: int, seed: int, max_frames: int, s: Settings, stop_at: float, overrides: Sequence[str] = ()) -> Curve:
+        return minimal_ppo(agent_cls, rooms, seed, max_frames, s, stop_at)
+
+    return learner
+
+
 LEARNERS: dict[str, Callable[..., Curve]] = {
     "reference": reference,
-    "minimal-mlp": lambda rooms, seed, max_frames, s, stop_at, overrides=(): minimal_ppo(
-        MlpAgent, rooms, seed, max_frames, s, stop_at),
-    "minimal-lstm": lambda rooms, seed, max_frames, s, stop_at, overrides=(): minimal_ppo(
-        LstmAgent, rooms, seed, max_frames, s, stop_at),
-    "minimal-lstm-separate": lambda rooms, seed, max_frames, s, stop_at, overrides=(): minimal_ppo(
-        SeparateLstmAgent, rooms, seed, max_frames, s, stop_at),
+    **{name: _minimal(cls) for name, cls in MINIMAL_AGENTS.items()},
 }
 
 
