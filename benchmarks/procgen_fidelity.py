@@ -148,7 +148,7 @@ def plunder_penalty_in_play(mode: str, theta: tuple[int, ...], level_seed: int, 
         for _ in range(steps):
             action = int(rng.choice([1, 4, 7, 9, 10]))
             before = vanilla.read(env.procgen, 0)
-            probe = withjuice_left(before, 0.5)
+            probe = with_juice(before, 0.5)
             probe_after, _, probe_done, _ = vanilla.step(probe, action)
             _, _, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
