@@ -764,7 +764,7 @@ class Trainer:
             restore_signals()
             bar.close()
             if self.collector is not None:
-                self.collector.shutdown()
+                self.collector.shutdown(close_env=False)  # the env is the trainer's: a later run() steps it on
                 self.collector = None
             if self._stop_requested or self._stop_now:
                 self._release_lock()

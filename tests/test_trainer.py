@@ -455,6 +455,19 @@ def test_resume_continues_with_same_counters_and_teacher_state(tmp_path):
     assert [int(r["update"]) for r in rows] == [1, 2, 3] and [int(r["frames"]) for r in rows] == [128, 256, 384]
 
 
+def test_a_second_run_of_the_same_trainer_goes_on_stepping_its_env(tmp_path):
+    """run() → raise max_updates → run() again, in one process: the collector of the first run must
+    leave the trainer's env open (the batched MultiRoom refuses to step once closed)."""
+    trainer = Trainer(tiny_config(tmp_path / "twice", teacher="dr", max_updates=1))
+    try:
+        trainer.run()
+        trainer.config.max_updates = 2
+        result = trainer.run()
+    finally:
+        trainer.close()
+    assert (result["updates"], result["frames"]) == (2, 256)
+
+
 def test_existing_checkpoint_without_resume_is_refused(tmp_path):
     out = tmp_path / "dup"
     Trainer(tiny_config(out, max_updates=1)).run()
