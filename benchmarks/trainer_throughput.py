@@ -21,7 +21,9 @@ CPU second of this process (``time.process_time``; both sides step their envs in
 this counts all their work). On a shared machine the CPU-time ratio is the stable one: other
 processes slow the wall clock of whichever side happens to run while they are busy. Each side
 runs a warm-up update that is not timed; ``--repeats`` alternates the two sides (trainer,
-minimal, trainer, minimal, ...) and keeps each side's best round.
+minimal, trainer, minimal, ...) and keeps each side's best round. Last, the trainer's whole
+update (collection included) as a multiple of a bare-torch floor of its PPO epochs
+(:func:`floor_seconds`), timed in the same run.
 """
 
 from __future__ import annotations
@@ -161,6 +163,33 @@ def trainer_fps(envs: int, rollout: int, updates: int, epochs: int, seq: int, se
             trainer.close()
 
 
+def floor_seconds(envs: int, rollout: int, epochs: int, seq: int, seed: int) -> float:
+    """CPU seconds of the bare-torch floor of one update's PPO epochs: the same network, ``epochs``
+    forward and backward passes over ``envs × rollout`` frames in ``seq``-step sequences with one
+    ``nn.LSTM`` call per pass (no episode starts, no loss beyond a sum) and an Adam step each."""
+    torch.manual_seed(seed)
+    agent = MinimalAgent()
+    optimizer = torch.optim.Adam(agent.parameters(), lr=1e-4, eps=1e-5)
+    count = envs * rollout // seq
+    image = torch.randint(0, 11, (count, seq, 7, 7, 3), dtype=torch.uint8)
+    direction = torch.randint(0, 4, (count, seq))
+    h = c = torch.zeros(1, count, MULTIROOM_HIDDEN)
+
+    def one_pass() -> None:
+        x = agent.encoder(image, direction)
+        features, _ = agent.lstm(x, (h, c))
+        loss = agent.actor(features).logsumexp(-1).mean() + agent.critic(features).mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+
+    one_pass()  # warm-up
+    began = time.process_time()
+    for _ in range(epochs):
+        one_pass()
+    return time.process_time() - began
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--envs", type=int, default=16)
@@ -186,6 +215,10 @@ def main() -> None:
     print(f"  trainer (TorchRL): {t_wall:8.0f} frames/s wall, {t_cpu:8.0f} frames/CPU-s")
     print(f"  minimal PPO loop : {m_wall:8.0f} frames/s wall, {m_cpu:8.0f} frames/CPU-s")
     print(f"  ratio trainer / minimal = {t_wall / m_wall:.2f} (wall), {t_cpu / m_cpu:.2f} (CPU time)")
+    floor = min(floor_seconds(args.envs, args.rollout, args.epochs, args.sequence_length, args.seed) for _ in range(args.repeats))
+    update = args.envs * args.rollout / t_cpu
+    print(f"  bare-torch floor of the PPO epochs: {floor:.2f} CPU-s; trainer's whole update {update:.2f} CPU-s "
+          f"= {update / floor:.2f}× the floor")
 
 
 if __name__ == "__main__":
