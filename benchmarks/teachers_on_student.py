@@ -23,6 +23,7 @@ Usage::
 
     python benchmarks/teachers_on_student.py                           # both spaces, 5 seeds
     python benchmarks/teachers_on_student.py --spaces multiroom --seeds 3 --max-updates 600
+    python benchmarks/teachers_on_student.py --lambda-readings      # CURATE under both λ_θ readings
 
 It prints one table per space (solved runs, mean ± std, median, min, max, per-seed updates) and
 each teacher's wall time.
@@ -74,6 +75,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--teachers", default=",".join(TEACHERS), help="comma-separated teacher names")
     parser.add_argument("--seeds", type=int, default=5, help="seeds per teacher (0 .. n-1)")
     parser.add_argument("--max-updates", type=int, default=800, help="budget in updates (unsolved runs count as it)")
+    parser.add_argument("--lambda-readings", action="store_true",
+                        help="run CURATE once per App. B.1 λ_θ reading (rows curate[λθ printed] / curate[λθ bounded])")
     args = parser.parse_args(argv)
     spaces = [name.strip() for name in args.spaces.split(",") if name.strip()]
     unknown = sorted(set(spaces) - set(SPACES))
@@ -90,9 +93,15 @@ def main(argv: list[str] | None = None) -> int:
         space = SPACES[space_name]
         results, seconds = {}, {}
         for name in teachers:
-            start = time.perf_counter()
-            results.update(compare_teachers(space, [name], seeds, max_updates=args.max_updates, **SIZES))
-            seconds[name] = time.perf_counter() - start
+            variants = {name: {}}
+            if name == "curate" and args.lambda_readings:
+                variants = {f"curate[λθ {r}]": {"lambda_theta_reading": r} for r in ("printed", "bounded")}
+            for label, kwargs in variants.items():
+                start = time.perf_counter()
+                run = compare_teachers(space, [name], seeds, max_updates=args.max_updates,
+                                       teacher_kwargs={name: kwargs} if kwargs else None, **SIZES)
+                results[label] = run[name]
+                seconds[label] = time.perf_counter() - start
         print(
             f"\n## {space.name} ({space_name}): updates to solve θ_t = {space.target_task.tolist()}, "
             f"{args.seeds} seeds, {SIZES['episodes_per_update']} episodes per update"
