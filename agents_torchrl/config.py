@@ -51,6 +51,12 @@ class TrainConfig:
       preset's; ``"none"``: report nothing).
     * ``replay_gradient_mask`` — policy gradient only on replayed levels' steps (None: when the
       teacher asks for it, i.e. Robust PLR / ACCEL; True / False force it).
+    * ``evaluator_episodes_per_task`` — EVALUATEAGENT's episodes per sampled θ_j, each on a fresh
+      level, averaged into R_j. Alg. 2 evaluates "the agent ... on this task" without a count;
+      4 is the smallest that reproduces App. F.1 on both domains with an untrained policy (20
+      seeds, ``benchmarks/initial_update.py``): MultiRoom θ_i 1.058 ± 0.086, median 1.002 (paper
+      1.056 ± 0.073, median 1.000); Leaper 13 of 20 trials mostly (R1, W0) (paper: 5 of 6), where
+      one episode leaves 18 of 20 on the trivial (R0, W0), which App. F.1 never saw.
     * ``threads`` — torch's intra-op threads while the trainer lives (None: torch's default). On
       a shared or small CPU, 1 is often several times faster than oversubscribed threads.
     * ``time_limit`` — stop this invocation after so many seconds of training (checked after
@@ -68,7 +74,7 @@ class TrainConfig:
     eval_episodes: int = 128
     eval_envs: int = 64
     eval_every: int = 1
-    evaluator_episodes_per_task: int = 1
+    evaluator_episodes_per_task: int = 4
     checkpoint_every: int = 10
     device: str = "cpu"
     logger: str = "csv"

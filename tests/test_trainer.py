@@ -366,14 +366,16 @@ def test_evaluator_hook_drives_curates_initial_update(tmp_path, monkeypatch):
 
 def test_curates_initial_update_plays_the_real_policy_before_any_training_episode(tmp_path):
     """No stand-in: the first reset triggers CURATE's initial update (N_r = 4 rounds of N_s = 8
-    tasks, Table 2), each task played once by the current policy in the evaluator's own envs."""
+    tasks, Table 2), each task played evaluator_episodes_per_task = 4 times (the default) by the
+    current policy in the evaluator's own envs."""
     trainer = Trainer(tiny_config(tmp_path / "init"))
     try:
         assert trainer.evaluator.calls == 0 and trainer.teacher.describe()["updates"] == 0
         trainer.env.reset()
         described = trainer.teacher.describe()
-        assert trainer.evaluator.calls == 4 and trainer.evaluator.episodes_played == 4 * 8
-        assert trainer.evaluator.frames_played >= 4 * 8 and described["updates"] == 1
+        assert trainer.config.evaluator_episodes_per_task == 4
+        assert trainer.evaluator.calls == 4 and trainer.evaluator.episodes_played == 4 * 8 * 4
+        assert trainer.evaluator.frames_played >= 4 * 8 * 4 and described["updates"] == 1
         assert described["episodes"] == 0  # no training episode has been played yet
         assert described["phase"] == "training"
     finally:

@@ -267,13 +267,13 @@ class Curate(Teacher):
             App. G ablation); None keeps the automatic value.
         lambda_theta_reading: App. B.1 item 4 prints "λ_θ ← 0.1 ‖θ_t − θ_e‖" and says "the
             penalty on the curriculum reward will be no worse than 0.1", which only the
-            reciprocal satisfies. ``"printed"`` (default) takes the product: it is the reading
-            that reproduces App. F.1's θ_i on MultiRoom (1.056 ± 0.073, median 1.000): with the
-            trainer's evaluator and an untrained policy the initial update ends at θ_i = 1.052
-            (1 episode per θ_j) and 1.17 (4 episodes) with the product, at 1.86 and 2.05 with
-            the reciprocal (seed 0, ``benchmarks/initial_update.py --mode direct``), and on the
-            simulated student at 1.055 ± 0.081 (median 1.000) against 1.250 ± 0.297 (20
-            seeds). ``"bounded"`` takes 0.1 / ‖θ_t − θ_e‖.
+            reciprocal satisfies. ``"printed"`` (default) takes the product: with the trainer's
+            evaluator and an untrained policy (20 seeds, ``benchmarks/initial_update.py``) it
+            reproduces App. F.1's MultiRoom θ_i (1.056 ± 0.073, median 1.000) at 1 episode per
+            θ_j (1.047 ± 0.082) and at the trainer's 4 (1.058 ± 0.086), where the reciprocal
+            gives 1.206 ± 0.319 at 1 episode; on Leaper both readings put 13 of 20 trials on
+            (R1, W0) at 4 episodes; on the simulated student the product is also a little
+            faster to θ_t. ``"bounded"`` takes 0.1 / ‖θ_t − θ_e‖.
         lambda_d_reading: App. B.1 item 5 prints "λ_d ← 0.5 ‖(θ_d − θ_e) ⊥ (θ_t − θ_e)‖".
             ``"bounded"`` (default) takes 0.5 / D, so L_dist is 0.5 at the most off-line
             corner; the paper reports no number that tells the readings apart, and the printed
