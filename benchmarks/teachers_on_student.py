@@ -23,7 +23,7 @@ Usage::
 
     python benchmarks/teachers_on_student.py                           # both spaces, 5 seeds
     python benchmarks/teachers_on_student.py --spaces multiroom --seeds 3 --max-updates 600
-    python benchmarks/teachers_on_student.py --lambda-readings      # CURATE under both λ_θ readings
+    python benchmarks/teachers_on_student.py --lambda-readings      # CURATE under each λ_θ / λ_d reading
 
 It prints one table per space (solved runs, mean ± std, median, min, max, per-seed updates) and
 each teacher's wall time.
@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=5, help="seeds per teacher (0 .. n-1)")
     parser.add_argument("--max-updates", type=int, default=800, help="budget in updates (unsolved runs count as it)")
     parser.add_argument("--lambda-readings", action="store_true",
-                        help="run CURATE once per App. B.1 λ_θ reading (rows curate[λθ printed] / curate[λθ bounded])")
+                        help="run CURATE under App. B.1's readings of λ_θ and of λ_d (the defaults and each other one)")
     args = parser.parse_args(argv)
     spaces = [name.strip() for name in args.spaces.split(",") if name.strip()]
     unknown = sorted(set(spaces) - set(SPACES))
@@ -95,7 +95,11 @@ def main(argv: list[str] | None = None) -> int:
         for name in teachers:
             variants = {name: {}}
             if name == "curate" and args.lambda_readings:
-                variants = {f"curate[λθ {r}]": {"lambda_theta_reading": r} for r in ("printed", "bounded")}
+                variants = {
+                    "curate[λθ printed, λd bounded]": {},  # the defaults
+                    "curate[λθ bounded]": {"lambda_theta_reading": "bounded"},
+                    "curate[λd printed]": {"lambda_d_reading": "printed"},
+                }
             for label, kwargs in variants.items():
                 start = time.perf_counter()
                 run = compare_teachers(space, [name], seeds, max_updates=args.max_updates,
