@@ -366,14 +366,16 @@ def test_evaluator_hook_drives_curates_initial_update(tmp_path, monkeypatch):
 
 def test_curates_initial_update_plays_the_real_policy_before_any_training_episode(tmp_path):
     """No stand-in: the first reset triggers CURATE's initial update (N_r = 4 rounds of N_s = 8
-    tasks, Table 2), each task played once by the current policy in the evaluator's own envs."""
+    tasks, Table 2), each task played evaluator_episodes_per_task = 4 times (the default) by the
+    current policy in the evaluator's own envs."""
     trainer = Trainer(tiny_config(tmp_path / "init"))
     try:
         assert trainer.evaluator.calls == 0 and trainer.teacher.describe()["updates"] == 0
         trainer.env.reset()
         described = trainer.teacher.describe()
-        assert trainer.evaluator.calls == 4 and trainer.evaluator.episodes_played == 4 * 8
-        assert trainer.evaluator.frames_played >= 4 * 8 and described["updates"] == 1
+        assert trainer.config.evaluator_episodes_per_task == 4
+        assert trainer.evaluator.calls == 4 and trainer.evaluator.episodes_played == 4 * 8 * 4
+        assert trainer.evaluator.frames_played >= 4 * 8 * 4 and described["updates"] == 1
         assert described["episodes"] == 0  # no training episode has been played yet
         assert described["phase"] == "training"
     finally:
@@ -453,6 +455,19 @@ def test_resume_continues_with_same_counters_and_teacher_state(tmp_path):
     with (out / "metrics.csv").open() as handle:
         rows = list(csv.DictReader(handle))
     assert [int(r["update"]) for r in rows] == [1, 2, 3] and [int(r["frames"]) for r in rows] == [128, 256, 384]
+
+
+def test_a_second_run_of_the_same_trainer_goes_on_stepping_its_env(tmp_path):
+    """run() → raise max_updates → run() again, in one process: the collector of the first run must
+    leave the trainer's env open (the batched MultiRoom refuses to step once closed)."""
+    trainer = Trainer(tiny_config(tmp_path / "twice", teacher="dr", max_updates=1))
+    try:
+        trainer.run()
+        trainer.config.max_updates = 2
+        result = trainer.run()
+    finally:
+        trainer.close()
+    assert (result["updates"], result["frames"]) == (2, 256)
 
 
 def test_existing_checkpoint_without_resume_is_refused(tmp_path):
