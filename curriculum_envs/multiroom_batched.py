@@ -63,7 +63,7 @@ from minigrid.core.constants import DIR_TO_VEC
 from minigrid.core.grid import Grid
 
 from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND
-from curriculum_envs.errors import InvalidTaskError
+from curriculum_envs.errors import InvalidTaskError, UnknownSettingError
 from curriculum_envs.multiroom import DEFAULT_MAX_STEPS, GRID_SIZE, MULTIROOM_TASK_SPACE, ParametricMultiRoom
 from curriculum_envs.multiroom_levels import (
     CELL_DOOR,
@@ -290,7 +290,7 @@ class BatchedMultiRoom(VectorEnv):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         unknown = sorted(set(render_kwargs) - {"tile_size", "highlight", "agent_pov", "screen_size"})
         if unknown:
-            raise TypeError(
+            raise UnknownSettingError(
                 f"BatchedMultiRoom got unknown arguments {unknown}; it takes MiniGrid's rendering options "
                 "tile_size, highlight, agent_pov and screen_size (the view is MiniGrid's default 7×7 with "
                 "occlusion; for other MiniGrid settings use ParametricMultiRoom)"

@@ -249,8 +249,9 @@ def test_curate_demo_help_says_what_make_demo_runs(capsys):
         (["--set", "teacher=5"], "teacher must be a teacher name (text), got 5; known teachers: accel"),
         (["--device", "bogus"], "device 'bogus' is not a torch device: expected e.g. 'cpu', 'cuda', 'cuda:1' or 'mps'"),
         (["--set", "device=bogus"], "device 'bogus' is not a torch device"),
-        (["--set", "env_kwargs.bogus=1"], "ParametricMultiRoom-v0 takes no setting 'bogus'; it accepts ['agent_pov', "),
-        (["--set", "env_kwargs.max_step=9"], "takes no setting 'max_step' (did you mean 'max_steps'?)"),
+        (["--set", "env_kwargs.bogus=1"], "BatchedMultiRoom got unknown arguments ['bogus']; it takes MiniGrid's"),
+        (["--set", "env_kwargs.bogus=1", "--set", "env_kwargs.backend=minigrid"],
+         "ParametricMultiRoom-v0 takes no setting 'bogus'; it accepts ['agent_pov', "),
     ],
 )
 def test_bad_values_name_the_key_and_what_it_takes(tmp_path, capsys, argv, expected):
