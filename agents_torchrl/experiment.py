@@ -13,7 +13,7 @@ writes the combined plots (:mod:`agents_torchrl.plots`).
 * :data:`BUDGETS` — ``paper``, ``cpu``, ``hours``, ``tiny``: how f_max, the seeds and the batch are scaled
   for a machine without a GPU; the chosen budget is stated in the output.
 * :func:`run_outcome`, :func:`table1_stats`, :func:`format_table` — Table 1's statistics as pure
-  functions (golden-tested in ``tests/test_experiment.py``).
+  functions (golden-tested in ``tests/agents_torchrl/test_experiment.py``).
 
 Layout of ``--out`` (default ``runs/experiment-<domain>-<budget>``)::
 

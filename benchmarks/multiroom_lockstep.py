@@ -18,7 +18,7 @@ Usage::
     python benchmarks/multiroom_lockstep.py --episodes 500 --max-steps 30
 
 It raises on the first difference (naming the slot, step, task and level seed) and prints what
-was covered: episodes per θ, steps, goals reached, doors toggled. tests/test_multiroom_batched.py
+was covered: episodes per θ, steps, goals reached, doors toggled. tests/curriculum_envs/test_multiroom_batched.py
 runs it on a few hundred episodes.
 """
 

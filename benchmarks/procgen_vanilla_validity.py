@@ -9,7 +9,7 @@ the state every ``--every`` steps (states during play are what a hook replays an
 of an env carries). It prints, per game and mode, how many states were checked and refused, and
 the first refusal's message; the exit status is 1 if any state was refused.
 
-The in-suite test (``tests/test_procgen_codec.py``) runs the same check over a few dozen seeds
+The in-suite test (``tests/curriculum_envs/procgen_suite/test_procgen_codec.py``) runs the same check over a few dozen seeds
 per game; this script is the thousands, run by hand and recorded in ``benchmarks/README.md``.
 
 Usage::

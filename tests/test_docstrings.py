@@ -19,7 +19,7 @@ import curriculum_envs
 OWN_DOCTEST_TESTS = {  # modules whose examples another test file already runs
     "curriculum_envs.bipedal",
     "curriculum_envs.context",
-    "curriculum_envs.integrations.ray_teacher",  # starts a Ray instance: tests/test_ray_teacher.py
+    "curriculum_envs.integrations.ray_teacher",  # starts a Ray instance: tests/curriculum_envs/integrations/test_ray_teacher.py
     "curriculum_envs.integrations.sb3",
     "curriculum_envs.mutations",
     "curriculum_envs.teachers.accel",

@@ -15,7 +15,7 @@ the codec only reads and writes the layout.
 The layout (little-endian; int, float and bool are 4 bytes; a string or vector is an int length
 then its items; a RandGen is ``is_seeded`` plus the text form of a ``std::mt19937``; a state ends
 with the int 0xCAFECAFE) was read in Procgen's ``serialize`` methods and is pinned to the wheel's
-version by the round-trip self-test (``tests/test_procgen_codec.py``).
+version by the round-trip self-test (``tests/curriculum_envs/procgen_suite/test_procgen_codec.py``).
 
 Example:
     >>> from procgen import ProcgenGym3Env

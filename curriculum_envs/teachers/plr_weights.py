@@ -18,7 +18,7 @@ never divide by zero (the highest-ranked level has weight 1 before normalization
 least 1; an all-zero staleness gives the uniform distribution), and the temperature β is applied
 as the power 1/β, never as a division of the scores.
 
-Example (the buffer of ``tests/test_plr.py``, worked by hand there):
+Example (the buffer of ``tests/curriculum_envs/teachers/test_plr.py``, worked by hand there):
     >>> rank_weights([0.5, 2.0, 1.0, 0.1], temperature=0.5).round(4).tolist()
     [0.078, 0.7024, 0.1756, 0.0439]
     >>> replay_distribution([0.5, 2.0, 1.0, 0.1], [3, 0, 1, 4], 0.5, 0.3).round(4).tolist()

@@ -201,7 +201,7 @@ def test_a_ready_teacher_of_another_space_is_refused_where_it_is_embedded():
     """Without the check a curriculum that starts easy fails only when it first reaches a task
     outside the env's bounds, possibly hours into a run."""
     from curriculum_envs.curriculum import CurriculumVectorEnv
-    from toy_envs import TaskEchoEnv
+    from tests.toy_envs import TaskEchoEnv
 
     hard = make_teacher("ic", OTHER_SPACES["wider bounds"], seed=0)
     with pytest.raises(ValueError, match=r"the teacher's axes \['rooms int \[1, 6\] step 1'\], the env's \['rooms int \[1, 4\] step 1'\].*make_teacher\('incremental', env.task_space\)"):

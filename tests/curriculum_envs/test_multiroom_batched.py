@@ -32,7 +32,7 @@ from curriculum_envs.multiroom_levels import (
 )
 from curriculum_envs.slots import SlotVectorEnv
 
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "multiroom_lockstep.py"
+SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "multiroom_lockstep.py"
 
 
 def _lockstep_module():

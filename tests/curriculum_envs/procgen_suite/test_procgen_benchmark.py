@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("procgen")
 
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "procgen_levels.py"
+SCRIPT = Path(__file__).resolve().parents[3] / "benchmarks" / "procgen_levels.py"
 
 
 def _load():

@@ -4,7 +4,7 @@ A replay-based teacher hands out (θ, level seed) pairs; the wrappers carry the 
 reset, and the domain must rebuild exactly the level it was first played on, whatever was played
 in between. Each test replays a level with a real Robust PLR teacher (one buffered level, replay
 probability 1) and compares the replayed initial state with a fresh env reset directly on that
-level. Procgen's levels are tested in tests/test_procgen_levels.py.
+level. Procgen's levels are tested in tests/curriculum_envs/procgen_suite/test_procgen_levels.py.
 """
 
 from __future__ import annotations

@@ -33,8 +33,7 @@ from agents_torchrl.ppo import PPOUpdater  # noqa: E402
 from agents_torchrl.run_dir import RunDir, RunLock, RunLockedError, RunWriteError  # noqa: E402
 from agents_torchrl.trainer import Trainer  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).parent))
-from test_trainer import tiny_config  # noqa: E402
+from tests.agents_torchrl.test_trainer import tiny_config  # noqa: E402
 
 
 def _updates_in_logs(out: Path) -> tuple[list[int], list[int]]:

@@ -16,7 +16,7 @@ from curriculum_envs import Axis, CurriculumEnv, CurriculumVectorEnv, Parametric
 from curriculum_envs import context
 from curriculum_envs.context import TaskContextObservation, VectorTaskContextObservation
 from curriculum_envs.multiroom import MULTIROOM_TASK_SPACE, ParametricMultiRoom
-from toy_envs import ECHO_SPACE, TaskEchoEnv
+from tests.toy_envs import ECHO_SPACE, TaskEchoEnv
 
 POLE_SPACE = TaskSpace([Axis("pole_length", 0.25, 1.5, description="half pole length (m)")], solved_threshold=475.0)
 

@@ -33,9 +33,9 @@ from curriculum_envs import CurriculumEnv, CurriculumVectorEnv, Episode, Teacher
 from curriculum_envs.integrations import ray_teacher  # noqa: E402
 from curriculum_envs.integrations.ray_teacher import RayTeacher, RemoteTeacher, TeacherActor, host_teacher  # noqa: E402
 from curriculum_envs.teachers import DomainRandomization  # noqa: E402
-from toy_envs import ECHO_SPACE, TaskEchoEnv, echo_return  # noqa: E402
+from tests.toy_envs import ECHO_SPACE, TaskEchoEnv, echo_return  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[3]
 WAIT = 60.0
 """Seconds any single wait on Ray may take (a 2-core CI box needs a few at most)."""
 
@@ -73,12 +73,12 @@ def cluster():
     """A fresh local Ray instance with 2 CPUs; its GCS address lets other drivers connect.
 
     ``address="local"`` starts a new instance even where ``RAY_ADDRESS`` points at a cluster.
-    Ray workers import this module (the tasks and RecordingTeacher below) and toy_envs by name:
-    the tests folder goes on their PYTHONPATH.
+    Ray workers import this module (the tasks and RecordingTeacher below) and tests.toy_envs by
+    name: the repository root goes on their PYTHONPATH.
     """
     if ray.is_initialized():
         ray.shutdown()
-    path = os.pathsep.join(p for p in (str(Path(__file__).parent), os.environ.get("PYTHONPATH")) if p)
+    path = os.pathsep.join(p for p in (str(Path(__file__).parents[3]), os.environ.get("PYTHONPATH")) if p)
     try:
         ray.init(
             address="local",

@@ -1,6 +1,6 @@
 """Each preset's network and PPO settings on its real curriculum env: a tiny run of two PPO updates.
 
-``multiroom`` runs in tests/test_trainer.py (CURATE, resume, CLI); here ``procgen`` on
+``multiroom`` runs in tests/agents_torchrl/test_trainer.py (CURATE, resume, CLI); here ``procgen`` on
 ``CurriculumLeaper-v0`` (the Procgen Curriculum Suite) and ``bipedal`` on
 ``CurriculumBipedalWalker-v0``. Only the batch is shrunk (2 envs × 32 steps), everything else is
 the preset's: IMPALA-CNN / Gaussian MLPs, return normalization, entropy, value-loss type. Procgen's

@@ -25,7 +25,7 @@ from agents_torchrl.config import TrainConfig, check_env_id  # noqa: E402
 from agents_torchrl.presets import as_float, as_int  # noqa: E402
 from curriculum_envs.errors import CheckpointError, UnknownNameError  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 SAFE = ("--max-updates", "0", "--logger", "none", "--no-progress")
@@ -225,10 +225,10 @@ def test_demo_trace_shows_its_last_entry_once():
         assert units[-1] == n - 1 and len(units) == len(set(units)) and len(units) <= 9
 
 
-def test_curate_demo_help_says_what_make_demo_runs(capsys):
+def test_curate_demo_help_says_what_make_demo_runs(capsys, repo_root):
     from curriculum_envs import demo
 
-    recipe = (ROOT / "Makefile").read_text().split("\ndemo:", 1)[1].splitlines()[1]
+    recipe = (repo_root / "Makefile").read_text().split("\ndemo:", 1)[1].splitlines()[1]
     assert "agents_torchrl.demo" in recipe  # what `make demo` really runs
     with pytest.raises(SystemExit):
         demo.main(["--help"])

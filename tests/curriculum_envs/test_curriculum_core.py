@@ -20,7 +20,7 @@ from curriculum_envs.registry import register_domain
 from curriculum_envs.slots import SlotVectorEnv, VectorSlots
 from curriculum_envs.teachers import Teacher
 from curriculum_envs.teachers.curate import Curate
-from toy_envs import ECHO_SPACE, SUCCESS_SPACE, NaNReturnEnv, SuccessLengthEnv, TaskEchoEnv, echo_return
+from tests.toy_envs import ECHO_SPACE, SUCCESS_SPACE, NaNReturnEnv, SuccessLengthEnv, TaskEchoEnv, echo_return
 
 
 class Recording(Teacher):
@@ -206,7 +206,7 @@ def test_async_slots_message_only_the_workers_they_start_or_step():
 
 
 def test_make_vec_runs_the_curriculum_over_a_domains_own_slot_env():
-    register_domain("SlotEcho", "toy_envs:TaskEchoEnv", vector_entry_point="toy_envs:make_echo_slots")
+    register_domain("SlotEcho", "tests.toy_envs:TaskEchoEnv", vector_entry_point="tests.toy_envs:make_echo_slots")
     envs = gym.make_vec("CurriculumSlotEcho-v0", num_envs=3, teacher="dr", seed=0)
     try:
         assert isinstance(envs, CurriculumVectorEnv) and isinstance(envs.env, VectorSlots) and envs.num_envs == 3
@@ -220,7 +220,10 @@ def test_make_vec_runs_the_curriculum_over_a_domains_own_slot_env():
 
 
 def test_every_registered_id_serializes_and_importing_loads_no_game_module():
-    for env_id in curriculum_envs.curriculum_ids():
+    from curriculum_envs.env_ids import env_ids
+
+    # the package's own ids (a test's register_domain may add ids with callable entry points)
+    for env_id in env_ids():
         json.loads(gym.spec(env_id).to_json())
     code = "import sys, curriculum_envs\nprint(sorted(m for m in sys.modules if '.games' in m or 'bipedal' in m or 'multiroom' in m))"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)

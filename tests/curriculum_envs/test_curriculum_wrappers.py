@@ -15,7 +15,7 @@ from curriculum_envs.multiroom import MULTIROOM_TASK_SPACE
 from curriculum_envs import CurriculumEnv, CurriculumVectorEnv, UnknownNameError
 from curriculum_envs.registry import IndependentCurriculaWarning
 from curriculum_envs.teachers import Episode, Teacher
-from toy_envs import ECHO_SPACE, TaskEchoEnv, echo_return
+from tests.toy_envs import ECHO_SPACE, TaskEchoEnv, echo_return
 
 MODES = [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED]
 

@@ -23,7 +23,7 @@ from curriculum_envs import CurriculumVectorEnv  # noqa: E402
 from curriculum_envs.context import VectorTaskContextObservation  # noqa: E402
 from curriculum_envs.integrations import sb3  # noqa: E402
 from curriculum_envs.integrations.sb3 import CurriculumSB3VecEnv, MiniGridExtractor, make_sb3_vec_env  # noqa: E402
-from toy_envs import TaskEchoEnv, echo_return  # noqa: E402
+from tests.toy_envs import TaskEchoEnv, echo_return  # noqa: E402
 
 
 class EpisodeCounter(BaseCallback):
