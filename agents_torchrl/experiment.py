@@ -27,6 +27,10 @@ Example::
 
     curate-experiment --domain multiroom --budget tiny --jobs 2
     curate-experiment --domain multiroom --methods curate,ic --seeds 3 --budget cpu --jobs 2
+    curate-experiment --domain multiroom --budget paper --ray auto --cpus-per-trial 2 --gpus-per-trial 0.25
+
+With ``--ray [ADDRESS]`` every run is a Ray Tune trial instead (:mod:`agents_torchrl.experiment_ray`):
+same run directories and tables, Tune's state in ``<out>/tune/``.
 """
 
 from __future__ import annotations
@@ -494,6 +498,9 @@ def _parser() -> argparse.ArgumentParser:
                         help="extra trainer config entry for every run (curate-train --set), repeatable")
     parser.add_argument("--no-run", action="store_true", help="only summarize what is already there")
     parser.add_argument("--no-plots", action="store_true")
+    from agents_torchrl.experiment_ray import add_arguments
+
+    add_arguments(parser)
     return parser
 
 
@@ -545,6 +552,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--methods: {missing} need teachers that are not registered here")
     if args.jobs < 1:
         parser.error(f"--jobs must be at least 1, got {args.jobs}")
+    from agents_torchrl.experiment_ray import options_from_args
+
+    ray_options = options_from_args(parser, args)
     # checked here, not only by each trainer: there every run would start and fail on its own
     if args.first_seed < 0:
         parser.error(f"--first-seed must be a non-negative integer (trainer seeds are), got {args.first_seed}")
@@ -578,10 +588,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.set:
         statement += f"; extra settings {args.set}"
     print(f"curate-experiment: {statement}")
-    print(f"methods: {', '.join(methods)}; {args.jobs} job(s); output {out}")
+    backend = f"{args.jobs} job(s)" if ray_options is None else ray_options.describe()
+    print(f"methods: {', '.join(methods)}; {backend}; output {out}")
     runs = plan_runs(domain, methods, seeds, out, frames, settings)
     try:
-        failures = [] if args.no_run else [r for r, code in run_all(runs, args.jobs, say) if code != 0]
+        if args.no_run:
+            outcomes = []
+        elif ray_options is None:
+            outcomes = run_all(runs, args.jobs, say)
+        else:
+            from agents_torchrl.experiment_ray import run_on_ray
+
+            outcomes = run_on_ray(runs, out, ray_options, say)
+        failures = [r for r, code in outcomes if code != 0]
         table = collect(runs)
     except ValueError as exc:
         print(f"curate-experiment: error: {exc}", file=sys.stderr)

@@ -44,6 +44,7 @@ import math
 import re
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -533,12 +534,14 @@ class Trainer:
                 f"to {updates} more PPO update{plural} of {batch} frames ({shape}), ending at "
                 f"{self.frames + updates * batch} frames")
 
-    def run(self) -> dict[str, Any]:
+    def run(self, on_update: Callable[[dict[str, Any], Path | None], None] | None = None) -> dict[str, Any]:
         """Train until R_S on θ_t, f_max frames, or ``max_updates``; returns ``result.json``'s content.
 
         Says first when f_max is rounded up to whole PPO updates (:meth:`budget_note`); the
         progress bar counts the frames really collected, out of the frames the planned updates
-        collect.
+        collect. ``on_update(row, checkpoint)`` is called after every PPO update with its
+        ``metrics.csv`` row and the checkpoint folder when one was just written (else None): how a
+        scheduler such as Ray Tune hears of progress and checkpoints.
         """
         cfg = self.config
         self._run_started = time.perf_counter()
@@ -601,8 +604,11 @@ class Trainer:
                         std=_fmt(std),
                         refresh=False,
                     )
+                    saved = None
                     if self.update_count % cfg.checkpoint_every == 0 or self._done():
-                        self.save()
+                        saved = self.save()
+                    if on_update is not None:
+                        on_update(row, saved)
                     if self._done():
                         break
             else:
