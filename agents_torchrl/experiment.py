@@ -27,7 +27,7 @@ Example::
 
     curate-experiment --domain multiroom --budget tiny --jobs 2
     curate-experiment --domain multiroom --methods curate,ic --seeds 3 --budget cpu --jobs 2
-    curate-experiment --domain multiroom --budget paper --ray auto --cpus-per-trial 2 --gpus-per-trial 0.25
+    curate-experiment --domain multiroom --budget paper --ray auto --gpus-per-trial 0.25 --out /shared/table1
 
 With ``--ray [ADDRESS]`` every run is a Ray Tune trial instead (:mod:`agents_torchrl.experiment_ray`):
 same run directories and tables, Tune's state in ``<out>/tune/``.

@@ -34,8 +34,10 @@ import functools
 import hashlib
 import json
 import shutil
+import sys
 import tempfile
 import time
+import traceback
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -205,6 +207,7 @@ def train_trial(config: Mapping[str, Any], *, after_report: Callable[[int], None
     run = _run_of(config["run"])
     run.out.parent.mkdir(parents=True, exist_ok=True)
     context = tune.get_context()
+    console = sys.stdout  # the trial actor's log (Ray's dashboard); the run's own output goes to its .log
     with (run.out.parent / f"{run.out.name}.log").open("a") as log, \
             contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
         checkpoint = tune.get_checkpoint()
@@ -242,11 +245,16 @@ def train_trial(config: Mapping[str, Any], *, after_report: Callable[[int], None
                            resumed_from=resumed_from)
             tune.report(metrics, checkpoint=None if saved is None else tune.Checkpoint.from_directory(str(saved)))
             reported = True
+            print(f"{context.get_trial_name()} update {row['update']}: {row['frames']} frames, "
+                  f"target return {row['target_return']:.3f}", file=console, flush=True)
             if after_report is not None:
                 after_report(int(row["update"]))
 
         try:
             result = trainer.run(on_update=report)
+        except Exception:
+            traceback.print_exc(file=log)  # Tune keeps it too (error.txt), but the run's log is where people look
+            raise
         finally:
             trainer.close()
         if not reported:  # nothing left to train (e.g. f_max reached before a kill wrote result.json)
@@ -299,7 +307,9 @@ def _connect(address: str | None, say: Callable[[str], None]) -> None:
 
     if ray.is_initialized():
         return
-    context = ray.init(address=address)
+    # Trial output stays in the run logs and the dashboard: forwarding one line per PPO update of
+    # every trial would bury Tune's table.
+    context = ray.init(address=address, log_to_driver=False)
     resources = ray.cluster_resources()
     url = getattr(context, "dashboard_url", None)
     say(f"Ray {ray.__version__}: {resources.get('CPU', 0):g} CPUs, {resources.get('GPU', 0):g} GPUs in the cluster"
@@ -366,5 +376,9 @@ def run_on_ray(
     outcomes = []
     for result in grid:
         run = _run_of(result.config["run"])
-        outcomes.append((run, 1 if result.error is not None else 0))
+        outcomes.append((run, 0 if result.error is None and run_status(run) == "done" else 1))
+    unfinished = [f"{run.method}/seed{run.seed}" for run, code in outcomes if code and run_status(run) != "done"]
+    if unfinished:
+        say(f"not finished: {', '.join(unfinished)}; run the same command again to restore the Tune experiment "
+            f"{path}")
     return outcomes

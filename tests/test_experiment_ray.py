@@ -42,8 +42,10 @@ def cluster():
     """A fresh local Ray instance with 2 CPUs; its GCS address lets a second driver connect.
 
     Trial processes unpickle the fault hooks below by reference, so this folder goes on their
-    PYTHONPATH.
+    PYTHONPATH. The raylet may take a while to register on a loaded machine: Ray's 30 s default
+    is raised.
     """
+    os.environ.setdefault("RAY_raylet_start_wait_time_s", "120")
     if ray.is_initialized():
         ray.shutdown()
     path = os.pathsep.join(p for p in (str(Path(__file__).parent), str(ROOT), os.environ.get("PYTHONPATH")) if p)
