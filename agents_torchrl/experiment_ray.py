@@ -92,10 +92,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--ray", nargs="?", const="", metavar="ADDRESS",
                        help="run on Ray: no ADDRESS for Ray's default (RAY_ADDRESS, else a local instance), "
                             "'auto' on a cluster node, HOST:6379, or 'local' for a new local instance")
-    group.add_argument("--cpus-per-trial", type=float, help="CPUs reserved per trial, also its torch threads (default 1)")
-    group.add_argument("--gpus-per-trial", type=float,
+    group.add_argument("--cpus-per-trial", type=float, metavar="N",
+                       help="CPUs reserved per trial, also its torch threads (default 1)")
+    group.add_argument("--gpus-per-trial", type=float, metavar="G",
                        help="GPUs per trial, a fraction shares one, e.g. 0.25 (default 0; a trial with a GPU trains on cuda)")
-    group.add_argument("--max-failures", type=int, help="retries of a failed trial from its last checkpoint (default 3)")
+    group.add_argument("--max-failures", type=int, metavar="N",
+                       help="retries of a failed trial from its last checkpoint (default 3)")
 
 
 def options_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> RayOptions | None:

@@ -42,16 +42,16 @@ def cluster():
     """A fresh local Ray instance with 2 CPUs; its GCS address lets a second driver connect.
 
     Trial processes unpickle the fault hooks below by reference, so this folder goes on their
-    PYTHONPATH. The raylet may take a while to register on a loaded machine: Ray's 30 s default
-    is raised.
+    PYTHONPATH. On a loaded machine the node's metrics agent can take longer to come up than the
+    raylet waits for it by default, so that wait is raised.
     """
-    os.environ.setdefault("RAY_raylet_start_wait_time_s", "120")
+    os.environ.setdefault("RAY_agent_register_timeout_ms", "300000")
     if ray.is_initialized():
         ray.shutdown()
     path = os.pathsep.join(p for p in (str(Path(__file__).parent), str(ROOT), os.environ.get("PYTHONPATH")) if p)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False,
+             object_store_memory=100 * 1024**2, runtime_env={"env_vars": {"PYTHONPATH": path}})
     try:
-        ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False,
-                 object_store_memory=100 * 1024**2, runtime_env={"env_vars": {"PYTHONPATH": path}})
         yield ray.get_runtime_context().gcs_address
     finally:
         ray.shutdown()
@@ -237,3 +237,36 @@ def test_the_plan_names_the_tune_experiment(tmp_path):
     assert name == experiment_name(plan(tmp_path / "b", 256, dict(reversed(SETTINGS.items()))))  # folder, key order
     assert name != experiment_name(plan(tmp_path / "a", 512, SETTINGS))
     assert experiment_ray.TUNE_DIR == "tune"
+
+
+def _checkpoint(run_dir: Path, updates: int) -> None:
+    import torch
+
+    from agents_torchrl.checkpoint import save_checkpoint
+
+    save_checkpoint(run_dir, model={"agent": {"weight": torch.full((2,), float(updates))}}, teacher=None,
+                    trainer={"updates": updates})
+
+
+def test_a_retry_continues_from_the_newest_complete_checkpoint(tmp_path):
+    from ray import tune
+
+    run = plan_runs(DOMAINS["multiroom"], ["dr"], [0], tmp_path / "exp", 512, SETTINGS)[0]
+    _checkpoint(tmp_path / "tune-copy-of-2", 2)
+    tune_copy = tune.Checkpoint.from_directory(str(tmp_path / "tune-copy-of-2" / "checkpoint"))
+    log = (tmp_path / "log").open("w")
+
+    _checkpoint(run.out, 3)  # the run directory's own is newer (saved after Tune's last report): kept
+    experiment_ray._take_tune_checkpoint(run, tune_copy, log)
+    assert json.loads((run.out / "checkpoint" / "trainer.json").read_text())["updates"] == 3
+
+    (run.out / "checkpoint" / "model.pt").write_bytes(b"torn")  # torn by a kill between two files: Tune's wins
+    experiment_ray._take_tune_checkpoint(run, tune_copy, log)
+    assert experiment_ray._verified_updates(run.out) == 2
+
+    _checkpoint(run.out, 1)  # older than Tune's: Tune's wins
+    experiment_ray._take_tune_checkpoint(run, tune_copy, log)
+    assert experiment_ray._verified_updates(run.out) == 2
+    log.close()
+    assert (tmp_path / "log").read_text().count("restoring Tune's checkpoint of update 2") == 2
+    assert sorted(p.name for p in run.out.parent.iterdir()) == ["seed0"]  # no staging folder left behind
