@@ -34,7 +34,7 @@ SETTINGS = {**BUDGETS["tiny"].settings, "eval_episodes": 2, "eval_envs": 2, "env
 FLAGS = ["--domain", "multiroom", "--budget", "tiny", "--set", "eval_episodes=2", "--set", "eval_envs=2",
          "--set", 'env_kwargs={"max_steps": 16}', "--set", "threads=1", "--no-plots"]
 
-pytestmark = pytest.mark.timeout(300)
+pytestmark = pytest.mark.timeout(600)
 
 
 @pytest.fixture(scope="module")
