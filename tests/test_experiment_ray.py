@@ -98,6 +98,7 @@ def test_experiment_on_ray_matches_the_local_backend(cluster, tmp_path, capsys):
                {k: json.loads((b / "result.json").read_text())[k] for k in keys}
 
     # everything finished: a second call starts no trial (and no Ray work at all)
+    capsys.readouterr()  # drop the local backend's output
     assert main([*FLAGS, "--methods", "dr,nc", "--frames", "128", "--out", str(on_ray), "--ray", cluster]) == 0
     again = capsys.readouterr().out
     assert again.count("skip   ") == 2 and "start  " not in again
