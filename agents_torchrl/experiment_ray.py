@@ -33,9 +33,12 @@ import dataclasses
 import functools
 import hashlib
 import json
+import os
 import shutil
+import signal
+import socket
 import sys
-import tempfile
+import threading
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
@@ -43,7 +46,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from agents_torchrl.experiment import RunSpec, _read_json, run_status, train_command
+from agents_torchrl.experiment import RunSpec, run_status, train_command
+from agents_torchrl.run_dir import RunDir, RunLock, read_json_or_none
 
 __all__ = [
     "TUNE_DIR",
@@ -169,22 +173,77 @@ def _take_tune_checkpoint(run: RunSpec, checkpoint: Any, log: Any) -> None:
 
     Tune's copy is the last one *reported*, so complete; the run directory's may be newer (a kill
     after a save that Tune had not yet registered, or an experiment state older than the kill).
+    It is installed as the trainer saves (:func:`~agents_torchrl.checkpoint.save_checkpoint`):
+    copied into ``.checkpoint.new/``, then renamed into place, so a kill at any moment leaves a
+    complete checkpoint or one that the next attempt replaces again. The caller holds the run
+    directory's lock.
     """
-    from agents_torchrl.checkpoint import CHECKPOINT_DIR
-
+    paths = RunDir(run.out)
     own = _verified_updates(run.out)
-    with checkpoint.as_directory() as folder, tempfile.TemporaryDirectory(dir=run.out.parent) as staging:
-        incoming = Path(staging) / CHECKPOINT_DIR
-        shutil.copytree(folder, incoming)
-        theirs = _verified_updates(Path(staging))
+    staging = paths.checkpoint_new  # the trainer's tidy-up removes it if a kill leaves it
+    shutil.rmtree(staging, ignore_errors=True)
+    try:
+        with checkpoint.as_directory() as folder:
+            shutil.copytree(folder, staging / RunDir.CHECKPOINT)
+        theirs = _verified_updates(staging)
         if theirs is None or (own is not None and own >= theirs):
             return
         print(f"restoring Tune's checkpoint of update {theirs} (run directory's: {own})", file=log, flush=True)
-        target = run.out / CHECKPOINT_DIR
-        if target.exists():
-            shutil.rmtree(target)
-        run.out.mkdir(parents=True, exist_ok=True)
-        shutil.move(str(incoming), str(target))
+        if paths.checkpoint.exists():
+            shutil.rmtree(paths.checkpoint_previous, ignore_errors=True)
+            os.replace(paths.checkpoint, paths.checkpoint_previous)
+        os.replace(staging / RunDir.CHECKPOINT, paths.checkpoint)
+        shutil.rmtree(paths.checkpoint_previous, ignore_errors=True)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+@functools.cache
+def _remote_process_alive() -> Any:
+    import ray
+
+    @ray.remote(num_cpus=0, max_retries=0)
+    def process_alive(pid: int) -> bool:
+        from agents_torchrl.run_dir import _process_alive
+
+        return _process_alive(pid)
+
+    return process_alive
+
+
+def _release_lock_of_lost_attempt(run_dir: Path, log: Any) -> None:
+    """Remove ``run_dir``'s lock when its holder ran on another node and runs no more.
+
+    A trial retried or restored on another node than its last attempt finds that attempt's lock
+    (on a shared folder), which :class:`~agents_torchrl.run_dir.RunLock` refuses, as it cannot
+    check a process on another host. The cluster can: the lock is stale when no live Ray node
+    has the holder's host name (the node died with it), or when a zero-CPU task on that node
+    finds no such process. A live holder keeps its lock (and the trainer refuses to start).
+    Locks of this host are left to ``RunLock``.
+    """
+    import ray
+    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+    path = RunDir(run_dir).lock
+    holder = read_json_or_none(path)
+    if holder is None or holder.get("host") == socket.gethostname():
+        return
+    host, pid = holder.get("host"), holder.get("pid")
+    nodes = [n for n in ray.nodes() if n.get("Alive") and n.get("NodeManagerHostname") == host]
+    if nodes and isinstance(pid, int):
+        strategy = NodeAffinitySchedulingStrategy(nodes[0]["NodeID"], soft=False)
+        try:
+            if ray.get(_remote_process_alive().options(scheduling_strategy=strategy).remote(pid), timeout=60):
+                return
+        except (ray.exceptions.RayError, TimeoutError):
+            return  # unknown: RunLock refuses, naming the holder
+    if read_json_or_none(path) != holder:  # taken meanwhile
+        return
+    with contextlib.suppress(FileNotFoundError):
+        path.unlink()
+    where = "a node that has left the cluster" if not nodes else f"node {host}, where it no longer runs"
+    print(f"{run_dir.name}: removed the lock of process {pid} on {where} (an earlier attempt of this trial)",
+          file=log, flush=True)
 
 
 def _final_metrics(result: Mapping[str, Any], resumed_from: int) -> dict[str, Any]:
@@ -212,12 +271,16 @@ def train_trial(config: Mapping[str, Any], *, after_report: Callable[[int], None
     console = sys.stdout  # the trial actor's log (Ray's dashboard); the run's own output goes to its .log
     with (run.out.parent / f"{run.out.name}.log").open("a") as log, \
             contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
+        _release_lock_of_lost_attempt(run.out, log)
         checkpoint = tune.get_checkpoint()
         if checkpoint is not None:
-            _take_tune_checkpoint(run, checkpoint, log)
+            with RunLock.acquire(run.out) as lock:  # one writer of the run directory, as for the trainer
+                for note in lock.notes:
+                    print(f"{run.out.name}: {note}", file=log, flush=True)
+                _take_tune_checkpoint(run, checkpoint, log)
         status = run_status(run)
         if status == "done":
-            result = _read_json(run.out / "result.json") or {}
+            result = read_json_or_none(RunDir(run.out).result) or {}
             print(f"ray trial {context.get_trial_name()}: finished before, nothing to train", flush=True)
             tune.report(_final_metrics(result, int(result.get("updates") or 0)))
             return
@@ -225,8 +288,6 @@ def train_trial(config: Mapping[str, Any], *, after_report: Callable[[int], None
         from agents_torchrl.cli import build_parser, config_from_args
         from agents_torchrl.trainer import Trainer
 
-        if status == "new" and run.out.exists():
-            shutil.rmtree(run.out)  # a start that never reached its first checkpoint
         cpus = context.get_trial_resources().required_resources.get("CPU", 1)
         argv = train_command(run, resume=status == "resume")[3:] + ["--threads", str(max(1, int(cpus)))]
         if ray.get_gpu_ids():
@@ -290,7 +351,7 @@ def _narrator() -> Any:
 
         def on_trial_complete(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
             run = _run_of(trial.config["run"])
-            result = _read_json(run.out / "result.json") or {}
+            result = read_json_or_none(RunDir(run.out).result) or {}
             state = "solved" if result.get("solved") else "not solved"
             _say(f"finish {run.method} seed {run.seed}: {state} after {result.get('updates')} updates / "
                  f"{result.get('frames')} frames")
@@ -325,8 +386,10 @@ def run_on_ray(
     say: Callable[[str], None] = _say,
     *,
     trainable: Callable[..., None] | None = None,
-) -> list[tuple[RunSpec, int]]:
-    """Run every run that is not done as a Tune trial; returns (run, 0 or 1) for each trial run.
+) -> list[tuple[RunSpec, int | None]]:
+    """Run every run that is not done as a Tune trial; returns (run, code) for each trial run:
+    0 done, 1 failed (its retries spent), None stopped by an interrupt (SIGINT / SIGTERM; the
+    same command restores it).
 
     The Tune experiment is ``out/tune/<experiment_name(runs)>``: when it exists (an interrupted
     command) it is restored with ``Tuner.restore``, finished trials skipped and unfinished or
@@ -354,7 +417,7 @@ def run_on_ray(
     resources = {"cpu": options.cpus_per_trial, "gpu": options.gpus_per_trial}
     wrapped = tune.with_resources(function, resources)
     param_space = {"run": tune.grid_search([_trial_config(run) for run in runs])}
-    if tune.Tuner.can_restore(path):
+    if _restorable(path):
         say(f"restoring the Tune experiment {path}: finished trials are kept, the others continue from their "
             "checkpoints")
         tuner = tune.Tuner.restore(str(path), trainable=wrapped, param_space=param_space,
@@ -374,13 +437,44 @@ def run_on_ray(
                 verbose=1,
             ),
         )
-    grid = tuner.fit()
-    outcomes = []
+    with _sigterm_as_sigint():
+        try:
+            grid = tuner.fit()
+        except KeyboardInterrupt:  # a second interrupt, while Tune was stopping
+            grid = None
+    if grid is None:
+        return [(run, 0 if run_status(run) == "done" else None) for run in todo]
+    outcomes: list[tuple[RunSpec, int | None]] = []
     for result in grid:
         run = _run_of(result.config["run"])
-        outcomes.append((run, 0 if result.error is None and run_status(run) == "done" else 1))
-    unfinished = [f"{run.method}/seed{run.seed}" for run, code in outcomes if code and run_status(run) != "done"]
+        done = run_status(run) == "done"
+        outcomes.append((run, 0 if done else 1 if result.error is not None else None))
+    unfinished = [f"{run.method}/seed{run.seed}" for run, code in outcomes if code != 0]
     if unfinished:
         say(f"not finished: {', '.join(unfinished)}; run the same command again to restore the Tune experiment "
             f"{path}")
     return outcomes
+
+
+def _restorable(path: Path) -> bool:
+    """Whether ``path`` holds a Tune experiment to restore: its ``tuner.pkl`` and at least one
+    experiment state (a driver killed before Tune wrote its first state leaves only the former,
+    which ``Tuner.restore`` cannot resume)."""
+    from ray import tune
+
+    return tune.Tuner.can_restore(str(path)) and any(path.glob("experiment_state-*.json"))
+
+
+@contextlib.contextmanager
+def _sigterm_as_sigint() -> Any:
+    """SIGTERM stops the experiment as Ctrl-C does: Tune ends its trials, writes the experiment
+    state one last time and returns (a second signal stops at once). Outside the main thread,
+    where no handler can be set, nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: signal.raise_signal(signal.SIGINT))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)

@@ -14,23 +14,18 @@ things pass through the env, both only for replay-based teachers (Robust PLR, AC
   (``positive_value_loss``) or |Â_t| (``l1_value_loss``), the preset's ``score_function``, go
   back through ``env.report_scores(episode_ids, scores)`` (see :mod:`agents_torchrl.scores`);
 * gradient masking — when the teacher asks for it (:func:`teacher_wants_replay_mask`), steps of
-  episodes that are not replays (``info["replay"]`` False) get no policy gradient
-  (:data:`~agents_torchrl.ppo.GRADIENT_MASK_KEY`); the critic still learns from every step.
+  episodes that are not replays (``info["replay"]`` False) change no parameter
+  (:data:`~agents_torchrl.ppo.GRADIENT_MASK_KEY`), and a rollout the teacher decided to explore
+  makes no update at all (``teacher.begin_rollout()`` before each rollout; PLR⊥'s "gradient
+  updates only occur on replayed levels"). ``gradient_updates`` counts the updates that took an
+  optimizer step: the "PPO updates" of the paper's Table 1.
 
 Worker processes (``workers`` = N = ``ppo.num_envs``): the curriculum vector env runs its
 sub-envs in gymnasium's ``AsyncVectorEnv`` while its one teacher stays in this process, so
 every task is still chosen, and every finished episode observed, here. TorchRL's multi-process
 collectors would give each process its own env copy, hence its own teacher; they are not used.
 
-Run directory (``config.out``)::
-
-    config.json       resolved config, plus the env's task space (``task_space.to_dict()``)
-    metrics.csv       one row per PPO update (update, frames, train_return, target_return, fps,
-                      curriculum_mean, curriculum_std as JSON lists, losses, ...)
-    curriculum.jsonl  one object per update: update, frames, tasks started, mean, std, teacher
-    result.json       solved, updates_to_solve, frames_to_solve, updates, frames, target_return, ...
-    checkpoint/       model.pt, teacher.json, trainer.json (see agents_torchrl.checkpoint)
-    torchrl_logs/     TorchRL CSVLogger output (or TensorBoard events with logger="tensorboard")
+The run directory (``config.out``) and what each of its files holds: :mod:`agents_torchrl.run_dir`.
 """
 
 from __future__ import annotations
@@ -38,13 +33,17 @@ from __future__ import annotations
 import agents_torchrl.torch_stack  # noqa: F401  (first: names the torchrl extra if it is missing)
 
 import base64
+import contextlib
 import csv
+import io
 import json
 import math
 import re
+import signal
 import sys
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -56,15 +55,15 @@ from tqdm.auto import tqdm
 
 from curriculum_envs.errors import CheckpointError
 from curriculum_envs.teachers import Teacher
+from curriculum_envs.teachers.readers import StateReader
 
 from agents_torchrl.checkpoint import (
-    CHECKPOINT_DIR,
     TRAINER_FILE,
-    atomic_write_json,
     checkpoint_exists,
     config_hash,
     load_checkpoint,
     save_checkpoint,
+    tidy_checkpoint,
 )
 from agents_torchrl.config import TrainConfig
 from agents_torchrl.envs import (
@@ -79,6 +78,7 @@ from agents_torchrl.envs import (
 )
 from agents_torchrl.models import build_policy, check_env_fits
 from agents_torchrl.ppo import GRADIENT_MASK_KEY, PPOUpdater
+from agents_torchrl.run_dir import RunDir, RunLock, RunWriteError, atomic_write_json, atomic_write_text, check_writable, read_text
 from agents_torchrl.scores import EpisodeScores
 
 __all__ = ["Trainer", "train", "METRIC_COLUMNS", "episode_statistics", "teacher_wants_replay_mask"]
@@ -155,38 +155,46 @@ def _torch_device(name: Any) -> torch.device:
 
 
 class _CounterReader:
-    """Typed reads of ``trainer.json``'s counters, each error naming the file, the key and the type.
-
-    The file is JSON a person may edit (or a crash may leave half-written by another tool), and
-    a plain ``int(counters["updates"])`` reported ``invalid literal for int() with base 10: 'x'``
-    without saying where; a negative count only failed later, deep inside numpy's seeding.
+    """Typed reads of ``trainer.json``'s counters (:class:`StateReader`), each error naming the
+    file, the key and the value: a plain ``int(counters["updates"])`` reported ``invalid literal
+    for int() with base 10: 'x'`` without saying where; a negative count only failed later, deep
+    inside numpy's seeding.
     """
 
     def __init__(self, counters: dict[str, Any], path: Path) -> None:
-        self.counters, self.path = counters, path
-
-    def _bad(self, key: str, expected: str) -> CheckpointError:
-        return CheckpointError(f"checkpoint file {self.path}: {key!r} must be {expected}, got {self.counters[key]!r}")
+        self.counters, self.read = counters, StateReader(f"checkpoint file {path}: ")
 
     def count(self, key: str, *, optional: bool = False) -> Any:
         value = self.counters.get(key, None if optional else 0)
-        if value is None and optional:
-            return None
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise self._bad(key, "a non-negative integer" + (" or null" if optional else ""))
-        return value
+        return None if value is None and optional else self.read.integer(value, key)
 
     def number(self, key: str, default: float) -> float:
+        """A number; NaN and ±inf are what the trainer writes before a first evaluation."""
         value = self.counters.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self._bad(key, "a number")
-        return float(value)
+        if isinstance(value, float) and not math.isfinite(value):
+            return value
+        return self.read.number(value, key)
 
     def flag(self, key: str) -> bool:
         value = self.counters.get(key, False)
         if not isinstance(value, bool):
-            raise self._bad(key, "true or false")
+            raise self.read.bad(key, f"must be true or false, got {value!r}")
         return value
+
+
+@contextlib.contextmanager
+def _workers_ignore_interrupts() -> Iterator[None]:
+    """Ignore SIGINT while env worker processes start, so they inherit the ignoring: a Ctrl-C in
+    the terminal reaches every process of its group, and a worker it killed would break the
+    update the trainer is finishing (see :meth:`Trainer._defer_interrupts`)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _as_list(value: Any) -> list[float] | None:
@@ -194,6 +202,65 @@ def _as_list(value: Any) -> list[float] | None:
         return None
     array = np.atleast_1d(np.asarray(value, dtype=np.float64))
     return [float(x) for x in array]
+
+
+def _csv_line(cells: list[Any]) -> str:
+    out = io.StringIO()
+    csv.writer(out).writerow(cells)
+    return out.getvalue()
+
+
+def _kept_metric_rows(path: Path, updates: int) -> tuple[list[list[str]], list[str]]:
+    """The rows of ``metrics.csv`` for updates 1..``updates`` (one each), and notes on what was dropped.
+
+    A row with another number of cells than the header, or an update that is not a whole
+    number, is torn (a kill mid-write: ``"1"`` may be the start of ``"17,..."``) and dropped
+    rather than kept as a duplicate of update 1.
+    """
+    rows = list(csv.reader(io.StringIO(read_text(path, error=CheckpointError), newline="")))
+    if not rows:
+        return [], []
+    width, kept, seen, torn = len(rows[0]), [], set(), 0
+    for row in rows[1:]:
+        if not row:
+            continue
+        try:
+            update = int(row[0])
+        except ValueError:
+            update = None
+        if len(row) != width or update is None:
+            torn += 1
+            continue
+        if update <= updates and update not in seen:
+            seen.add(update)
+            kept.append(row)
+    notes = [f"{path}: dropped {torn} torn row(s) (cut short by a kill while being written)"] if torn else []
+    return kept, notes
+
+
+def _kept_curriculum_lines(path: Path, updates: int) -> tuple[list[str], list[str]]:
+    """The lines of ``curriculum.jsonl`` for updates 1..``updates``, and notes on what was dropped.
+
+    A last line that is not JSON was cut short by a kill and is dropped (said in a note); a
+    bad line before it is damage the trainer did not cause, a :class:`CheckpointError` naming it.
+    """
+    lines = [line for line in read_text(path, error=CheckpointError).splitlines() if line.strip()]
+    kept, notes = [], []
+    for number, line in enumerate(lines, start=1):
+        try:
+            update = json.loads(line)["update"]
+            if isinstance(update, bool) or not isinstance(update, int):
+                raise TypeError(update)
+        except (json.JSONDecodeError, KeyError, TypeError) as exc:
+            if number == len(lines):
+                notes.append(f"{path}: dropped its torn last line (cut short by a kill while being written)")
+                break
+            raise CheckpointError(
+                f"{path}:{number}: not a curriculum record ({exc!r}); fix or delete that line to resume"
+            ) from None
+        if update <= updates:
+            kept.append(line)
+    return kept, notes
 
 
 class Trainer:
@@ -212,26 +279,34 @@ class Trainer:
         self.resolved = config.resolve()
         self.ppo = config.ppo_config()
         self.run_dir = Path(config.out)
+        self.paths = RunDir(self.run_dir)
         self.device = _torch_device(config.device)
         self.hash = config_hash(self.resolved)
-        if not resume and checkpoint_exists(self.run_dir):
-            raise CheckpointError(
-                f"{self.run_dir} already holds a checkpoint: pass --resume {self.run_dir} to continue it, or "
-                "choose another --out"
-            )
-        checkpoint = load_checkpoint(self.run_dir, expected_config_hash=self.hash, expected_config=self.resolved) if resume else None
-        counters = checkpoint["trainer"] if checkpoint else {}
-        read = _CounterReader(counters, self.run_dir / CHECKPOINT_DIR / TRAINER_FILE)
-        self.update_count = read.count("updates")
-        self.frames = read.count("frames")
-        self.solved = read.flag("solved")
-        self.updates_to_solve = read.count("updates_to_solve", optional=True)
-        self.frames_to_solve = read.count("frames_to_solve", optional=True)
-        self.target_return = read.number("target_return", float("nan"))
-        self.best_target_return = read.number("best_target_return", float("-inf"))
-        self.wall_time = read.number("wall_time", 0.0)
-        self.scores_reported = read.count("scores_reported")
+        self._created_run_dir = not self.run_dir.exists()  # a refused run leaves no folder behind
+        check_writable(self.run_dir, "the run's checkpoints and logs")
+        self._lock: RunLock | None = RunLock.acquire(self.run_dir)  # until run() ends or close()
+        try:
+            checkpoint = self._open_run_dir(resume)
+            counters = checkpoint["trainer"] if checkpoint else {}
+            read = _CounterReader(counters, self.paths.checkpoint / TRAINER_FILE)
+            self.update_count = read.count("updates")
+            self.frames = read.count("frames")
+            self.solved = read.flag("solved")
+            self.updates_to_solve = read.count("updates_to_solve", optional=True)
+            self.frames_to_solve = read.count("frames_to_solve", optional=True)
+            self.target_return = read.number("target_return", float("nan"))
+            self.best_target_return = read.number("best_target_return", float("-inf"))
+            self.wall_time = read.number("wall_time", 0.0)
+            self.scores_reported = read.count("scores_reported")
+            self.gradient_updates = read.count("gradient_updates")
+            self.gradient_updates_to_solve = read.count("gradient_updates_to_solve", optional=True)
+        except BaseException:
+            self._release_lock()
+            raise
 
+        self.saved_updates: int | None = self.update_count if checkpoint else None
+        """The PPO update of the newest checkpoint on disk (None before the first)."""
+        self._stop_requested = self._stop_now = False
         self._previous_threads: int | None = None
         if config.threads is not None:
             self._previous_threads = torch.get_num_threads()
@@ -242,6 +317,29 @@ class Trainer:
         except BaseException:
             self._abandon_construction()
             raise
+
+    def _open_run_dir(self, resume: bool) -> dict[str, Any] | None:
+        """Tidy what a killed run left, check the run directory fits ``resume``; the checkpoint or None."""
+        for note in tidy_checkpoint(self.run_dir):
+            self._say(note)
+        for note in self._lock.notes if self._lock is not None else []:
+            self._say(note)
+        if not resume and checkpoint_exists(self.run_dir):
+            raise CheckpointError(
+                f"{self.run_dir} already holds a checkpoint: pass --resume {self.run_dir} to continue it, or "
+                "choose another --out"
+            )
+        if not resume:
+            return None
+        return load_checkpoint(self.run_dir, expected_config_hash=self.hash, expected_config=self.resolved)
+
+    def _say(self, message: str) -> None:
+        print(f"{self.run_dir.name}: {message}", file=sys.stderr, flush=True)
+
+    def _release_lock(self) -> None:
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
 
     def _abandon_construction(self) -> None:
         """Undo what a failed constructor did: close the envs built so far, restore torch's threads."""
@@ -255,6 +353,12 @@ class Trainer:
         if self._previous_threads is not None:
             torch.set_num_threads(self._previous_threads)
             self._previous_threads = None
+        self._release_lock()
+        if self._created_run_dir:
+            try:
+                self.run_dir.rmdir()  # only if nothing was written into it
+            except OSError:
+                pass
 
     def _build(self, config: TrainConfig, resume: bool, checkpoint: dict[str, Any] | None,
                counters: dict[str, Any]) -> None:
@@ -264,16 +368,17 @@ class Trainer:
         # 1. The training env, with its teacher. A resumed run re-seeds the level sequence
         #    (the teacher's own generator is restored from the checkpoint below).
         env_seed = config.seed if self.update_count == 0 else config.seed + 7919 * self.update_count
-        self.vec = make_vector_env(
-            config.env,
-            self.ppo.num_envs,
-            teacher=config.teacher,
-            teacher_kwargs=config.teacher_kwargs,
-            seed=env_seed,
-            fixed_task=config.fixed_task,
-            env_kwargs=config.env_kwargs,
-            workers=config.workers,
-        )
+        with _workers_ignore_interrupts():  # the trainer, not its env workers, decides what a Ctrl-C stops
+            self.vec = make_vector_env(
+                config.env,
+                self.ppo.num_envs,
+                teacher=config.teacher,
+                teacher_kwargs=config.teacher_kwargs,
+                seed=env_seed,
+                fixed_task=config.fixed_task,
+                env_kwargs=config.env_kwargs,
+                workers=config.workers,
+            )
         self.teacher = getattr(self.vec, "teacher", None)
         self.task_space = task_space_of_vector_env(self.vec)
         if self.task_space is not None:
@@ -329,10 +434,18 @@ class Trainer:
         wants_scores = episodic and score_function != "none" and teacher_score not in (None, "maxmc")
         return bool(mask), EpisodeScores(score_function) if wants_scores else None
 
+    def _begin_rollout(self) -> None:
+        """Tell the teacher a rollout starts (Robust PLR and ACCEL decide replay for all of it)."""
+        if self.teacher is not None:
+            self.teacher.begin_rollout()
+
     def _feed_back(self, batch: TensorDictBase) -> int:
         """Report the finished episodes' scores of a prepared batch; mark its gradient mask. Returns scores matched."""
         if self.mask_replays:
-            batch.set(GRADIENT_MASK_KEY, batch.get("replay").clone())
+            mask = batch.get("replay").clone()
+            if getattr(self.teacher, "rollout_replay", None) is False:
+                mask.zero_()  # an exploration rollout: no update, whatever episodes ran into it
+            batch.set(GRADIENT_MASK_KEY, mask)
         if self.episode_scores is None:
             return 0
         ids, scores = self.episode_scores.add(
@@ -379,6 +492,8 @@ class Trainer:
             "best_target_return": self.best_target_return,
             "wall_time": self.wall_time,
             "scores_reported": self.scores_reported,
+            "gradient_updates": self.gradient_updates,
+            "gradient_updates_to_solve": self.gradient_updates_to_solve,
             "evaluator": self.evaluator.state_dict(),
             "return_normalizer": None if self.updater.normalizer is None else self.updater.normalizer.state_dict(),
             "rng": {
@@ -388,13 +503,22 @@ class Trainer:
         }
 
     def save(self) -> Path:
-        """Write the checkpoint now (atomic per file; trainer.json last)."""
-        return save_checkpoint(
-            self.run_dir,
-            model={"agent": self.agent.modules.state_dict(), "updater": self.updater.state_dict()},
-            teacher=None if self.teacher is None else self.teacher.state_dict(),
-            trainer=self.state(),
-        )
+        """Write the checkpoint now, as a whole (the previous one is kept until it is complete)."""
+        try:
+            folder = save_checkpoint(
+                self.run_dir,
+                model={"agent": self.agent.modules.state_dict(), "updater": self.updater.state_dict()},
+                teacher=None if self.teacher is None else self.teacher.state_dict(),
+                trainer=self.state(),
+            )
+        except OSError as exc:
+            kept = "no checkpoint" if self.saved_updates is None else f"the checkpoint of update {self.saved_updates}"
+            raise RunWriteError(
+                f"cannot write the checkpoint of update {self.update_count} in {self.run_dir}: "
+                f"{exc.strerror or exc}; {kept} is kept"
+            ) from None
+        self.saved_updates = self.update_count
+        return folder
 
     # ---------------------------------------------------------------- outputs
     def _make_logger(self):
@@ -404,7 +528,7 @@ class Trainer:
             try:
                 from torchrl.record.loggers.tensorboard import TensorboardLogger
 
-                return TensorboardLogger(exp_name="torchrl_logs", log_dir=str(self.run_dir))
+                return TensorboardLogger(exp_name=RunDir.LOGS, log_dir=str(self.run_dir))
             except ImportError as exc:
                 raise ValueError(
                     f"logger='tensorboard' needs the tensorboard package ({exc}): pip install tensorboard "
@@ -412,28 +536,36 @@ class Trainer:
                 ) from None
         from torchrl.record.loggers.csv import CSVLogger
 
-        return CSVLogger(exp_name="torchrl_logs", log_dir=str(self.run_dir))
+        return CSVLogger(exp_name=RunDir.LOGS, log_dir=str(self.run_dir))
 
     def _write_run_files(self, resume: bool) -> None:
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        atomic_write_json(self.run_dir / "config.json", self.resolved)
-        metrics, curriculum = self.run_dir / "metrics.csv", self.run_dir / "curriculum.jsonl"
+        """config.json, and metrics.csv / curriculum.jsonl holding exactly the checkpoint's updates.
+
+        On resume the logs are cut back to the checkpoint (rows written after it, by a run
+        killed before its next checkpoint, are played again), and rewritten whole
+        (:func:`atomic_write_text`): a kill during the rewrite leaves the old file. A torn last
+        line (a kill in the middle of a write) is dropped and said; a missing metrics.csv gets
+        its header.
+        """
+        atomic_write_json(self.paths.config, self.resolved)
+        header = _csv_line(METRIC_COLUMNS)
         if not resume:
-            with metrics.open("w", newline="") as handle:
-                csv.writer(handle).writerow(METRIC_COLUMNS)
-            curriculum.write_text("")
+            atomic_write_text(self.paths.metrics, header)
+            atomic_write_text(self.paths.curriculum, "")
             return
-        # Drop rows written after the checkpoint (a crash between checkpoint and exit).
+        metrics, curriculum = self.paths.metrics, self.paths.curriculum
         if metrics.is_file():
-            with metrics.open(newline="") as handle:
-                rows = list(csv.reader(handle))
-            kept = [rows[0]] + [r for r in rows[1:] if r and int(r[0]) <= self.update_count] if rows else [METRIC_COLUMNS]
-            with metrics.open("w", newline="") as handle:
-                csv.writer(handle).writerows(kept)
+            rows, notes = _kept_metric_rows(metrics, self.update_count)
+            atomic_write_text(metrics, header + "".join(_csv_line(r) for r in rows))
+        else:
+            atomic_write_text(metrics, header)
+            notes = [f"{metrics} was missing: written anew with its header (the rows of earlier updates are lost)"]
         if curriculum.is_file():
-            lines = [ln for ln in curriculum.read_text().splitlines() if ln.strip()]
-            kept_lines = [ln for ln in lines if json.loads(ln)["update"] <= self.update_count]
-            curriculum.write_text("".join(ln + "\n" for ln in kept_lines))
+            lines, more = _kept_curriculum_lines(curriculum, self.update_count)
+            notes += more
+            atomic_write_text(curriculum, "".join(line + "\n" for line in lines))
+        for note in notes:
+            self._say(note)
 
     def _curriculum_summary(self, tasks: np.ndarray) -> tuple[list[float] | None, list[float] | None, dict[str, Any]]:
         described = self.teacher.describe() if self.teacher is not None else {}
@@ -445,10 +577,7 @@ class Trainer:
         return mean, std, described
 
     def _record(self, row: dict[str, Any], tasks: np.ndarray, described: dict[str, Any]) -> None:
-        with (self.run_dir / "metrics.csv").open("a", newline="") as handle:
-            csv.writer(handle).writerow(
-                [json.dumps(row[c]) if c.startswith("curriculum_") else row[c] for c in METRIC_COLUMNS]
-            )
+        line = _csv_line([json.dumps(row[c]) if c.startswith("curriculum_") else row[c] for c in METRIC_COLUMNS])
         entry = {
             "update": row["update"],
             "frames": row["frames"],
@@ -457,8 +586,17 @@ class Trainer:
             "std": row["curriculum_std"],
             "teacher": json.loads(json.dumps(described, default=str)),
         }
-        with (self.run_dir / "curriculum.jsonl").open("a") as handle:
-            handle.write(json.dumps(entry) + "\n")
+        try:
+            with self.paths.metrics.open("a", newline="") as handle:
+                handle.write(line)
+            with self.paths.curriculum.open("a") as handle:
+                handle.write(json.dumps(entry) + "\n")
+        except OSError as exc:
+            kept = "no checkpoint" if self.saved_updates is None else f"the checkpoint of update {self.saved_updates}"
+            raise RunWriteError(
+                f"cannot append update {row['update']} to the logs in {self.run_dir}: {exc.strerror or exc}; "
+                f"{kept} is kept (resume cuts the logs back to it)"
+            ) from None
         if self.logger is not None:
             step = row["frames"]
             for key in ("train_return", "target_return", "fps", "loss_policy", "loss_value", "entropy", "kl_approx",
@@ -481,6 +619,8 @@ class Trainer:
             "updates_to_solve": self.updates_to_solve,
             "frames_to_solve": self.frames_to_solve,
             "updates": self.update_count,
+            "gradient_updates": self.gradient_updates,
+            "gradient_updates_to_solve": self.gradient_updates_to_solve,
             "frames": self.frames,
             "target_return": self.target_return,
             "best_target_return": self.best_target_return if math.isfinite(self.best_target_return) else None,
@@ -551,10 +691,15 @@ class Trainer:
         planned = self.frames + self.planned_updates() * self.ppo.frames_per_batch
         bar = tqdm(total=planned, initial=self.frames, unit="frame", unit_scale=True,
                    disable=not cfg.progress, dynamic_ncols=True, desc=Path(cfg.out).name)
+        if self._lock is None:  # a second run() of this trainer
+            self._lock = RunLock.acquire(self.run_dir)
+        self._stop_requested = self._stop_now = False
+        restore_signals = self._defer_interrupts()
         try:
             if not self._done():
                 # No ("collector", "traj_ids"): nothing reads them (episodes are keyed by the env's
                 # episode_id), and tracking them is per-step work on the collection hot path.
+                self._begin_rollout()
                 self.collector = Collector(
                     self.env, self.agent.acting_policy(), frames_per_batch=self.ppo.frames_per_batch, total_frames=-1,
                     device=self.device, track_traj_ids=False,
@@ -570,6 +715,8 @@ class Trainer:
                     self.collector.update_policy_weights_()
                     self.frames += int(batch.numel())
                     self.update_count += 1
+                    self.gradient_updates += stats.gradient_steps > 0
+                    self._begin_rollout()  # before the collector gathers the next batch
                     # Evaluate agent on target task (EVALUATEAGENT) → Determine whether to continue.
                     if self.update_count % cfg.eval_every == 0:
                         self.target_return = self.evaluator.evaluate_target(cfg.eval_episodes)
@@ -577,6 +724,7 @@ class Trainer:
                         if self.solved_threshold is not None and self.target_return >= self.solved_threshold:
                             self.solved = True
                             self.updates_to_solve, self.frames_to_solve = self.update_count, self.frames
+                            self.gradient_updates_to_solve = self.gradient_updates
                     elapsed = time.perf_counter() - started
                     started += elapsed
                     self.wall_time += elapsed
@@ -605,24 +753,65 @@ class Trainer:
                         refresh=False,
                     )
                     saved = None
-                    if self.update_count % cfg.checkpoint_every == 0 or self._done():
+                    if self.update_count % cfg.checkpoint_every == 0 or self._done() or self._stop_requested:
                         saved = self.save()
                     if on_update is not None:
                         on_update(row, saved)
-                    if self._done():
+                    if self._done() or self._stop_requested:
                         break
             else:
                 self.save()
+        except Exception:
+            if self._stop_now:  # the interrupt surfaced as another error (TorchRL's loss wraps it)
+                raise KeyboardInterrupt from None
+            raise
         finally:
+            restore_signals()
             bar.close()
             if self.collector is not None:
                 self.collector.shutdown()
                 self.collector = None
+            if self._stop_requested or self._stop_now:
+                self._release_lock()
+        if self._stop_requested:
+            raise KeyboardInterrupt
         result = self.result()
-        atomic_write_json(self.run_dir / "result.json", result)
+        atomic_write_json(self.paths.result, result)
+        self._release_lock()
         return result
 
+    def _defer_interrupts(self) -> Callable[[], None]:
+        """Make SIGINT / SIGTERM stop the run at the end of the current update (whose row and
+        checkpoint are then written); a second one stops at once, keeping the newest checkpoint.
+        Returns the function that puts the previous handlers back.
+
+        An interrupt inside an update would otherwise leave a checkpoint without its log row, or
+        surface in TorchRL's loss as an unrelated RuntimeError with nothing saved.
+        """
+        if threading.current_thread() is not threading.main_thread():
+            return lambda: None
+        previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+        def handler(signum: int, frame: Any) -> None:
+            if self._stop_requested:
+                self._stop_now = True
+                raise KeyboardInterrupt
+            self._stop_requested = True
+            self._say(f"{signal.Signals(signum).name}: stopping at the end of this PPO update (its log row and "
+                      "checkpoint are written); interrupt again to stop now and keep "
+                      + ("no checkpoint" if self.saved_updates is None else f"the checkpoint of update {self.saved_updates}"))
+
+        for sig in previous:
+            signal.signal(sig, handler)
+
+        def restore() -> None:
+            for sig, old in previous.items():
+                signal.signal(sig, old)
+
+        return restore
+
     def close(self) -> None:
+        self._release_lock()
         if self.collector is not None:
             self.collector.shutdown()
         self.evaluator.close()

@@ -9,37 +9,10 @@
 * :func:`simulated_teacher_kwargs` — window and sync sizes that fit the simulated update size.
 * :func:`summarize_updates` — success rate, mean ± std, median ± IQR, min, max of updates-to-solve.
 
-Why a model and what it must reproduce (App. H.1, Fig. 12): training on tasks near what the
-agent can already do raises its returns on nearby harder tasks, and the gain falls with their
-difficulty; tasks far beyond its competence return nothing and teach nothing (sparse rewards). This
-is the structure CURATE exploits and the reason a target-only curriculum (NC) fails where an
-easiest-to-hardest curriculum succeeds. The model keeps exactly that and nothing else.
-
-The model, on normalized axes x = ``space.normalize(θ)`` ∈ [0, 1]^dim:
-
-* skill s ∈ ℝ^dim (one frontier per axis, starting at ``initial_skill``);
-* expected return R(θ) = R_max · Π_k σ((s_k − x_k) / w), σ the logistic function, over the axes of
-  non-zero extent; a played episode adds noise of standard deviation up to ``noise`` (largest on
-  half-solved tasks, zero on impossible or mastered ones, see :meth:`SimulatedStudent.returns`)
-  and is clipped to [0, R_max];
-* one update on a batch of tasks moves s by η · mean over the batch of
-
-      L(x) · p(x_k − s_k),    L(x) = Π_j exp(−(max(x_j − s_j, 0) / δ_0)²),
-      p(δ) = 1 for δ ≥ 0,  exp(−(δ / δ_in)²) for δ < 0,
-
-  where L is the task's learnability (largest at and inside the frontier, Gaussian decay beyond
-  it, so a task δ_0 beyond the frontier teaches e⁻¹ as much and one 4 δ_0 beyond ≈ 10⁻⁷) and p
-  makes tasks already well inside the frontier teach little.
-
-The defaults (w = 0.1, η = 0.02, δ_0 = 0.25, δ_in = 0.15, noise = 0.05) were chosen so that the
-paper's qualitative ordering holds with a margin and runs stay short. w makes one MultiRoom room
-(1/3 of the axis) the difference between half-solved and out of reach; δ_0 = 0.25 lets a student
-that just solved n rooms (s ≈ x_n + 0.085) still learn on n + 1 (e⁻¹ ≈ 0.37 of full speed) but
-not on n + 3 (≈ 10⁻⁶); η puts an easiest-to-hardest run at about 70 updates. Measured with 32
-episodes per update: on the 1-D MultiRoom-like space the incremental curriculum solves θ_t in
-≈ 71 updates, CURATE in 75-95, uniform tasks (DR) in ≈ 210; on a 2-D box IC ≈ 140, CURATE
-130-250, DR ≈ 470. Training on θ_t alone (NC) moves s by η·e⁻¹⁶ ≈ 2·10⁻⁹ per update: it does
-not solve θ_t in any budget.
+The model keeps only what CURATE exploits (App. H.1, Fig. 12): training near the agent's
+frontier raises its returns on nearby harder tasks, and tasks far beyond it return nothing and
+teach nothing. Its equations and the measured effect of its defaults are in
+``docs/simulated-student.md``.
 
 Example:
     >>> from curriculum_envs.spaces import Axis, TaskSpace
@@ -62,8 +35,9 @@ from typing import Any
 
 import numpy as np
 
+from curriculum_envs.episodes import Curriculum, resolve_teacher
 from curriculum_envs.spaces import TaskSpace
-from curriculum_envs.teachers.base import Episode, Teacher, make_teacher
+from curriculum_envs.teachers.base import Teacher, canonical_teacher_name
 
 __all__ = [
     "SimulatedStudent",
@@ -219,9 +193,10 @@ class CurriculumRun:
 
 
 def run_curriculum(
-    teacher: Teacher,
+    teacher: str | type[Teacher] | Teacher,
     student: SimulatedStudent,
     *,
+    teacher_kwargs: Mapping[str, Any] | None = None,
     episodes_per_update: int,
     max_updates: int,
     episode_length: int,
@@ -238,8 +213,10 @@ def run_curriculum(
     ``max_updates`` updates.
 
     Args:
-        teacher: any teacher; it must be fresh unless continuing is intended.
+        teacher: any teacher (a name, class or instance, as the curriculum envs take it); an
+            instance must be fresh unless continuing is intended.
         student: the student, trained in place.
+        teacher_kwargs: settings of a teacher built by name or class.
         episodes_per_update: episodes (tasks) per update, the paper's N_v parallel environments.
         max_updates: the budget f_max, in updates.
         episode_length: the frames each episode reports (drives frame-based windows).
@@ -252,7 +229,9 @@ def run_curriculum(
             ACCEL, absent, i.e. False, elsewhere). An update with no replayed episode still
             counts: its frames were played.
     """
-    space = teacher.space
+    space = teacher.space if isinstance(teacher, Teacher) else student.space
+    curriculum = Curriculum(space, teacher, num_slots=max(int(episodes_per_update), 1), teacher_kwargs=teacher_kwargs, pin_levels=False)
+    teacher = curriculum.teacher
     r_s = space.solved_threshold if solved_threshold is None else float(solved_threshold)
     if r_s is None:
         raise ValueError("run_curriculum needs R_S: declare solved_threshold on the space or pass solved_threshold=")
@@ -265,7 +244,7 @@ def run_curriculum(
         teacher.set_evaluator(student.returns)
     if replay_updates_only is None:
         replay_updates_only = teacher.replay_updates_only
-    target = space.theta_t[None, :]
+    target = space.target_task[None, :]
     tasks_log: list[np.ndarray] = []
     target_returns: list[float] = []
     train_returns: list[float] = []
@@ -273,20 +252,20 @@ def run_curriculum(
     frames = 0
     for update in range(1, max_updates + 1):
         # Sample tasks (levels, for replay-based teachers) from the curriculum.
-        levels = []
-        for _ in range(episodes_per_update):
-            task, level_seed = teacher.sample_level()
-            levels.append((task, level_seed, teacher.is_replay_level(level_seed)))
-        tasks = np.stack([np.asarray(task, dtype=np.float64) for task, _, _ in levels])
+        draws = [curriculum.draw() for _ in range(episodes_per_update)]
+        for slot, draw in enumerate(draws):
+            curriculum.start(slot, draw)
+        tasks = np.stack([draw.task for draw in draws])
         # Collect experience.
         returns = student.returns(tasks)
-        for (task, level_seed, _), episode_return in zip(levels, returns):
-            teacher.observe(
-                Episode(task=task, episode_return=float(episode_return), length=int(episode_length), level_seed=level_seed)
-            )
+        ledger = curriculum.ledger
+        ledger.episode_return[:] = returns
+        ledger.length[:] = episode_length
+        for slot in range(episodes_per_update):
+            curriculum.finish(slot)
         frames += episodes_per_update * episode_length
         # Update policy (PLR⊥: on replayed levels only).
-        replayed = np.array([replay for _, _, replay in levels], dtype=bool)
+        replayed = np.array([draw.replay for draw in draws], dtype=bool)
         student.train(tasks[replayed] if replay_updates_only else tasks)
         # Evaluate the agent on the target task.
         r_t = float(student.expected_returns(target)[0])
@@ -316,11 +295,11 @@ def simulated_teacher_kwargs(name: str, *, episodes_per_update: int, episode_len
     = 8192 frames are one PPO update); CURATE's Δf_sync is 10 updates, since the student learns in
     tens of updates where PPO takes thousands. Other teachers get no extra arguments.
     """
-    key = name.strip().lower().replace("-", "_")
+    key = canonical_teacher_name(name)
     window = int(episodes_per_update * episode_length)
     if key == "curate":
         return {"window_frames": window, "sync_frames": 10 * window}
-    if key in ("incremental", "ic"):
+    if key == "incremental":
         return {"window_frames": window}
     return {}
 
@@ -360,8 +339,8 @@ def compare_teachers(
     students' noise. ``teacher_kwargs[name]`` overrides :func:`simulated_teacher_kwargs`.
 
     ``teacher_names`` may be one name and ``seeds`` one integer: a string is taken as a single
-    teacher name, not iterated into one-letter names (``"curate"`` used to fail as teacher
-    ``'c'``); :func:`curriculum_envs.bipedal.evaluate_zero_shot` takes ``names`` the same way.
+    teacher name, not iterated into one-letter names; :func:`curriculum_envs.bipedal.evaluate_zero_shot`
+    takes ``names`` the same way.
     Either one empty raises ``ValueError`` (there would be nothing to compare, or NaN statistics).
 
     Returns:
@@ -383,7 +362,7 @@ def compare_teachers(
         }
         runs = []
         for seed in seeds:
-            teacher = make_teacher(name, space, seed=seed, **options)
+            teacher = resolve_teacher(name, space, options, seed)
             student = SimulatedStudent(space, seed=seed, **dict(student_kwargs or {}))
             runs.append(
                 run_curriculum(

@@ -124,7 +124,7 @@ def test_a_killed_trial_is_retried_from_its_last_tune_checkpoint(cluster, tmp_pa
     marker = out / "killed"
     runs = plan_runs(DOMAINS["multiroom"], ["dr"], [0], out, 512, {**SETTINGS, "checkpoint_every": 2})
     trainable = functools.partial(train_trial, after_report=functools.partial(_kill_after_update_3, marker=str(marker)))
-    outcomes = run_on_ray(runs, out, RayOptions(max_failures=1), trainable=trainable)
+    outcomes = run_on_ray(runs, out, RayOptions(cpus_per_trial=2, max_failures=1), trainable=trainable)
     assert [(run.method, code) for run, code in outcomes] == [("dr", 0)]
     assert marker.is_file() and int(marker.read_text()) != os.getpid()  # the trial's own process died
     printed = capsys.readouterr().out
@@ -133,6 +133,7 @@ def test_a_killed_trial_is_retried_from_its_last_tune_checkpoint(cluster, tmp_pa
     log = (out / "dr" / "seed0.log").read_text()
     assert "restoring Tune's checkpoint of update 2 (run directory's: None)" in log
     assert log.count("--resume") == 1
+    assert log.count("--threads 2") == 2  # both attempts hold the 2 CPUs declared for the trial
     result = json.loads((run_dir / "result.json").read_text())
     assert (result["updates"], result["frames"]) == (4, 512)
     assert _rows(run_dir) == [1, 2, 3, 4]  # update 3 of the killed attempt was dropped, then trained again
@@ -146,13 +147,15 @@ _INTERRUPTED_DRIVER = """
 import functools, os, sys, time
 from pathlib import Path
 import ray
+import ray.tune
 from agents_torchrl.experiment import DOMAINS, plan_runs
 from agents_torchrl.experiment_ray import RayOptions, run_on_ray, train_trial
 
 address, out, settings = sys.argv[1], Path(sys.argv[2]), {settings!r}
 
 def hang_after_update_1(update, *, marker):
-    if update == 1 and not os.path.exists(marker):
+    # only nc's trial: dr's must run to its end while nc's hangs, whichever reaches update 1 first
+    if update == 1 and ray.tune.get_context().get_trial_name() == "nc-seed0" and not os.path.exists(marker):
         Path(marker).write_text(str(os.getpid()))
         time.sleep(600)  # until the test kills this experiment's driver (Ray then ends this process)
 
@@ -271,3 +274,47 @@ def test_a_retry_continues_from_the_newest_complete_checkpoint(tmp_path):
     log.close()
     assert (tmp_path / "log").read_text().count("restoring Tune's checkpoint of update 2") == 2
     assert sorted(p.name for p in run.out.parent.iterdir()) == ["seed0"]  # no staging folder left behind
+    assert sorted(p.name for p in run.out.iterdir()) == ["checkpoint"]
+
+
+def _lock(run_dir: Path, pid: int, host: str) -> None:
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / ".lock").write_text(json.dumps({"pid": pid, "host": host, "command": "default_worker.py",
+                                               "started": "2026-01-01T00:00:00+0000"}))
+
+
+def test_a_lock_left_on_another_node_is_removed_only_when_its_holder_is_gone(cluster, tmp_path, monkeypatch):
+    """A trial retried on another node finds the lock of its earlier attempt, which RunLock cannot
+    check there: the cluster says whether that node, and that process on it, still run."""
+    import socket
+
+    run_dir, log = tmp_path / "seed0", (tmp_path / "log").open("w")
+    _lock(run_dir, 4242, "a-node-that-left")
+    experiment_ray._release_lock_of_lost_attempt(run_dir, log)
+    assert not (run_dir / ".lock").exists()
+
+    this_node = socket.gethostname()
+    monkeypatch.setattr(experiment_ray.socket, "gethostname", lambda: "another-node")  # the retry runs elsewhere
+    _lock(run_dir, os.getpid(), this_node)  # its holder runs: kept (the trainer then refuses to start)
+    experiment_ray._release_lock_of_lost_attempt(run_dir, log)
+    assert json.loads((run_dir / ".lock").read_text())["pid"] == os.getpid()
+
+    ended = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    _lock(run_dir, int(ended.stdout), this_node)  # its holder has ended: removed
+    experiment_ray._release_lock_of_lost_attempt(run_dir, log)
+    assert not (run_dir / ".lock").exists()
+    log.close()
+    said = (tmp_path / "log").read_text()
+    assert "removed the lock of process 4242 on a node that has left the cluster" in said
+    assert f"removed the lock of process {ended.stdout.strip()} on node {this_node}, where it no longer runs" in said
+    assert said.count("removed the lock") == 2
+
+
+def test_sigterm_stops_the_experiment_as_ctrl_c_does():
+    """Tune stops an experiment gracefully on SIGINT only; SIGTERM (a scheduler's stop, a closed
+    session) takes the same path, and the previous handler is back afterwards."""
+    before = signal.getsignal(signal.SIGTERM)
+    with pytest.raises(KeyboardInterrupt), experiment_ray._sigterm_as_sigint():
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)  # the handler runs before this ends
+    assert signal.getsignal(signal.SIGTERM) is before

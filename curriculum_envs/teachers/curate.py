@@ -1,25 +1,19 @@
 """CURATE: a Gaussian curriculum policy π_c over Θ, learned by REPS policy search (Alg. 1 and 2).
 
-* :func:`competence_reward` — Eq. 5, R_comp = R_j / R_S on unsolved tasks, 0 on solved ones.
-* :func:`difficulty_penalty` — Eq. 6, L_diff = λ_θ ‖θ_j − θ_e‖.
-* :func:`orthogonal_distance`, :func:`distance_penalty` — Eq. 7, L_dist = λ_d ‖(θ_j−θ_i) ⊥ (θ_t−θ_i)‖.
-* :func:`curriculum_reward` — Eq. 4, ν_j = R_comp − L_diff (initial update) or R_comp − L_dist.
-* :func:`farthest_corner`, :func:`automatic_hyperparameters` — App. B.1's heuristics.
-* :func:`gaussian_factor`, :func:`sample_gaussian`, :func:`discretized_gaussian_sample` — N(μ, Σ)
-  and DISCRETIZEGAUSSIAN.
 * :class:`CurateConfig` — the teacher's settings (plain JSON values).
 * :class:`CurriculumUpdate` — the loop state of one UPDATECURRICULUM call in progress.
 * :class:`Curate` — the teacher (registered as ``"curate"``).
 
-The maths are pure functions of arrays so golden values can be checked by hand; the teacher only
-holds state and calls them in the order of the algorithm boxes.
+The maths (Eq. 4-7, App. B.1, DISCRETIZEGAUSSIAN) are pure functions in
+:mod:`curriculum_envs.teachers.curate_maths`; the teacher only holds state and calls them in the
+order of the algorithm boxes.
 """
 
 from __future__ import annotations
 
 import itertools
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -27,299 +21,33 @@ import numpy as np
 from curriculum_envs.errors import CheckpointError
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers.base import Episode, Teacher, register_teacher
+from curriculum_envs.teachers.curate_maths import (
+    LAMBDA_READINGS,
+    automatic_hyperparameters,
+    curriculum_reward,
+    discretized_gaussian_sample,
+    gaussian_factor,
+)
+from curriculum_envs.teachers.readers import SettingReader, StateReader
 from curriculum_envs.teachers.reps import reps_update, root_finder
 
-__all__ = [
-    "competence_reward",
-    "difficulty_penalty",
-    "orthogonal_distance",
-    "distance_penalty",
-    "curriculum_reward",
-    "farthest_corner",
-    "CurateHyperparameters",
-    "automatic_hyperparameters",
-    "gaussian_factor",
-    "sample_gaussian",
-    "discretized_gaussian_sample",
-    "CurateConfig",
-    "CurriculumUpdate",
-    "Curate",
-]
-
-_MAX_ENUMERATED_AXES = 16
-"""Up to this many free axes, :func:`farthest_corner` checks all 2^k corners of the box."""
-
-
-# ----------------------------------------------------------------------------- Eq. 4-7
-def _scalar_or_array(values: np.ndarray) -> float | np.ndarray:
-    return float(values) if values.ndim == 0 else values
-
-
-def competence_reward(
-    returns: float | Sequence[float] | np.ndarray, solved_threshold: float
-) -> float | np.ndarray:
-    """Eq. 5: R_comp = (R_j / R_S)·1[R_j < R_S].
-
-    Rewards competence on tasks not yet solved: the highest-return unsolved tasks score highest,
-    and a solved task (R_j ≥ R_S) scores 0 because there is nothing left to learn there.
-
-    >>> competence_reward([0.35, 0.7, 1.0, 0.0], solved_threshold=0.7).tolist()
-    [0.5, 0.0, 0.0, 0.0]
-    """
-    threshold = float(solved_threshold)
-    if not np.isfinite(threshold) or threshold <= 0:
-        raise ValueError(f"the competence reward R_j / R_S needs a positive R_S, got {solved_threshold!r}")
-    r = np.asarray(returns, dtype=np.float64)
-    return _scalar_or_array(np.where(r < threshold, r / threshold, 0.0))
-
-
-def difficulty_penalty(thetas: np.ndarray, theta_e: np.ndarray, lambda_theta: float) -> float | np.ndarray:
-    """Eq. 6: L_diff = λ_θ ‖θ_j − θ_e‖₂, for one θ_j (shape (dim,)) or a batch (n, dim).
-
-    A small pull towards the easiest task θ_e in the initial update, so that a curriculum whose
-    samples all return zero still moves towards easy tasks instead of staying uniform.
-    """
-    theta = np.asarray(thetas, dtype=np.float64)
-    return _scalar_or_array(float(lambda_theta) * np.linalg.norm(theta - np.asarray(theta_e, float), axis=-1))
-
-
-def orthogonal_distance(thetas: np.ndarray, theta_i: np.ndarray, theta_t: np.ndarray) -> float | np.ndarray:
-    """‖(θ_j − θ_i) ⊥ (θ_t − θ_i)‖₂: the distance of θ_j from the line through θ_i and θ_t.
-
-    The vector rejection v − (v·u / u·u) u of v = θ_j − θ_i from u = θ_t − θ_i. When θ_t = θ_i
-    there is no line; the projection onto the zero vector is zero, so the rejection is all of v
-    and the result is ‖θ_j − θ_i‖ (no division by zero).
-
-    >>> orthogonal_distance(np.array([1.0, 1.0]), np.zeros(2), np.array([2.0, 0.0]))
-    1.0
-    """
-    theta = np.asarray(thetas, dtype=np.float64)
-    v = theta - np.asarray(theta_i, dtype=np.float64)
-    u = np.asarray(theta_t, dtype=np.float64) - np.asarray(theta_i, dtype=np.float64)
-    uu = float(u @ u)
-    rejection = v if uu == 0.0 else v - np.multiply.outer(v @ u / uu, u)
-    return _scalar_or_array(np.linalg.norm(rejection, axis=-1))
-
-
-def distance_penalty(
-    thetas: np.ndarray, theta_i: np.ndarray, theta_t: np.ndarray, lambda_d: float
-) -> float | np.ndarray:
-    """Eq. 7: L_dist = λ_d ‖(θ_j − θ_i) ⊥ (θ_t − θ_i)‖₂.
-
-    Task directedness: keeps later updates near the straight line from the learned starting point
-    θ_i to the target θ_t instead of meandering through Θ.
-    """
-    return _scalar_or_array(float(lambda_d) * np.asarray(orthogonal_distance(thetas, theta_i, theta_t)))
-
-
-def curriculum_reward(
-    thetas: np.ndarray,
-    returns: Sequence[float] | np.ndarray,
-    *,
-    solved_threshold: float,
-    theta_e: np.ndarray,
-    theta_t: np.ndarray,
-    lambda_theta: float = 0.0,
-    lambda_d: float = 0.0,
-    use_diff: bool = False,
-    use_dist: bool = False,
-    theta_i: np.ndarray | None = None,
-) -> np.ndarray:
-    """Eq. 4: ν_j = R_comp − L_diff (``use_diff``, the initial update) and/or − L_dist (``use_dist``).
-
-    Written as Algorithm 2 computes it, so both flags may be set; CURATE sets exactly one.
-
-    Args:
-        thetas: the continuous samples θ_j, shape (N_s, dim).
-        returns: R_j, shape (N_s,).
-        theta_i: the start of the learned curriculum; required with ``use_dist``.
-    """
-    theta = np.atleast_2d(np.asarray(thetas, dtype=np.float64))
-    r = np.asarray(returns, dtype=np.float64).reshape(-1)
-    if r.shape[0] != theta.shape[0]:
-        raise ValueError(f"{r.shape[0]} returns for {theta.shape[0]} samples θ_j")
-    # Alg. 2: ν_j ← R_j / R_S if R_j < R_S else 0 (Eq. 5)
-    nu = np.asarray(competence_reward(r, solved_threshold), dtype=np.float64).reshape(-1)
-    if use_diff:  # Alg. 2: ν_j ← ν_j − λ_θ ‖θ_j − θ_e‖ (Eq. 6)
-        nu = nu - np.asarray(difficulty_penalty(theta, theta_e, lambda_theta)).reshape(-1)
-    if use_dist:  # Alg. 2: ν_j ← ν_j − λ_d ‖(θ_j − θ_i) ⊥ (θ_t − θ_i)‖ (Eq. 7)
-        if theta_i is None:
-            raise ValueError("the orthogonal distance loss L_dist needs θ_i")
-        nu = nu - np.asarray(distance_penalty(theta, theta_i, theta_t, lambda_d)).reshape(-1)
-    return nu
-
-
-# ------------------------------------------------------------------------- App. B.1
-def farthest_corner(space: TaskSpace) -> np.ndarray:
-    """θ_d: the corner of the box Θ farthest from the line through θ_e and θ_t.
-
-    The distance to a line is convex, so its maximum over the box lies at a corner. Up to 16
-    axes of positive extent every corner is checked; beyond that (2^k corners would be too many)
-    a single-axis-flip local search from θ_e returns a local maximum. Fixed axes stay fixed.
-    """
-    theta_e, theta_t = space.easiest, space.target_task
-    free = np.flatnonzero(space.high > space.low)
-    base = space.low.copy()
-
-    def distance(corner: np.ndarray) -> np.ndarray:
-        return np.asarray(orthogonal_distance(corner, theta_e, theta_t))
-
-    if free.size == 0:  # a single task: it is every corner
-        return base
-    if free.size <= _MAX_ENUMERATED_AXES:
-        choices = np.array(list(itertools.product((0, 1), repeat=int(free.size))), dtype=bool)
-        choices = choices.reshape(-1, free.size)
-        corners = np.repeat(base[None, :], choices.shape[0], axis=0)
-        corners[:, free] = np.where(choices, space.high[free], space.low[free])
-        return corners[int(np.argmax(distance(corners)))]
-    corner, best = base, float(distance(base))
-    improved = True
-    while improved:
-        improved = False
-        for axis in free:
-            flipped = corner.copy()
-            flipped[axis] = space.high[axis] if corner[axis] == space.low[axis] else space.low[axis]
-            value = float(distance(flipped))
-            if value > best:
-                corner, best, improved = flipped, value, True
-    return corner
-
-
-@dataclass(frozen=True)
-class CurateHyperparameters:
-    """App. B.1's automatically determined quantities for one task space.
-
-    Attributes:
-        mean0, cov0: INITIALIZERANDOMCURRICULUMPOLICY's (μ_0, Σ_0), the Gaussian closest to U(Θ).
-        delta_mean: Δμ, the curriculum advancement on solve.
-        cov_update: Σ_u, the covariance every later update starts from.
-        lambda_theta: λ_θ, weight of L_diff (Eq. 6).
-        lambda_d: λ_d, weight of L_dist (Eq. 7).
-        corner: θ_d, the corner used for λ_d.
-    """
-
-    mean0: np.ndarray
-    cov0: np.ndarray
-    delta_mean: np.ndarray
-    cov_update: np.ndarray
-    lambda_theta: float
-    lambda_d: float
-    corner: np.ndarray
-
-
-def automatic_hyperparameters(space: TaskSpace, min_variance: float = 1e-6) -> CurateHyperparameters:
-    """App. B.1 with θ_e = ``space.easiest`` and θ_t = ``space.target_task``.
-
-    1. INITIALIZERANDOMCURRICULUMPOLICY: μ_0 = the centre of the box and Σ_0 =
-       ``space.uniform_gaussian()``, the moment-matched Gaussian, which is the exact KL(U‖N)
-       minimizer, so no numerical optimization is needed. (B.1 writes μ_0 = (θ_e + θ_t)/2, the
-       same point when θ_t = max(Θ).)
-    2. Δμ = (θ_t − θ_e)/10, the advancement on solve.
-    3. Σ_u = diag(((θ_t − θ_e)/5)²); axes where θ_t = θ_e get ``min_variance`` so Σ_u stays
-       positive definite.
-    4. λ_θ = 0.1·‖θ_t − θ_e‖, as B.1 prints it. B.1 also says "the penalty on the curriculum
-       reward will be no worse than 0.1", which only the reciprocal 0.1 / ‖θ_t − θ_e‖ would
-       give; an earlier version implemented that reading. The printed product is the one that
-       reproduces the paper's own result for it (App. F: MultiRoom's initial curriculum θ_i =
-       1.056 ± 0.073, median 1.000, over 10 trials): an initial update on MultiRoom with a
-       student that completes 1 room 10 % of the time ends at θ_i = 1.055 ± 0.081 (median 1.000)
-       with the product and at 1.250 ± 0.297 (median 1.137) with the reciprocal (20 seeds each,
-       2026-12-15). λ_θ = 0 when θ_t = θ_e.
-    5. λ_d = 0.5 / ‖(θ_d − θ_e) ⊥ (θ_t − θ_e)‖, θ_d being the corner of Θ farthest from the
-       θ_e→θ_t line (:func:`farthest_corner`), so the orthogonal distance loss is 0.5 at the most
-       off-line corner. **Deviation from the printed formula:** B.1 prints a product here too.
-       Unlike λ_θ, the paper reports no number that tells the two readings apart, and the product
-       grows with the square of the space's extent (a penalty of 2.25 at Leaper's easy corner, far
-       above R_comp ≤ 1), so the bounded reading is kept. λ_d = 0 when no corner lies off the
-       line (e.g. any 1-D space, where L_dist is 0 anyway).
-
-    >>> from curriculum_envs.spaces import Axis
-    >>> box = TaskSpace([Axis("a", 0, 3, kind="int"), Axis("b", 0, 3, kind="int")])
-    >>> hp = automatic_hyperparameters(box)
-    >>> hp.delta_mean.tolist(), np.diag(hp.cov_update).round(4).tolist()
-    ([0.3, 0.3], [0.36, 0.36])
-    >>> round(hp.lambda_theta, 5), round(hp.lambda_d, 5)
-    (0.42426, 0.2357)
-    """
-    theta_e, theta_t = space.easiest, space.target_task
-    span = theta_t - theta_e
-    mean0, cov0 = space.uniform_gaussian(min_variance=min_variance)
-    delta_mean = span / 10.0
-    cov_update = np.diag(np.maximum((span / 5.0) ** 2, min_variance))
-    length = float(np.linalg.norm(span))
-    lambda_theta = 0.1 * length
-    corner = farthest_corner(space)
-    off_line = float(orthogonal_distance(corner, theta_e, theta_t))
-    scale = max(1.0, float(np.linalg.norm(space.high - space.low)))
-    lambda_d = 0.5 / off_line if off_line > 1e-12 * scale else 0.0
-    return CurateHyperparameters(mean0, cov0, delta_mean, cov_update, lambda_theta, lambda_d, corner)
-
-
-# ------------------------------------------------------------------ DISCRETIZEGAUSSIAN
-def gaussian_factor(cov: np.ndarray) -> np.ndarray:
-    """A factor L with L Lᵀ = Σ: the Cholesky factor, or for a Σ that is only positive
-    semi-definite (no ridge) its eigen-decomposition with negative round-off eigenvalues clipped
-    to 0. Kept apart from the draws so a teacher can factor Σ once per update, not once per task."""
-    sigma = np.asarray(cov, dtype=np.float64)
-    try:
-        return np.linalg.cholesky(sigma)
-    except np.linalg.LinAlgError:
-        eigenvalues, eigenvectors = np.linalg.eigh((sigma + sigma.T) / 2.0)
-        return eigenvectors * np.sqrt(np.clip(eigenvalues, 0.0, None))
-
-
-def sample_gaussian(
-    mean: np.ndarray, cov: np.ndarray, rng: np.random.Generator, n: int, *, factor: np.ndarray | None = None
-) -> np.ndarray:
-    """n draws from N(μ, Σ), shape (n, dim), as μ + z Lᵀ with L = :func:`gaussian_factor` (Σ)
-    (or the ``factor`` given, which must be that of ``cov``)."""
-    mu = np.asarray(mean, dtype=np.float64)
-    factor = gaussian_factor(cov) if factor is None else factor
-    z = rng.standard_normal((int(n), mu.shape[0]))
-    return mu + z @ factor.T
-
-
-def discretized_gaussian_sample(
-    space: TaskSpace,
-    mean: np.ndarray,
-    cov: np.ndarray,
-    rng: np.random.Generator,
-    n: int,
-    *,
-    factor: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Draw θ_j ~ N(μ, Σ) and map them to playable tasks: (continuous θ_j, discretize(θ_j)).
-
-    DISCRETIZEGAUSSIAN as a sampler: clip into the bounds and round integer axes
-    (``space.discretize``). CURATE scores ν_j on the continuous θ_j and plays the discrete task.
-    """
-    thetas = sample_gaussian(mean, cov, rng, n, factor=factor)
-    return thetas, space.discretize(thetas)
+__all__ = ["CurateConfig", "CurriculumUpdate", "Curate"]
 
 
 # ------------------------------------------------------------------------ the teacher
+_SETTINGS = SettingReader("curate")
+_STATE = StateReader("curate: ")
+
+
 def _check_int(value: Any, what: str, minimum: int) -> int:
-    """An integer setting; whole floats (``4.194304e6`` in a YAML file) are accepted as such."""
-    whole = isinstance(value, (int, np.integer)) or (
-        isinstance(value, (float, np.floating)) and np.isfinite(value) and float(value).is_integer()
-    )
-    if isinstance(value, bool) or not whole or int(value) < minimum:
-        raise ValueError(f"curate: {what} must be an integer ≥ {minimum}, got {value!r}")
-    return int(value)
+    return _SETTINGS.integer(value, what, minimum)
 
 
 def _check_float(
     value: Any, what: str, *, minimum: float = 0.0, strict: bool = False, maximum: float | None = None
 ) -> float:
-    ok = not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating))
-    number = float(value) if ok else float("nan")
-    ok = ok and np.isfinite(number) and (number > minimum if strict else number >= minimum)
-    ok = ok and (maximum is None or number <= maximum)
-    if not ok:
-        bound = f"> {minimum:g}" if strict else f"≥ {minimum:g}"
-        bound += "" if maximum is None else f" and ≤ {maximum:g}"
-        raise ValueError(f"curate: {what} must be a finite number {bound}, got {value!r}")
-    return number
+    return _SETTINGS.number(value, what, minimum=minimum, strict=strict,
+                            maximum=float("inf") if maximum is None else maximum)
 
 
 @dataclass(frozen=True)
@@ -341,6 +69,8 @@ class CurateConfig:
     off_curriculum: float
     lambda_theta: float | None
     lambda_d: float | None
+    lambda_theta_reading: str
+    lambda_d_reading: str
     ridge: float
     match_tolerance: float
     solved_memory: int
@@ -368,6 +98,11 @@ class CurateConfig:
             "match_tolerance": _check_float(self.match_tolerance, "match_tolerance"),
             "solved_memory": _check_int(self.solved_memory, "solved_memory", 0),
         }
+        for name in ("lambda_theta_reading", "lambda_d_reading"):
+            if getattr(self, name) not in LAMBDA_READINGS:
+                raise ValueError(
+                    f"curate: {name} must be one of {LAMBDA_READINGS} (App. B.1's λ formulas), got {getattr(self, name)!r}"
+                )
         for name in ("lambda_theta", "lambda_d"):
             value = getattr(self, name)
             checked[name] = None if value is None else _check_float(value, name)
@@ -378,45 +113,11 @@ class CurateConfig:
 _KINDS = ("initial", "solved", "sync")
 
 
-def _bad(what: str, problem: str) -> CheckpointError:
-    """A CheckpointError that names the state entry at fault."""
-    return CheckpointError(f"curate: state entry {what!r} {problem}")
-
-
-def _state_array(value: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise _bad(what, f"is not numeric: {value!r}") from None
-    if array.shape != shape:
-        raise _bad(what, f"has shape {array.shape}, expected {shape}")
-    if not np.isfinite(array).all():
-        raise _bad(what, "contains non-finite values")
-    return array
-
-
-def _state_int(value: Any, what: str, minimum: int = 0) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise _bad(what, f"must be an integer ≥ {minimum}, got {value!r}")
-    return value
-
-
-def _state_float(value: Any, what: str, *, optional: bool = False) -> float | None:
-    if value is None and optional:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise _bad(what, f"must be a finite number, got {value!r}")
-    return float(value)
-
-
-def _state_covariance(value: Any, dim: int, what: str) -> np.ndarray:
-    cov = _state_array(value, (dim, dim), what)
-    scale = max(1.0, float(np.abs(cov).max()))
-    if not np.allclose(cov, cov.T, rtol=0.0, atol=1e-9 * scale):
-        raise _bad(what, "is not symmetric")
-    if float(np.linalg.eigvalsh(cov).min()) < -1e-9 * scale:
-        raise _bad(what, "is not positive semi-definite")
-    return cov
+_bad = _STATE.bad
+_state_array = _STATE.array
+_state_int = _STATE.integer
+_state_float = _STATE.number
+_state_covariance = _STATE.covariance
 
 
 @dataclass
@@ -436,6 +137,8 @@ class CurriculumUpdate:
         tasks: discretize(θ_j), the tasks played.
         handed_out: how many of ``tasks`` ``sample()`` has returned (in order).
         returns: R_j per sample, None while outstanding.
+        episode_ids: the episode each handed-out sample was started for (None: not told), so
+            that R_j is that episode's return and not the first equal task's to finish.
     """
 
     kind: str
@@ -449,6 +152,7 @@ class CurriculumUpdate:
     tasks: np.ndarray
     handed_out: int = 0
     returns: list[float | None] | None = None
+    episode_ids: list[int | None] | None = field(default=None, compare=False)  # not saved: a resumed run starts new episodes
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -470,7 +174,7 @@ class CurriculumUpdate:
         """Parse and check a saved update; raises :class:`CheckpointError` naming the bad entry."""
         if not isinstance(data, Mapping):
             raise _bad("update", f"must be a mapping or null, got {data!r}")
-        expected = {field.name for field in fields(cls)}
+        expected = {field.name for field in fields(cls)} - {"episode_ids"}  # episode_ids are not saved
         if set(data) != expected:
             raise _bad("update", f"has keys {sorted(data)}; expected {sorted(expected)}")
         if data["kind"] not in _KINDS:
@@ -533,9 +237,12 @@ class Curate(Teacher):
       If the evaluator fails, the teacher is left as it was before the update and the error
       propagates.
     * **agent-ignorant mode** (no evaluator, the default) — the N_s samples of each round are
-      handed out by :meth:`sample` as ordinary training tasks, before any draw from π_c; a
-      finished episode whose task equals an outstanding handed-out sample (``np.array_equal``, or
-      within ``match_tolerance``) supplies its R_j. When all N_s returns are in, REPS runs and the
+      handed out by :meth:`sample` as ordinary training tasks, before any draw from π_c. The
+      curriculum envs tell the teacher which episode plays each sample (:meth:`assign_episode`),
+      and that episode's return is R_j however long it runs: short, successful episodes of an
+      equal task drawn from π_c cannot answer for it (first come, first served would fill R_j
+      with them first). For a sample no episode was assigned to, a finished episode whose task
+      equals it (``np.array_equal``, or within ``match_tolerance``) supplies its R_j. When all N_s returns are in, REPS runs and the
       next round starts, or the update ends. Other episodes are ordinary training episodes. An
       update keeps the mode it started in.
 
@@ -558,6 +265,20 @@ class Curate(Teacher):
             task has been solved. Never replaces an update's samples.
         lambda_theta, lambda_d: override App. B.1's automatic λ_θ / λ_d (e.g. λ_d = 0 for the
             App. G ablation); None keeps the automatic value.
+        lambda_theta_reading: App. B.1 item 4 prints "λ_θ ← 0.1 ‖θ_t − θ_e‖" and says "the
+            penalty on the curriculum reward will be no worse than 0.1", which only the
+            reciprocal satisfies. ``"printed"`` (default) takes the product: it is the reading
+            that reproduces App. F.1's θ_i on MultiRoom (1.056 ± 0.073, median 1.000): with the
+            trainer's evaluator and an untrained policy the initial update ends at θ_i = 1.052
+            (1 episode per θ_j) and 1.17 (4 episodes) with the product, at 1.86 and 2.05 with
+            the reciprocal (seed 0, ``benchmarks/initial_update.py --mode direct``), and on the
+            simulated student at 1.055 ± 0.081 (median 1.000) against 1.250 ± 0.297 (20
+            seeds). ``"bounded"`` takes 0.1 / ‖θ_t − θ_e‖.
+        lambda_d_reading: App. B.1 item 5 prints "λ_d ← 0.5 ‖(θ_d − θ_e) ⊥ (θ_t − θ_e)‖".
+            ``"bounded"`` (default) takes 0.5 / D, so L_dist is 0.5 at the most off-line
+            corner; the paper reports no number that tells the readings apart, and the printed
+            product (``"printed"``) grows with the square of the space's extent (2.25 at
+            Leaper's corner, above R_comp ≤ 1).
         ridge: added to the diagonal of every fitted Σ to keep it positive definite.
         match_tolerance: 0 matches episodes to samples by exact equality; a positive value
             accepts an absolute difference up to it (for wrappers that round tasks to float32).
@@ -591,6 +312,8 @@ class Curate(Teacher):
         off_curriculum: float = 0.0,
         lambda_theta: float | None = None,
         lambda_d: float | None = None,
+        lambda_theta_reading: str = "printed",
+        lambda_d_reading: str = "bounded",
         ridge: float = 1e-6,
         match_tolerance: float = 0.0,
         solved_memory: int = 1024,
@@ -609,11 +332,15 @@ class Curate(Teacher):
             off_curriculum=off_curriculum,
             lambda_theta=lambda_theta,
             lambda_d=lambda_d,
+            lambda_theta_reading=lambda_theta_reading,
+            lambda_d_reading=lambda_d_reading,
             ridge=ridge,
             match_tolerance=match_tolerance,
             solved_memory=solved_memory,
         )
-        hyper = automatic_hyperparameters(space)
+        hyper = automatic_hyperparameters(
+            space, theta_reading=self.config.lambda_theta_reading, d_reading=self.config.lambda_d_reading
+        )
         if lambda_theta is not None:
             hyper = replace(hyper, lambda_theta=self.config.lambda_theta)
         if lambda_d is not None:
@@ -627,6 +354,7 @@ class Curate(Teacher):
         self._theta_i: np.ndarray | None = None
         self._updates = 0
         self._update: CurriculumUpdate | None = None
+        self._last_handed: int | None = None  # the sample sample() just handed out, for assign_episode
         self._history: list[tuple[int, np.ndarray]] = []
         self._last_update_frames = 0
         self._rollout_frames = 0
@@ -697,8 +425,10 @@ class Curate(Teacher):
         update = self._update
         if update is not None and update.handed_out < update.tasks.shape[0]:
             task = update.tasks[update.handed_out].copy()
+            self._last_handed = update.handed_out
             update.handed_out += 1
             return task
+        self._last_handed = None
         # Alg. 1: θ ~ π_c; M_θ ← TASKGENERATOR(θ)
         return self._sample_curriculum()
 
@@ -709,7 +439,7 @@ class Curate(Teacher):
         update = self._update
         if update is not None:
             # Alg. 2: R_j ← EVALUATEAGENT(π, M_θj), the return of a handed-out sample's episode.
-            j = self._match(update, task)
+            j = self._match(update, task, episode.episode_id)
             if j is not None:
                 update.returns[j] = episode_return
                 if all(r is not None for r in update.returns):
@@ -744,14 +474,29 @@ class Curate(Teacher):
         update = self._update
         if update is None:
             return
-        j = self._match(update, np.asarray(task, dtype=np.float64).reshape(-1))
+        j = self._match(update, np.asarray(task, dtype=np.float64).reshape(-1), abandoning=True)
         if j is None:
             return
         last = update.handed_out - 1
         for array in (update.thetas, update.tasks):
             array[[j, last]] = array[[last, j]]
         update.returns[j], update.returns[last] = update.returns[last], update.returns[j]
+        ids = self._episode_ids(update)
+        ids[j], ids[last] = ids[last], None
         update.handed_out = last
+
+    def assign_episode(self, episode_id: int) -> None:
+        """Ties the sample θ_j just handed out (if it was one) to the episode that plays it."""
+        j, self._last_handed = self._last_handed, None
+        update = self._update
+        if j is not None and update is not None and j < update.handed_out and update.returns[j] is None:
+            self._episode_ids(update)[j] = int(episode_id)
+
+    @staticmethod
+    def _episode_ids(update: CurriculumUpdate) -> list[int | None]:
+        if update.episode_ids is None or len(update.episode_ids) != len(update.returns or ()):
+            update.episode_ids = [None] * len(update.returns or ())
+        return update.episode_ids
 
     # ---------------------------------------------------------- Algorithm 2
     def _begin_update(self, kind: str) -> None:
@@ -804,6 +549,7 @@ class Curate(Teacher):
         )
         update.handed_out = 0
         update.returns = [None] * self.config.samples_per_round
+        update.episode_ids = [None] * self.config.samples_per_round
 
     def _finish_round(self, returns: np.ndarray) -> None:
         """Alg. 2: ν_j (Eq. 4-7) on the continuous θ_j; REPSUPDATE; π_c ← DISCRETIZEGAUSSIAN(μ, Σ)."""
@@ -856,14 +602,29 @@ class Curate(Teacher):
         _, tasks = discretized_gaussian_sample(self.space, self._mean, self._cov, self.rng, 1, factor=self._factor)
         return tasks[0]
 
-    def _match(self, update: CurriculumUpdate, task: np.ndarray) -> int | None:
-        """The first handed-out sample still waiting for a return whose task equals ``task``."""
+    def _match(
+        self, update: CurriculumUpdate, task: np.ndarray, episode_id: int | None = None, *, abandoning: bool = False
+    ) -> int | None:
+        """The handed-out sample still waiting for a return that ``task`` answers.
+
+        An observed episode answers the sample assigned to it (``episode_id``), else the first
+        unassigned sample of an equal task. An abandoned task gives back, among the samples of
+        an equal task, the one assigned to the newest episode (the envs hand cut-short episodes
+        back newest first), else the first.
+        """
         if task.shape != (self.space.dim,) or update.returns is None:
             return None
+        ids = self._episode_ids(update)
+        if episode_id is not None and not abandoning:
+            for j in range(update.handed_out):
+                if ids[j] == episode_id and update.returns[j] is None:
+                    return j
+        waiting = [j for j in range(update.handed_out) if update.returns[j] is None]
+        candidates = [j for j in waiting if ids[j] is None]
+        if abandoning:
+            candidates = sorted((j for j in waiting if ids[j] is not None), key=lambda j: -ids[j]) + candidates
         tolerance = self.config.match_tolerance
-        for j in range(update.handed_out):
-            if update.returns[j] is not None:
-                continue
+        for j in candidates:
             candidate = update.tasks[j]
             if tolerance == 0.0:
                 equal = np.array_equal(candidate, task)
@@ -1019,7 +780,7 @@ class Curate(Teacher):
             if (update.kind == "initial") != (updates == 0):
                 raise _bad("update.kind", f"is {update.kind!r} after {updates} completed updates")
         return {
-            "_mean": _state_array(data["mean"], (dim,), "mean"),
+            "_mean": _STATE.within(_state_array(data["mean"], (dim,), "mean"), self.space, "mean", margin=1.0),
             "_cov": _state_covariance(data["cov"], dim, "cov"),
             "_theta_i": theta_i,
             "_updates": updates,

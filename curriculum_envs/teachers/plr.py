@@ -19,16 +19,22 @@ task unchanged.
 **Algorithm** (each step in the order of :meth:`RobustPLR.sample_level` / :meth:`RobustPLR.observe`):
 
 1. Replay decision: once the buffer holds at least ``min_fill`` × ``buffer_size`` levels, replay
-   with probability ``replay_prob``; otherwise draw a new level by domain randomization.
+   with probability ``replay_prob``; otherwise draw a new level by domain randomization. The
+   decision is taken once per learner rollout (:meth:`RobustPLR.begin_rollout`) when the learner
+   announces its rollouts, as the reference code does, else per level.
 2. Replay: sample level i from P_replay = (1 − ρ)·P_S + ρ·P_C, P_S the rank weights
    h_i = (1/rank_i)^(1/β) of the scores S_i, P_C the staleness c_i normalized; c_i is the number of
    levels handed out since level i was last handed out.
 3. Score: a finished episode updates its level's return statistics. S_i is the learner's score
    for that level if one was reported (the latest), else the return-based score below.
 4. Buffer: a level not in the buffer enters while it has room; once full it replaces the slot of
-   least replay support only if its score is at least that slot's score.
+   least replay support only if its score is at least that slot's score. Once a learner reports
+   scores, a new level is offered when its learner score arrives, so it is compared on the
+   buffer's scale (a return-based score is on another one).
 5. Gradient masking: the wrapper reports ``info["replay"]`` (from :meth:`is_replay_level`); a
-   PLR⊥ learner makes gradient updates only on episodes flagged as replays.
+   PLR⊥ learner makes gradient updates only on episodes flagged as replays ("gradient updates
+   only occur on replayed levels"): no parameter changes because of another episode's steps,
+   and a rollout without replays makes no update.
 
 **The learner feedback channel** (optional). PLR's scores need the learner's value estimates:
 positive value loss (MultiRoom, BipedalWalker) or L1 value loss (Procgen). A learner that has them
@@ -85,7 +91,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from curriculum_envs.errors import CheckpointError
-from curriculum_envs.parametric import LEVEL_SEED_LIMIT
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND, LEVEL_SEED_LIMIT
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers.base import Episode, Teacher, register_teacher
 from curriculum_envs.teachers.plr_weights import (
@@ -95,8 +101,10 @@ from curriculum_envs.teachers.plr_weights import (
     replacement_slot,
     staleness_weights,
 )
+from curriculum_envs.teachers.readers import SettingReader, StateReader
 
 __all__ = [
+    "REPLAY_DECISIONS",
     "SCORE_FUNCTIONS",
     "PROCGEN_PLR_DEFAULTS",
     "Level",
@@ -105,6 +113,9 @@ __all__ = [
     "PLRState",
     "RobustPLR",
 ]
+
+REPLAY_DECISIONS = ("rollout", "episode")
+"""When Robust PLR decides between replay and a new level: once per learner rollout, or per episode."""
 
 SCORE_FUNCTIONS = ("positive_value_loss", "l1_value_loss", "maxmc")
 """Scores a domain may ask its learner for; ``"maxmc"`` means "no learner score, returns only"."""
@@ -116,8 +127,6 @@ For a Procgen task space's ``teacher_defaults["robust_plr"]`` (and ``["accel"]``
 probability and buffer size keep the defaults (0.5, 4000).
 """
 
-LEVEL_SEED_BOUND = 2**31 - 1
-"""New level seeds are drawn in [0, LEVEL_SEED_BOUND), as the wrappers draw theirs."""
 
 MAX_OUTSTANDING = 65536
 """Handed-out levels remembered while their episodes run (the oldest are forgotten beyond this)."""
@@ -192,6 +201,8 @@ class PLRState:
         replays, new_levels: handouts of each kind (ACCEL's children count as new levels).
         insertions, rejections: levels that entered / were refused by the buffer.
         learner_scores: scores received through :meth:`RobustPLR.observe_score`.
+        rollout_replay: the current rollout's replay decision (:meth:`RobustPLR.begin_rollout`);
+            None until a learner starts one, and then levels are decided one by one.
     """
 
     levels: list[Level] = field(default_factory=list)
@@ -204,23 +215,16 @@ class PLRState:
     insertions: int = 0
     rejections: int = 0
     learner_scores: int = 0
+    rollout_replay: bool | None = None
 
 
 # ---------------------------------------------------------------------------- settings
 def _fraction(value: Any, what: str, owner: str) -> float:
-    ok = not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating))
-    if not ok or not 0.0 <= float(value) <= 1.0:
-        raise ValueError(f"{owner}: {what} must be a number in [0, 1], got {value!r}")
-    return float(value)
+    return SettingReader(owner).fraction(value, what)
 
 
 def _positive_int(value: Any, what: str, owner: str, minimum: int = 1) -> int:
-    whole = isinstance(value, (int, np.integer)) or (
-        isinstance(value, (float, np.floating)) and math.isfinite(value) and float(value).is_integer()
-    )
-    if isinstance(value, bool) or not whole or int(value) < minimum:
-        raise ValueError(f"{owner}: {what} must be an integer ≥ {minimum}, got {value!r}")
-    return int(value)
+    return SettingReader(owner).integer(value, what, minimum)
 
 
 @dataclass(frozen=True)
@@ -235,9 +239,15 @@ class RobustPLRConfig:
     score_function: str
     baseline_window: int
     baseline_neighbours: int
+    replay_decision: str = "rollout"
 
     def __post_init__(self) -> None:
         owner = "robust_plr"
+        if self.replay_decision not in REPLAY_DECISIONS:
+            raise ValueError(
+                f"{owner}: replay_decision must be one of {REPLAY_DECISIONS} (replay decided once per learner "
+                f"rollout, or per episode), got {self.replay_decision!r}"
+            )
         beta = self.temperature
         if isinstance(beta, bool) or not isinstance(beta, (int, float, np.integer, np.floating)) or not (
             math.isfinite(beta) and beta > 0
@@ -259,50 +269,26 @@ class RobustPLRConfig:
 
 
 # ------------------------------------------------------------------------- checkpoints
-def _bad(what: str, problem: str) -> CheckpointError:
-    """A CheckpointError naming the state entry at fault; ``load_state_dict`` prefixes the
-    teacher's name (Robust PLR's or ACCEL's, which shares these parsers)."""
-    return CheckpointError(f"state entry {what!r} {problem}")
-
-
-def _int(value: Any, what: str, minimum: int = 0) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise _bad(what, f"must be an integer ≥ {minimum}, got {value!r}")
-    return value
-
-
-def _level_seed(value: Any, what: str) -> int:
-    """A saved level seed: an integer in [0, 2**63), the range every env accepts (a larger one
-    would name the level of a smaller one, so a buffer could hold one level twice)."""
-    seed = _int(value, what)
-    if seed >= LEVEL_SEED_LIMIT:
-        raise _bad(what, f"must be a level seed below 2**63, got {value!r}")
-    return seed
-
-
-def _float(value: Any, what: str, *, optional: bool = False) -> float | None:
-    if value is None and optional:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise _bad(what, f"must be a finite number, got {value!r}")
-    return float(value)
+# ``load_state_dict`` prefixes the teacher's name (Robust PLR's or ACCEL's, which shares these parsers).
+_STATE = StateReader()
+_bad = _STATE.bad
+_int = _STATE.integer
+_level_seed = _STATE.level_seed
+_float = _STATE.number
 
 
 def _task(space: TaskSpace, value: Any, what: str) -> list[float]:
-    try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise _bad(what, f"is not a task: {value!r}") from None
-    if array.shape != (space.dim,) or not space.contains(array):
-        raise _bad(what, f"= {value!r} is not a task of the space")
-    return [float(v) for v in array]
+    return _STATE.task(space, value, what)
+
+
+def _optional_flag(value: Any, what: str) -> bool | None:
+    if value is not None and not isinstance(value, bool):
+        raise _bad(what, f"must be true, false or null, got {value!r}")
+    return value
 
 
 def _record(value: Any, cls: type, what: str) -> dict[str, Any]:
-    names = {f.name for f in fields(cls)}
-    if not isinstance(value, Mapping) or set(value) != names:
-        raise _bad(what, f"must be a mapping with the keys {sorted(names)}, got {value!r}")
-    return dict(value)
+    return _STATE.record(value, (f.name for f in fields(cls)), what)
 
 
 def parse_level(space: TaskSpace, value: Any, what: str, samples: int) -> Level:
@@ -363,6 +349,14 @@ class RobustPLR(Teacher):
         baseline_window, baseline_neighbours: the return baseline V̂(θ) of the return-based
             score (used when no learner score arrives): the mean return of the
             ``baseline_neighbours`` (16) nearest of the last ``baseline_window`` (1000) episodes.
+        replay_decision: ``"rollout"`` (default): a learner that calls :meth:`begin_rollout`
+            before each rollout gets one decision per rollout, as the reference code (DCD's
+            ``AdversarialRunner.run``: ``level_replay = sample_replay_decision()`` once per
+            cycle): every level of a replay rollout is replayed, every level of an exploration
+            rollout is new, and the learner makes no gradient update on an exploration rollout,
+            so its "PPO updates" are the replay rollouts. Without such a learner (a plain
+            ``gym.make`` user) levels are still decided one by one. ``"episode"``: always one
+            decision per level handed out; updates then mix replayed and new episodes.
 
     Example:
         >>> from curriculum_envs.spaces import Axis, TaskSpace
@@ -391,6 +385,7 @@ class RobustPLR(Teacher):
         score_function: str = "positive_value_loss",
         baseline_window: int = 1000,
         baseline_neighbours: int = 16,
+        replay_decision: str = "rollout",
     ) -> None:
         super().__init__(space, seed=seed)
         self.config = RobustPLRConfig(
@@ -402,6 +397,7 @@ class RobustPLR(Teacher):
             score_function=score_function,
             baseline_window=baseline_window,
             baseline_neighbours=baseline_neighbours,
+            replay_decision=replay_decision,
         )
         self.state = PLRState()
         self._index: dict[tuple[tuple[float, ...], int], int] = {}
@@ -469,6 +465,12 @@ class RobustPLR(Teacher):
         filled = len(self.state.levels)
         return filled > 0 and filled >= self.config.min_fill * self.config.buffer_size
 
+    @property
+    def rollout_replay(self) -> bool | None:
+        """The current rollout's replay decision (:meth:`begin_rollout`); None while levels are
+        decided one by one."""
+        return self.state.rollout_replay
+
     def scores(self) -> np.ndarray:
         """S_i of the buffer's levels, shape (n,)."""
         return self._score_array[: len(self.state.levels)].copy()
@@ -516,6 +518,12 @@ class RobustPLR(Teacher):
         state.last_replay_seed = level_seed if kind == "replay" else None
         return np.array(task, dtype=np.float64), level_seed
 
+    def begin_rollout(self) -> None:
+        """A learner starts collecting one rollout: with ``replay_decision="rollout"``, draw its
+        replay decision now (replay with probability ``replay_prob`` once the buffer is warm)."""
+        if self.config.replay_decision == "rollout":
+            self.state.rollout_replay = bool(self.is_warm and self.rng.random() < self.config.replay_prob)
+
     def is_replay_level(self, level_seed: int | None) -> bool:
         return level_seed is not None and self.state.last_replay_seed == level_seed
 
@@ -537,10 +545,12 @@ class RobustPLR(Teacher):
             level.add_return(episode_return)
             level.return_score = self._return_score(task, level.max_return, level.mean_return)
             self._sync(slot)
-        else:
+        elif self.state.learner_scores == 0:  # no learner reports scores: the return-based one decides
             since = handout.sampled_at if handout is not None else self.state.samples
             score = self._return_score(task, episode_return, episode_return)
             self._offer(self._new_level(task, int(level_seed), episode_return, score, None, since))
+        # else: the level is offered when its learner score arrives (observe_score), on the scale
+        # of the buffer's learner-scored levels
         self._add_to_baseline(task, episode_return)  # after scoring: V̂ is the estimate before this episode
         self._observed_level(episode, handout, key, episode_return)
 
@@ -590,7 +600,10 @@ class RobustPLR(Teacher):
         return "new", task, self._fresh_seed() if self._offered_seed is None else self._offered_seed
 
     def _replay_decision(self) -> bool:
-        """Step 1: replay with probability ``replay_prob`` once the buffer is warm."""
+        """Step 1: the rollout's decision (:meth:`begin_rollout`), else replay with probability
+        ``replay_prob`` once the buffer is warm."""
+        if self.state.rollout_replay is not None:
+            return self.state.rollout_replay and self.is_warm
         return self.is_warm and self.rng.random() < self.config.replay_prob
 
     def _replay(self) -> tuple[str, list[float], int]:
@@ -625,7 +638,7 @@ class RobustPLR(Teacher):
         )
 
     def _fresh_seed(self) -> int:
-        return int(self.rng.integers(LEVEL_SEED_BOUND))
+        return int(self.rng.integers(LEVEL_SEED_DRAW_BOUND))
 
     def _offer(self, level: Level) -> bool:
         """Step 4: enter while there is room, else replace the least-supported slot if S ≥ its S."""
@@ -747,6 +760,7 @@ class RobustPLR(Teacher):
             insertions=_int(raw["insertions"], "insertions"),
             rejections=_int(raw["rejections"], "rejections"),
             learner_scores=_int(raw["learner_scores"], "learner_scores"),
+            rollout_replay=_optional_flag(raw["rollout_replay"], "rollout_replay"),
         )
         if parsed.replays + parsed.new_levels != samples:
             raise _bad(
