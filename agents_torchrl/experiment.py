@@ -688,8 +688,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         stopped = runner.stopped or interrupted
         saved = [f"{r.method}/seed{r.seed}" + (f" (update {u})" if (u := RunDir(r.out).saved_update()) is not None else " (none)")
                  for r in stopped]
-        print(f"curate-experiment: interrupted; checkpoints kept: {', '.join(saved) or 'none'}; "
-              f"{len(runner.not_started)} queued run(s) not started; rerun the same command to continue", file=sys.stderr)
+        waiting = (f"{len(runner.not_started)} queued run(s) not started; rerun the same command to continue"
+                   if ray_options is None else "rerun the same command to restore the Tune experiment")
+        print(f"curate-experiment: interrupted; checkpoints kept: {', '.join(saved) or 'none'}; {waiting}",
+              file=sys.stderr)
         return 130
 
     rows = [(m, table1_stats([o for _, o in table[m]])) for m in methods if m in table]

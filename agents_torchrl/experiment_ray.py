@@ -22,7 +22,7 @@ f_max) starts a new one whose finished runs are skipped and unfinished ones resu
 directories. Every process of the experiment reads and writes ``<out>``: on a cluster it must be
 a folder every node mounts at the same path (NFS, a parallel file system).
 
-Needs ``pip install 'curriculum-envs[ray]'`` (Ray with Tune).
+Needs ``pip install 'curriculum-envs[ray]'`` (Ray with Tune and its dashboard).
 """
 
 from __future__ import annotations

@@ -86,6 +86,11 @@ def test_experiment_on_ray_matches_the_local_backend(cluster, tmp_path, capsys):
         trial = tune_dir / f"{method}-seed0"
         assert [p.name for p in trial.glob("checkpoint_*")] == ["checkpoint_000000"]
         assert json.loads((trial / "result.json").read_text().splitlines()[-1])["frames"] == 128
+    # each trial's progress is in its actor's log, the file Ray's dashboard shows for that actor
+    actor_logs = Path(ray._private.worker._global_node.get_logs_dir_path()).glob("worker-*.out")
+    printed_by_trials = "".join(path.read_text(errors="replace") for path in actor_logs)
+    for method in ("dr", "nc"):
+        assert f"{method}-seed0 update 1: 128 frames, target return " in printed_by_trials
 
     assert main([*FLAGS, "--methods", "dr,nc", "--frames", "128", "--out", str(local), "--jobs", "2"]) == 0
     ours, theirs = (json.loads((folder / "summary.json").read_text()) for folder in (on_ray, local))
@@ -214,6 +219,51 @@ def test_an_interrupted_experiment_is_restored_and_no_trial_runs_twice(cluster, 
     summary = json.loads((out / "summary.json").read_text())
     assert {m: [(r["updates"], r["frames"]) for r in rs] for m, rs in summary["runs"].items()} == \
            {"dr": [(2, 256)], "nc": [(2, 256)]}
+
+
+_STOPPED_DRIVER = """
+import functools, os, sys, time
+from pathlib import Path
+import ray
+import ray.tune
+from agents_torchrl import experiment_ray
+from agents_torchrl.experiment import main
+
+address, out = sys.argv[1], Path(sys.argv[2])
+
+def hang_after_update_1(update, *, marker):
+    if update == 1:
+        Path(marker).write_text(str(os.getpid()))
+        time.sleep(600)  # until Tune stops this trial
+
+ray.init(address=address, log_to_driver=False)
+experiment_ray.train_trial = functools.partial(experiment_ray.train_trial,
+                                               after_report=functools.partial(hang_after_update_1, marker=str(out / "hung")))
+sys.exit(main({flags!r} + ["--methods", "nc", "--frames", "256", "--out", str(out), "--ray", address]))
+"""
+
+
+def test_sigterm_stops_a_ray_experiment_with_its_checkpoints_and_the_restore_hint(cluster, tmp_path):
+    out = tmp_path / "exp"
+    out.mkdir()
+    script = tmp_path / "driver.py"
+    script.write_text(textwrap.dedent(_STOPPED_DRIVER.format(flags=FLAGS)))
+    with (tmp_path / "driver.log").open("w") as log:
+        driver = subprocess.Popen([sys.executable, str(script), cluster, str(out)], stdout=log, stderr=subprocess.STDOUT)
+    try:
+        _wait_for(lambda: (out / "hung").is_file() or driver.poll() is not None, "the trial's first update")
+        driver.send_signal(signal.SIGTERM)
+        code = driver.wait(timeout=120)
+    finally:
+        if driver.poll() is None:
+            driver.kill()
+            driver.wait()
+    said = (tmp_path / "driver.log").read_text()
+    assert code == 130, said
+    assert "curate-experiment: interrupted; checkpoints kept: nc/seed0 (update 1); rerun the same command to " \
+           "restore the Tune experiment" in said
+    assert _rows(out / "nc" / "seed0") == [1] and not (out / "nc" / "seed0" / "result.json").exists()
+    _wait_for(lambda: not _alive(int((out / "hung").read_text())), "Tune to end the stopped trial's process", 60)
 
 
 @pytest.mark.parametrize(
