@@ -59,6 +59,10 @@ __all__ = [
     "run_on_ray",
 ]
 
+LOCK_CHECK_TIMEOUT_S = 120.0
+"""How long a retried trial waits for the node named in a run directory's lock to say whether
+the lock's process still runs there; without an answer the lock is kept (and the trial fails)."""
+
 TUNE_DIR = "tune"
 """Folder of ``--out`` that is Tune's storage path (its experiments, trial folders, checkpoints)."""
 
@@ -204,9 +208,16 @@ def _remote_process_alive() -> Any:
 
     @ray.remote(num_cpus=0, max_retries=0)
     def process_alive(pid: int) -> bool:
-        from agents_torchrl.run_dir import _process_alive
+        # self-contained: importing this package in a fresh worker would take seconds
+        import os
 
-        return _process_alive(pid)
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:  # it exists, under another user
+            return True
+        return True
 
     return process_alive
 
@@ -229,14 +240,19 @@ def _release_lock_of_lost_attempt(run_dir: Path, log: Any) -> None:
     if holder is None or holder.get("host") == socket.gethostname():
         return
     host, pid = holder.get("host"), holder.get("pid")
+    if not isinstance(pid, int) or isinstance(pid, bool):
+        return
     nodes = [n for n in ray.nodes() if n.get("Alive") and n.get("NodeManagerHostname") == host]
-    if nodes and isinstance(pid, int):
-        strategy = NodeAffinitySchedulingStrategy(nodes[0]["NodeID"], soft=False)
+    for node in nodes:  # every live node of that name (containers may share one)
+        strategy = NodeAffinitySchedulingStrategy(node["NodeID"], soft=False)
         try:
-            if ray.get(_remote_process_alive().options(scheduling_strategy=strategy).remote(pid), timeout=60):
+            if ray.get(_remote_process_alive().options(scheduling_strategy=strategy).remote(pid),
+                       timeout=LOCK_CHECK_TIMEOUT_S):
                 return
-        except (ray.exceptions.RayError, TimeoutError):
-            return  # unknown: RunLock refuses, naming the holder
+        except (ray.exceptions.RayError, TimeoutError) as exc:  # unknown: RunLock refuses, naming the holder
+            print(f"{run_dir.name}: kept the lock of process {pid} on node {host}: the node did not say whether it "
+                  f"still runs ({type(exc).__name__})", file=log, flush=True)
+            return
     if read_json_or_none(path) != holder:  # taken meanwhile
         return
     with contextlib.suppress(FileNotFoundError):

@@ -349,7 +349,8 @@ def test_a_lock_left_on_another_node_is_removed_only_when_its_holder_is_gone(clu
     experiment_ray._release_lock_of_lost_attempt(run_dir, log)
     assert json.loads((run_dir / ".lock").read_text())["pid"] == os.getpid()
 
-    ended = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    ended = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True,
+                           check=True)
     _lock(run_dir, int(ended.stdout), this_node)  # its holder has ended: removed
     experiment_ray._release_lock_of_lost_attempt(run_dir, log)
     assert not (run_dir / ".lock").exists()
@@ -357,7 +358,7 @@ def test_a_lock_left_on_another_node_is_removed_only_when_its_holder_is_gone(clu
     said = (tmp_path / "log").read_text()
     assert "removed the lock of process 4242 on a node that has left the cluster" in said
     assert f"removed the lock of process {ended.stdout.strip()} on node {this_node}, where it no longer runs" in said
-    assert said.count("removed the lock") == 2
+    assert said.count("removed the lock") == 2 and "kept the lock" not in said  # every answer came from the node
 
 
 def test_sigterm_stops_the_experiment_as_ctrl_c_does():
