@@ -9,8 +9,12 @@ Ray Tune schedules, places, retries and restores; this module only maps one run 
   Tune's or the run directory's own.
 * :func:`run_on_ray` — the experiment: a :class:`ray.tune.Tuner` over all runs (``grid_search``),
   each trial with the CPUs and GPU fraction asked for (``tune.with_resources``), retried up to
-  ``max_failures`` times (``FailureConfig``); an interrupted experiment is restored
+  ``max_failures`` times (``FailureConfig``); SIGINT or SIGTERM stop it through Tune (trials
+  ended, experiment state written), and an interrupted or killed experiment is restored
   (``Tuner.restore``) by running the same command again.
+* One writer per run directory, as everywhere (:class:`~agents_torchrl.run_dir.RunLock`): a trial
+  touches its run directory only under the lock, and a retry on another node asks the cluster
+  whether the process named in a lock left there still runs.
 * :func:`add_arguments`, :func:`options_from_args` — the ``--ray`` flags of ``curate-experiment``.
 
 Layout: the run directories are those of the local backend (``<out>/<method>/seed<k>/``, one
@@ -51,6 +55,7 @@ from agents_torchrl.run_dir import RunDir, RunLock, read_json_or_none
 
 __all__ = [
     "TUNE_DIR",
+    "LOCK_CHECK_TIMEOUT_S",
     "RayOptions",
     "add_arguments",
     "options_from_args",
