@@ -489,13 +489,17 @@ def _restorable(path: Path) -> bool:
 @contextlib.contextmanager
 def _sigterm_as_sigint() -> Any:
     """SIGTERM stops the experiment as Ctrl-C does: Tune ends its trials, writes the experiment
-    state one last time and returns (a second signal stops at once). Outside the main thread,
-    where no handler can be set, nothing changes."""
+    state one last time and returns (a second signal stops at once). Both handlers are put back
+    afterwards: Tune leaves its own SIGINT handler installed after a fit that no signal ended,
+    and that handler would swallow the next Ctrl-C. Outside the main thread, where no handler
+    can be set, nothing changes."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGTERM, lambda signum, frame: signal.raise_signal(signal.SIGINT))
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    signal.signal(signal.SIGTERM, lambda signum, frame: signal.raise_signal(signal.SIGINT))
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)

@@ -75,7 +75,10 @@ def _comparable(summary: dict) -> dict:
 
 def test_experiment_on_ray_matches_the_local_backend(cluster, tmp_path, capsys):
     on_ray, local = tmp_path / "ray", tmp_path / "local"
+    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
     assert main([*FLAGS, "--methods", "dr,nc", "--frames", "128", "--out", str(on_ray), "--ray", cluster]) == 0
+    # Tune leaves its SIGINT handler installed after a fit no signal ended: it is put back, so Ctrl-C works again
+    assert {sig: signal.getsignal(sig) for sig in handlers} == handlers
     printed = capsys.readouterr().out
     assert printed.count("start  ") == 2 and printed.count("finish ") == 2
     assert "| dr | 0.000 (1) | 0.001 ± 0.000 |" in printed
@@ -364,8 +367,9 @@ def test_a_lock_left_on_another_node_is_removed_only_when_its_holder_is_gone(clu
 def test_sigterm_stops_the_experiment_as_ctrl_c_does():
     """Tune stops an experiment gracefully on SIGINT only; SIGTERM (a scheduler's stop, a closed
     session) takes the same path, and the previous handler is back afterwards."""
-    before = signal.getsignal(signal.SIGTERM)
+    before = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
     with pytest.raises(KeyboardInterrupt), experiment_ray._sigterm_as_sigint():
         os.kill(os.getpid(), signal.SIGTERM)
         time.sleep(5)  # the handler runs before this ends
-    assert signal.getsignal(signal.SIGTERM) is before
+    assert {sig: signal.getsignal(sig) for sig in before} == before
+
