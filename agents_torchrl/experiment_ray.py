@@ -489,14 +489,15 @@ def _restorable(path: Path) -> bool:
 @contextlib.contextmanager
 def _sigterm_as_sigint() -> Any:
     """SIGTERM stops the experiment as Ctrl-C does: Tune ends its trials, writes the experiment
-    state one last time and returns (a second signal stops at once). Both handlers are put back
-    afterwards: Tune leaves its own SIGINT handler installed after a fit that no signal ended,
-    and that handler would swallow the next Ctrl-C. Outside the main thread, where no handler
+    state one last time and returns (a second signal stops at once). The handlers are put back
+    afterwards: Tune leaves its own SIGINT (and SIGUSR1) handler installed after a fit that no
+    signal ended, and it would swallow the next Ctrl-C. Outside the main thread, where no handler
     can be set, nothing changes."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    tunes = (signal.SIGINT, signal.SIGTERM, *([signal.SIGUSR1] if hasattr(signal, "SIGUSR1") else []))
+    previous = {sig: signal.getsignal(sig) for sig in tunes}
     signal.signal(signal.SIGTERM, lambda signum, frame: signal.raise_signal(signal.SIGINT))
     try:
         yield
