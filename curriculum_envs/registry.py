@@ -10,15 +10,18 @@ teacher serves all sub-envs. A domain with a batched vector env of its own (Mult
 curriculum over it; ``backend="minigrid"``, ``asynchronous=True`` (sub-envs in worker processes)
 or ``max_episode_steps`` (a ``TimeLimit``) give gymnasium's vector env of single envs instead.
 Gymnasium's explicit ``vectorization_mode="sync"/"async"`` instead builds ``num_envs``
-independent single curriculum envs, each with its own teacher: that case is detected and warned
-about, so nobody trains with 32 independent curricula by accident.
+independent single curriculum envs, each with its own teacher, and so do SB3's ``DummyVecEnv`` /
+``SubprocVecEnv`` / ``make_vec_env`` over the id: those cases are detected and warned about
+(:class:`IndependentCurriculaWarning`), so nobody trains with 32 independent curricula by accident.
 """
 
 from __future__ import annotations
 
+import difflib
+import inspect
 import sys
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -26,7 +29,7 @@ from gymnasium.vector import AutoresetMode
 
 from curriculum_envs.curriculum import CurriculumEnv, CurriculumVectorEnv
 from curriculum_envs.env_ids import domain, env_ids
-from curriculum_envs.errors import UnknownNameError
+from curriculum_envs.errors import UnknownNameError, UnknownSettingError
 from curriculum_envs.teachers import Teacher
 
 __all__ = [
@@ -35,6 +38,7 @@ __all__ = [
     "make_curriculum_vector_env",
     "curriculum_ids",
     "IndependentCurriculaWarning",
+    "env_settings",
 ]
 
 _REGISTERED: list[str] = []  # ids of domains registered with register_domain
@@ -75,19 +79,46 @@ class IndependentCurriculaWarning(UserWarning):
     """A vector env was built from single curriculum envs: each sub-env has its own teacher."""
 
 
-def _gymnasium_vectorizer_stacklevel() -> int | None:
-    """When gymnasium's per-env vectorization (``make_vec`` or an async worker) is building
-    this env: the ``stacklevel`` that makes a warning issued in its caller point at the code
-    that called ``make_vec`` (so the one warning of all sub-envs is shown once); else None."""
+_VECTORIZERS: dict[tuple[str, str], Callable[[dict[str, Any]], Any]] = {
+    ("make_vec", "gymnasium/envs/registration.py"): lambda local: local.get("num_envs"),
+    ("__init__", "stable_baselines3/common/vec_env/dummy_vec_env.py"): lambda local: len(local.get("env_fns") or ()),
+    ("make_vec_env", "stable_baselines3/common/env_util.py"): lambda local: local.get("n_envs"),
+}
+"""Functions that build several copies of one env in this process, each read for how many."""
+
+_WORKERS = frozenset({
+    ("_async_worker", "gymnasium/vector/async_vector_env.py"),
+    ("_worker", "stable_baselines3/common/vec_env/subproc_vec_env.py"),
+})
+"""Worker-process loops of gymnasium's AsyncVectorEnv and SB3's SubprocVecEnv."""
+
+
+def _where(code: Any) -> tuple[str, str]:
+    return code.co_name, code.co_filename.replace("\\", "/")
+
+
+def _vectorizer_stacklevel() -> int | None:
+    """When a per-env vectorizer (gymnasium's ``make_vec`` or async worker, SB3's
+    ``DummyVecEnv`` / ``make_vec_env`` or ``SubprocVecEnv`` worker) is building this env among
+    others: the ``stacklevel`` that makes a warning issued in its caller point at the code that
+    called the vectorizer (so the one warning of all sub-envs is shown once); else None. A
+    vectorizer of one env builds one teacher, as it should: no warning."""
     frame, depth = sys._getframe(2), 2  # the caller of make_curriculum_env is stacklevel 2
+    outermost: tuple[int, Any] | None = None
     while frame is not None:
-        code = frame.f_code
-        if code.co_name in ("make_vec", "_async_worker") and "gymnasium" in code.co_filename:
-            if code.co_name == "make_vec" and frame.f_back is not None:
-                return depth + 1  # make_vec's caller
-            return depth  # an async worker has no caller of ours: point at it
+        name, filename = _where(frame.f_code)
+        if any(name == n and filename.endswith(f) for n, f in _WORKERS):
+            return depth  # a worker has no caller of ours: point at it
+        for (n, f), count in _VECTORIZERS.items():
+            if name == n and filename.endswith(f):
+                outermost = (depth, count(frame.f_locals))
         frame, depth = frame.f_back, depth + 1
-    return None
+    if outermost is None:
+        return None
+    depth, count = outermost
+    if isinstance(count, int) and count <= 1:
+        return None
+    return depth + 1  # the vectorizer's caller
 
 
 def _gymnasium_make_time_limit() -> int | None:
@@ -112,6 +143,61 @@ def _check_base_id(base_id: str) -> None:
         raise UnknownNameError(f"unknown parametric env {base_id!r}; registered: {', '.join(curriculum_ids())}")
 
 
+_MAKE_SETTINGS = frozenset({"max_episode_steps", "disable_env_checker"})
+"""What ``gymnasium.make`` reads itself before the entry point sees the rest."""
+
+
+def _keyword_names(creator: Any) -> frozenset[str] | None:
+    """The keywords ``creator`` (a class or function) takes, following ``**kwargs`` up a class's
+    MRO to the ``__init__`` that closes them; None when they stay open (any keyword may be read)."""
+    names: set[str] = set()
+    functions = [c.__dict__["__init__"] for c in creator.__mro__ if "__init__" in c.__dict__] if inspect.isclass(creator) else [creator]
+    for function in functions:
+        try:
+            parameters = inspect.signature(function).parameters.values()
+        except (TypeError, ValueError):
+            return None
+        kinds = {p.kind for p in parameters}
+        names.update(p.name for p in parameters if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self")
+        if inspect.Parameter.VAR_KEYWORD not in kinds:
+            return frozenset(names)
+    return None
+
+
+def env_settings(env_id: str) -> frozenset[str] | None:
+    """The keyword settings ``gymnasium.make(env_id, ...)`` accepts: ``gymnasium.make``'s own and
+    its entry point's (less the ``fixed_settings`` an env class declares it refuses), or None when
+    the entry point takes any keyword (it then checks them itself).
+
+    Example:
+        >>> sorted(env_settings("ParametricBipedalWalker-v0"))
+        ['disable_env_checker', 'fixed_task', 'max_episode_steps', 'render_mode']
+    """
+    entry_point = gym.spec(env_id).entry_point
+    try:
+        creator = gym.envs.registration.load_env_creator(entry_point) if isinstance(entry_point, str) else entry_point
+    except (ImportError, AttributeError, ValueError):
+        return None
+    names = _keyword_names(creator)
+    if names is None:
+        return None
+    return (names - frozenset(getattr(creator, "fixed_settings", ()))) | _MAKE_SETTINGS
+
+
+def _check_env_kwargs(base_id: str, env_kwargs: Mapping[str, Any]) -> None:
+    """Refuse settings the parametric env does not take, naming them and the accepted ones, before
+    any env is built (minigrid's ``__init__() got an unexpected keyword argument`` names neither
+    the id nor what it takes; in a worker process it ends the worker)."""
+    accepted = env_settings(base_id)
+    unknown = sorted(set(env_kwargs) - accepted) if accepted is not None else []
+    if unknown:
+        close = [match for key in unknown for match in difflib.get_close_matches(key, accepted, n=1)]
+        hint = f" (did you mean {', '.join(repr(m) for m in close)}?)" if close else ""
+        raise UnknownSettingError(
+            f"{base_id} takes no setting {', '.join(repr(k) for k in unknown)}{hint}; it accepts {sorted(accepted)}"
+        )
+
+
 def make_curriculum_env(
     base_id: str,
     teacher: str | Teacher = "curate",
@@ -121,15 +207,18 @@ def make_curriculum_env(
 ) -> CurriculumEnv:
     """Entry point of ``Curriculum<Domain>-v0``: a single env with its own teacher."""
     _check_base_id(base_id)
-    stacklevel = _gymnasium_vectorizer_stacklevel()
+    _check_env_kwargs(base_id, env_kwargs)
+    stacklevel = _vectorizer_stacklevel()
     if stacklevel is not None:
         native = "procgen_suite" in str(gym.spec(base_id).entry_point)
         warnings.warn(
-            f"building {base_id.replace('Parametric', 'Curriculum', 1)} inside gymnasium's sync/async vectorization: every "
-            "sub-env gets its own independent teacher. For one teacher serving all sub-envs, call "
+            f"building {base_id.replace('Parametric', 'Curriculum', 1)} inside a per-env vectorization (gymnasium's "
+            "sync/async vectorization_mode, SB3's DummyVecEnv / SubprocVecEnv / make_vec_env): every sub-env gets its "
+            "own independent teacher. For one teacher serving all sub-envs, call "
             "gymnasium.make_vec(id, num_envs=N, teacher=...) without vectorization_mode "
-            + ("(one native Procgen env then steps all N slots in Procgen's own threads)." if native else
-               "(add asynchronous=True for worker processes)."),
+            + ("(one native Procgen env then steps all N slots in Procgen's own threads)" if native else
+               "(add asynchronous=True for worker processes)")
+            + "; for SB3, curriculum_envs.integrations.sb3.make_sb3_vec_env(id, num_envs=N, ...).",
             IndependentCurriculaWarning,
             stacklevel=stacklevel,
         )
@@ -176,6 +265,7 @@ def make_curriculum_vector_env(
         )
 
     env_kwargs.pop("backend", None)
+    _check_env_kwargs(base_id, env_kwargs)
     return CurriculumVectorEnv(
         [_SubEnv(base_id, dict(env_kwargs))] * num_envs,
         teacher,
