@@ -27,6 +27,10 @@ Example::
 
     curate-experiment --domain multiroom --budget tiny --jobs 2
     curate-experiment --domain multiroom --methods curate,ic --seeds 3 --budget cpu --jobs 2
+    curate-experiment --domain multiroom --budget paper --ray auto --gpus-per-trial 0.25 --out /shared/table1
+
+With ``--ray [ADDRESS]`` every run is a Ray Tune trial instead (:mod:`agents_torchrl.experiment_ray`):
+same run directories and tables, Tune's state in ``<out>/tune/``.
 """
 
 from __future__ import annotations
@@ -599,6 +603,9 @@ def _parser() -> argparse.ArgumentParser:
                         help="extra trainer config entry for every run (curate-train --set), repeatable")
     parser.add_argument("--no-run", action="store_true", help="only summarize what is already there")
     parser.add_argument("--no-plots", action="store_true")
+    from agents_torchrl.experiment_ray import add_arguments
+
+    add_arguments(parser)
     return parser
 
 
@@ -650,6 +657,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--methods: {missing} need teachers that are not registered here")
     if args.jobs < 1:
         parser.error(f"--jobs must be at least 1, got {args.jobs}")
+    from agents_torchrl.experiment_ray import options_from_args
+
+    ray_options = options_from_args(parser, args)
     # checked here, not only by each trainer: there every run would start and fail on its own
     if args.first_seed < 0:
         parser.error(f"--first-seed must be a non-negative integer (trainer seeds are), got {args.first_seed}")
@@ -683,14 +693,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.set:
         statement += f"; extra settings {args.set}"
     print(f"curate-experiment: {statement}")
-    print(f"methods: {', '.join(methods)}; {args.jobs} job(s); output {out}")
+    backend = f"{args.jobs} job(s)" if ray_options is None else ray_options.describe()
+    print(f"methods: {', '.join(methods)}; {backend}; output {out}")
     print(f"teacher settings on {domain.name} (the paper's for this domain):\n{describe_settings(method_settings(domain, methods))}")
     runs = plan_runs(domain, methods, seeds, out, frames, settings)
     runner = _Runs(_child_environment(args.jobs), say)
-    handled = (signal.SIGINT, signal.SIGTERM)
+    # The local backend forwards SIGINT / SIGTERM to its trainers; Ray Tune handles them itself
+    # during the Ray backend's run (see agents_torchrl.experiment_ray.run_on_ray).
+    handled = (signal.SIGINT, signal.SIGTERM) if ray_options is None else ()
     previous = {sig: signal.signal(sig, runner.interrupt) for sig in handled}
+    interrupted: list[RunSpec] = []
     try:
-        outcomes = [] if args.no_run else run_all(runs, args.jobs, say, runner)
+        if args.no_run:
+            outcomes = []
+        elif ray_options is None:
+            outcomes = run_all(runs, args.jobs, say, runner)
+        else:
+            from agents_torchrl.experiment_ray import run_on_ray
+
+            outcomes = run_on_ray(runs, out, ray_options, say)
+            interrupted = [r for r, code in outcomes if code is None]
         failures = [r for r, code in outcomes if code not in (0, None) and r not in runner.stopped]
         table = collect(runs)
     except ValueError as exc:
@@ -699,11 +721,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    if runner.stopping.is_set():
+    if runner.stopping.is_set() or interrupted:
+        stopped = runner.stopped or interrupted
         saved = [f"{r.method}/seed{r.seed}" + (f" (update {u})" if (u := RunDir(r.out).saved_update()) is not None else " (none)")
-                 for r in runner.stopped]
-        print(f"curate-experiment: interrupted; checkpoints kept: {', '.join(saved) or 'none'}; "
-              f"{len(runner.not_started)} queued run(s) not started; rerun the same command to continue", file=sys.stderr)
+                 for r in stopped]
+        waiting = (f"{len(runner.not_started)} queued run(s) not started; rerun the same command to continue"
+                   if ray_options is None else "rerun the same command to restore the Tune experiment")
+        print(f"curate-experiment: interrupted; checkpoints kept: {', '.join(saved) or 'none'}; {waiting}",
+              file=sys.stderr)
         return 130
 
     rows = [(m, table1_stats([o for _, o in table[m]])) for m in methods if m in table]
