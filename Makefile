@@ -6,7 +6,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test install clean
+.PHONY: demo test docs install clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -14,7 +14,7 @@ $(BIN)/python:
 
 $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/pip install --quiet torch==2.13.0
-	$(BIN)/pip install --quiet -e ".[all,dev]"
+	$(BIN)/pip install --quiet -e ".[all,dev,docs]"
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -26,6 +26,14 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# The documentation site, in strict mode (a warning fails the build): build/site/index.html.
+# Redraws the level pictures whose task-space declaration changed and runs the teachers'
+# simulated-student comparison (cached under build/docs-cache).
+docs: $(STAMP)
+	CURRICULUM_DOCS_PICTURES=draw CURRICULUM_DOCS_RESULTS=compute \
+		$(BIN)/python -m sphinx -b html -c docs -W --keep-going -n -q . build/site
+	@echo "site: build/site/index.html"
 
 clean:
 	rm -rf $(VENV) demo_output .pytest_cache

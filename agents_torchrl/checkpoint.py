@@ -120,6 +120,7 @@ def _mismatch_error(folder: Path, trainer: Mapping[str, Any], saved: Any, curren
 
 
 def checkpoint_exists(run_dir: str | Path) -> bool:
+    """Whether ``run_dir`` holds a checkpoint to resume from."""
     return RunDir(run_dir).has_checkpoint()
 
 

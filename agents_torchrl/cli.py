@@ -49,6 +49,7 @@ def json_object(text: str) -> dict[str, Any]:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``curate-train``."""
     parser = argparse.ArgumentParser(
         prog="curate-train",
         description="Train a PPO agent (TorchRL) on a curriculum env, following Algorithm 1 of the CURATE paper.",

@@ -95,6 +95,7 @@ class TrainConfig:
         return cfg
 
     def validate(self) -> None:
+        """Check and normalize every entry in place; a bad one raises ValueError naming the key and the value."""
         self.frames = as_int(self.frames, "frames")  # accepts 1e8
         self.seed = as_int(self.seed, "seed")
         if self.seed < 0:  # numpy's and gymnasium's seeding refuse it later, without naming the key
@@ -158,6 +159,7 @@ class TrainConfig:
         return get_preset(self.preset) if self.preset else preset_for_env(self.env)
 
     def ppo_config(self) -> PPOConfig:
+        """The preset's PPO hyperparameters with this config's ``ppo`` overrides applied."""
         return self.preset_obj().ppo.with_overrides(self.ppo)
 
     def resolve(self) -> dict[str, Any]:

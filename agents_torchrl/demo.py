@@ -76,6 +76,7 @@ def thin_trace(trace: Sequence[tuple[int, Any]], max_points: int = 8) -> list[tu
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``python -m agents_torchrl.demo`` (``make demo``)."""
     parser = argparse.ArgumentParser(prog="python -m agents_torchrl.demo", description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="demo_output/multiroom-curate")
     parser.add_argument("--seed", type=int, default=0)

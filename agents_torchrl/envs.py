@@ -433,16 +433,19 @@ class PolicyEvaluator:
 
     # --------------------------------------------------------------- checkpoint
     def state_dict(self) -> dict[str, Any]:
+        """The evaluator's random state and counters, JSON-safe, for checkpoints."""
         return {"rng": rng_state(self.rng), "calls": self.calls, "episodes_played": self.episodes_played,
                 "frames_played": self.frames_played}
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        """Restore what :meth:`state_dict` saved."""
         self.rng = restore_rng(state["rng"])
         self.calls = int(state["calls"])
         self.episodes_played = int(state["episodes_played"])
         self.frames_played = int(state.get("frames_played", 0))
 
     def close(self) -> None:
+        """Close the evaluation envs."""
         for env in self.envs:
             env.close()
         for vector_env in self._slot_envs.values():

@@ -162,22 +162,27 @@ class TaskResult:
 
     @property
     def episodes(self) -> int:
+        """Number of episodes played on this task."""
         return len(self.returns)
 
     @property
     def mean(self) -> float:
+        """Mean return (NaN without episodes)."""
         return float(np.mean(self.returns)) if self.returns else math.nan
 
     @property
     def std(self) -> float:
+        """Standard deviation of the returns (NaN without episodes)."""
         return float(np.std(self.returns)) if self.returns else math.nan
 
     @property
     def min(self) -> float:
+        """Lowest return (NaN without episodes)."""
         return float(np.min(self.returns)) if self.returns else math.nan
 
     @property
     def max(self) -> float:
+        """Highest return (NaN without episodes)."""
         return float(np.max(self.returns)) if self.returns else math.nan
 
     @property

@@ -94,6 +94,7 @@ class Agent:
     loss_value: TensorDictModule | None = None
 
     def num_parameters(self) -> int:
+        """Number of trainable and frozen parameters of the actor and critic together."""
         return sum(p.numel() for p in self.modules.parameters())
 
     def acting_policy(self) -> TensorDictSequential:
@@ -373,6 +374,7 @@ _BUILDERS = {"multiroom": _build_multiroom, "procgen": _build_procgen, "bipedal"
 
 
 def model_names() -> list[str]:
+    """The names :func:`build_policy` accepts, sorted."""
     return sorted(_BUILDERS)
 
 

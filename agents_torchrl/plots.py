@@ -119,6 +119,7 @@ class Run:
 
     @property
     def name(self) -> str:
+        """The run directory's name (the label of its curves)."""
         return self.path.name
 
     def lookup(self, key: str, default: Any = None) -> Any:
@@ -129,6 +130,7 @@ class Run:
 
     @property
     def teacher(self) -> str:
+        """The teacher the run trained with (``"unknown"`` if its config does not say)."""
         return str(self.lookup("teacher", "unknown"))
 
 

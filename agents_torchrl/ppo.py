@@ -105,6 +105,7 @@ class UpdateStats:
     """Optimizer steps taken (0 when the gradient mask is False everywhere: no update)."""
 
     def to_dict(self) -> dict[str, float]:
+        """The statistics as a plain dict (one row of ``metrics.csv``)."""
         return dict(self.__dict__)
 
 
@@ -167,6 +168,7 @@ class ReturnNormalizer:
 
     @property
     def std(self) -> float:
+        """Standard deviation of the discounted returns seen so far (1 before two samples)."""
         var = self.m2 / self.count if self.count > 1 else 1.0
         return math.sqrt(var + self.epsilon)
 
@@ -187,9 +189,11 @@ class ReturnNormalizer:
         batch.set(("next", "reward"), reward / self.std)
 
     def state_dict(self) -> dict[str, Any]:
+        """The normalizer's running statistics, JSON-safe, for checkpoints."""
         return {"running": self.running.tolist(), "count": self.count, "mean": self.mean, "m2": self.m2}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`state_dict` saved."""
         self.running = torch.tensor(state["running"], dtype=torch.float64)
         self.count, self.mean, self.m2 = int(state["count"]), float(state["mean"]), float(state["m2"])
 
@@ -252,6 +256,7 @@ class PPOUpdater:
         self.normalizer = ReturnNormalizer(config.num_envs, config.gamma) if config.normalize_returns else None
 
     def parameters(self):
+        """The parameters the optimizer trains (actor and critic, through the loss module)."""
         return self.loss.parameters()
 
     def prepare(self, batch: TensorDictBase) -> TensorDictBase:
@@ -381,7 +386,9 @@ class PPOUpdater:
 
     # ------------------------------------------------------------------ checkpoint
     def state_dict(self) -> dict[str, Any]:
+        """The optimizer's state, for checkpoints."""
         return {"optimizer": self.optimizer.state_dict()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore the optimizer's state."""
         self.optimizer.load_state_dict(state["optimizer"])

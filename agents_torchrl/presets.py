@@ -145,6 +145,7 @@ class PPOConfig:
         return dataclasses.replace(self, **coerced)
 
     def to_dict(self) -> dict[str, Any]:
+        """The preset as plain JSON values (written into ``config.json``)."""
         return dataclasses.asdict(self)
 
 
@@ -350,6 +351,7 @@ PRESETS: dict[str, Preset] = {
 
 
 def preset_names() -> list[str]:
+    """The names of the built-in presets, sorted."""
     return sorted(PRESETS)
 
 

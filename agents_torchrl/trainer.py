@@ -614,6 +614,7 @@ class Trainer:
                         self.logger.log_scalar(f"teacher/{key}_{i}", float(v), step=step)
 
     def result(self) -> dict[str, Any]:
+        """Table 1's statistics of the run so far (what ``result.json`` holds)."""
         return {
             "solved": self.solved,
             "updates_to_solve": self.updates_to_solve,
@@ -806,6 +807,7 @@ class Trainer:
         return restore
 
     def close(self) -> None:
+        """Shut down the collector, the evaluator and the env."""
         self._release_lock()
         if self.collector is not None:
             self.collector.shutdown()

@@ -267,12 +267,15 @@ class CurriculumVectorEnv(VectorEnv):
         self.env.close(**kwargs)
 
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """Call method ``name`` on every sub-env (gymnasium's ``VectorEnv.call``)."""
         return self.env.call(name, *args, **kwargs)
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
+        """Attribute ``name`` of every sub-env."""
         return self.env.get_attr(name)
 
     def set_attr(self, name: str, values: Any) -> None:
+        """Set attribute ``name`` on the sub-envs (one value, or one per sub-env)."""
         self.env.set_attr(name, values)
 
     def __repr__(self) -> str:

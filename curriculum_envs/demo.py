@@ -133,6 +133,7 @@ def representative_run(stats: dict, max_updates: int) -> tuple[int, CurriculumRu
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``curate-demo``."""
     parser = argparse.ArgumentParser(
         prog="curate-demo",
         description="CURATE and the baseline teachers compared on MultiRoom's task space with a simulated "

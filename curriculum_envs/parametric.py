@@ -97,6 +97,7 @@ class ParametricEnv(gym.Env):
 
     @property
     def task_space(self) -> TaskSpace:
+        """The env's task space Θ (from its metadata)."""
         return task_space_of(self)
 
     current_task: np.ndarray | None = None

@@ -138,6 +138,7 @@ class Axis:
 
     @property
     def is_integer(self) -> bool:
+        """Whether the axis takes whole numbers only."""
         return self.kind == "int"
 
     @property
@@ -146,6 +147,7 @@ class Axis:
         return self.high - self.low
 
     def to_dict(self) -> dict[str, Any]:
+        """The axis as plain values (the inverse of :meth:`from_dict`)."""
         return {
             "name": self.name,
             "low": int(self.low) if self.is_integer else self.low,
@@ -298,26 +300,32 @@ class TaskSpace:
     # ------------------------------------------------------------------ views
     @property
     def dim(self) -> int:
+        """Number of axes."""
         return len(self.axes)
 
     @property
     def names(self) -> tuple[str, ...]:
+        """The axis names, in order."""
         return tuple(axis.name for axis in self.axes)
 
     @property
     def low(self) -> np.ndarray:
+        """Lower bounds per axis (a copy): θ_e."""
         return self._low.copy()
 
     @property
     def high(self) -> np.ndarray:
+        """Upper bounds per axis (a copy)."""
         return self._high.copy()
 
     @property
     def steps(self) -> np.ndarray:
+        """Each axis's step Δθ."""
         return np.array([axis.step for axis in self.axes], dtype=np.float64)
 
     @property
     def integer_mask(self) -> np.ndarray:
+        """True on integer axes (a copy)."""
         return self._integer.copy()
 
     @property
@@ -327,6 +335,7 @@ class TaskSpace:
 
     @property
     def hardest(self) -> np.ndarray:
+        """Every axis at its high bound."""
         return self.high
 
     @property
@@ -343,6 +352,7 @@ class TaskSpace:
         return self.solved_threshold if self.train_solved_threshold is None else self.train_solved_threshold
 
     def axis(self, name: str) -> Axis:
+        """The axis called ``name``; an unknown name raises InvalidTaskError listing the axes."""
         for axis in self.axes:
             if axis.name == name:
                 return axis
@@ -415,6 +425,7 @@ class TaskSpace:
         return True
 
     def contains(self, task: TaskLike) -> bool:
+        """Whether ``task`` is a valid task of this space (:meth:`validate` would accept it)."""
         try:
             self.validate(task)
         except InvalidTaskError:
@@ -490,6 +501,7 @@ class TaskSpace:
 
     # ------------------------------------------------------- serialization
     def to_dict(self) -> dict[str, Any]:
+        """The declaration as plain values (the inverse of :meth:`from_dict`); round-trips exactly."""
         data: dict[str, Any] = {"name": self.name, "axes": [axis.to_dict() for axis in self.axes]}
         if self.target is not None:
             data["target"] = list(self.target)

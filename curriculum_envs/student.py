@@ -185,10 +185,12 @@ class CurriculumRun:
 
     @property
     def solved(self) -> bool:
+        """Whether the student solved θ_t within the budget."""
         return self.updates_to_solve is not None
 
     @property
     def num_updates(self) -> int:
+        """Number of updates the run made."""
         return int(len(self.target_returns))
 
 

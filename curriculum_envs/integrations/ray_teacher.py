@@ -144,9 +144,11 @@ class TeacherActor:
         self.teacher.assign_episode(episode_id)
 
     def sample(self) -> list[float]:
+        """The teacher's next task, as a list (Ray ships plain values)."""
         return np.asarray(self.teacher.sample(), dtype=np.float64).tolist()
 
     def sample_batch(self, n: int) -> list[list[float]]:
+        """The teacher's next ``n`` tasks, as lists."""
         return np.asarray(self.teacher.sample_batch(n), dtype=np.float64).tolist()
 
     def sample_level(self, offered_seed: int | None = None) -> tuple[list[float], int | None, bool]:
@@ -165,26 +167,33 @@ class TeacherActor:
         return len(episodes)
 
     def observe_score(self, scored: list[tuple[Episode, float]]) -> None:
+        """Hand the teacher each (episode, learner score) pair."""
         for episode, score in scored:
             self.teacher.observe_score(episode, score)
 
     def abandon(self, tasks: list[tuple[list[float], int | None]]) -> None:
+        """Tell the teacher these (task, level seed) handouts were never played."""
         for task, level_seed in tasks:
             self.teacher.abandon(np.asarray(task, dtype=np.float64), level_seed)
 
     def reseed(self, seed: int | None) -> None:
+        """Reseed the hosted teacher."""
         self.teacher.reseed(seed)
 
     def set_evaluator(self, evaluator: Evaluator | None) -> None:
+        """Install (or remove) the hosted teacher's evaluator."""
         self.teacher.set_evaluator(evaluator)
 
     def describe(self) -> dict[str, Any]:
+        """The hosted teacher's ``describe()``."""
         return self.teacher.describe()
 
     def state_dict(self) -> dict[str, Any]:
+        """The hosted teacher's ``state_dict()``."""
         return self.teacher.state_dict()
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        """Load a state into the hosted teacher."""
         self.teacher.load_state_dict(state)
 
     def counts(self) -> tuple[int, int]:

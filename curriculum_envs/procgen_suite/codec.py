@@ -102,9 +102,11 @@ class Grid:
     data: np.ndarray  # int32, shape (w * h,)
 
     def get(self, x: int, y: int) -> int:
+        """The tile id at (x, y)."""
         return int(self.data[x + y * self.w])
 
     def set(self, x: int, y: int, value: int) -> None:
+        """Set the tile id at (x, y)."""
         self.data[x + y * self.w] = value
 
     def as_array(self) -> np.ndarray:
@@ -163,9 +165,11 @@ class Entity:
     climber_spawn_x: float
 
     def astuple(self) -> tuple:
+        """Every field, in the order of the serialized state."""
         return _ENTITY_GETTER(self)
 
     def copy(self) -> Entity:
+        """An independent copy of this entity."""
         return Entity(*self.astuple())
 
 
@@ -298,9 +302,11 @@ class ProcgenState:
 
     @property
     def game(self) -> str:
+        """Procgen's name of the game this state belongs to."""
         return self.header.game_name
 
     def entities_of_type(self, *types: int) -> list[Entity]:
+        """The entities whose type is one of ``types``."""
         return [e for e in self.entities if e.type in types]
 
     def agent(self) -> Entity:

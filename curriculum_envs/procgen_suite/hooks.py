@@ -107,18 +107,23 @@ class StepHook:
         self.procgen_options = dict(procgen_options)  # the env's options, for a scratch env
 
     def start(self, slot: int, measured_task: np.ndarray, state: bytes) -> None:
+        """Called when a slot starts an episode (its measured θ and start state); default: nothing."""
         pass
 
     def after_step(self, env: Any, outcome: StepOutcome) -> None:
+        """Called after every Procgen step; may correct ``outcome`` in place. Default: nothing."""
         pass
 
     def info(self) -> dict[str, np.ndarray]:
+        """Extra per-slot info entries for the step; default: none."""
         return {}
 
     def paint(self, frames: np.ndarray, slots: np.ndarray) -> None:
+        """Draw on the frames of ``slots`` in place; default: nothing."""
         pass
 
     def close(self) -> None:
+        """Release what the hook holds; default: nothing."""
         pass
 
 
@@ -147,6 +152,7 @@ class ScratchStepper:
         return bytes(self._ffi.buffer(self._buffer, n))
 
     def step(self, state: bytes, action: int) -> tuple[bytes, float, bool, bool]:
+        """Play ``action`` from ``state``: (next state, reward, done, level complete)."""
         self.env.call_c_func("set_state", 0, state, len(state))
         self._action[0] = int(action)
         self.env.act(self._action)
@@ -177,4 +183,5 @@ class ScratchStepper:
         return after
 
     def close(self) -> None:
+        """Close the scratch env."""
         self.env.close()

@@ -138,6 +138,7 @@ class GameSpec:
             raise ValueError(f"{self.name}: task spaces must be declared for modes among {sorted(DISTRIBUTION_MODES)}, got {unknown}")
 
     def task_space(self, distribution_mode: str) -> TaskSpace:
+        """The task space of ``distribution_mode``; an unknown mode raises ValueError listing the declared ones."""
         if distribution_mode not in self.task_spaces:
             raise ValueError(
                 f"{self.name} has no task space for distribution_mode={distribution_mode!r}; "
@@ -279,6 +280,7 @@ class SeedJumper:
         return raw, state
 
     def close(self) -> None:
+        """Close the Procgen env behind it."""
         self.env.close()
 
 
@@ -336,6 +338,7 @@ class LevelGenerator:
 
     @property
     def jumps(self) -> int:
+        """Number of seed jumps made so far."""
         return self.jumper.jumps
 
     # ------------------------------------------------------------------ levels
@@ -460,6 +463,7 @@ class LevelGenerator:
         raise ProcgenStateError(f"{spec.name}: no level with θ = {theta.tolist()} among {max_tries} candidate seeds")
 
     def close(self) -> None:
+        """Close the seed jumper's Procgen env."""
         self.jumper.close()
 
     def __repr__(self) -> str:

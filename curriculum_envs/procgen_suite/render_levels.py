@@ -59,6 +59,7 @@ def render_level_grid(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``curate-render-levels``."""
     parser = argparse.ArgumentParser(prog="curate-render-levels", description=__doc__.split("\n\n")[0])
     parser.add_argument("--game", default="Leaper", help=f"suite game: {', '.join(GAME_SPECS)} (default Leaper)")
     parser.add_argument("--mode", default="easy", choices=["easy", "hard"], help="distribution mode")

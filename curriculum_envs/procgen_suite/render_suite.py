@@ -116,6 +116,7 @@ def chosen_specs(games: str) -> list:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``python -m curriculum_envs.procgen_suite.render_suite``."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--games", default="", help="comma-separated names, any case (default: all 16 games)")
     parser.add_argument("--mode", default=None, choices=["easy", "hard"], help="default: easy, or the game's MODES entry")

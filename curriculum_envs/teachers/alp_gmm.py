@@ -134,6 +134,7 @@ class MixtureParams:
 
     @property
     def components(self) -> int:
+        """Number of Gaussians in the mixture."""
         return len(self.weights)
 
     @property
@@ -311,6 +312,7 @@ class ALPGMM(Teacher):
         return self._x[lo : self._n].copy(), self._r[lo : self._n].copy(), self._alp[lo : self._n].copy()
 
     def normalize_reward(self, episode_return: float) -> float:
+        """The return scaled to [0, 1] by ``reward_range`` (clipped); unchanged without one."""
         bounds = self.config.reward_range
         if bounds is None:
             return float(episode_return)

@@ -108,6 +108,7 @@ def rng_state(rng: np.random.Generator) -> dict[str, Any]:
 
 
 def restore_rng(state: Mapping[str, Any]) -> np.random.Generator:
+    """A numpy Generator in the state :func:`rng_state` recorded; a bad state raises CheckpointError."""
     try:
         bit_generator = getattr(np.random, state["bit_generator"])()
         bit_generator.state = dict(state)

@@ -155,6 +155,7 @@ class CurriculumUpdate:
     episode_ids: list[int | None] | None = field(default=None, compare=False)  # not saved: a resumed run starts new episodes
 
     def to_dict(self) -> dict[str, Any]:
+        """The settings as plain JSON values."""
         return {
             "kind": self.kind,
             "use_diff": self.use_diff,

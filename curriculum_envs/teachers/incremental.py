@@ -270,10 +270,12 @@ class IncrementalCurriculum(Teacher):
     # ------------------------------------------------------------- views
     @property
     def stage(self) -> int:
+        """Index of the current stage of the staircase."""
         return self.state.stage
 
     @property
     def num_stages(self) -> int:
+        """Number of stages from θ_e to θ_t."""
         return int(len(self.stages))
 
     @property

@@ -160,6 +160,7 @@ class Level:
 
     @property
     def key(self) -> tuple[tuple[float, ...], int]:
+        """(task, level seed): what identifies the level in the buffer."""
         return tuple(self.task), self.level_seed
 
     @property
@@ -168,6 +169,7 @@ class Level:
         return self.return_score if self.learner_score is None else self.learner_score
 
     def add_return(self, episode_return: float) -> None:
+        """Count one more episode on this level and update its mean and max return."""
         self.episodes += 1
         self.mean_return += (episode_return - self.mean_return) / self.episodes
         self.max_return = max(self.max_return, episode_return)

@@ -96,10 +96,12 @@ class FruitBotHealth(StepHook):
         self.depleted = np.zeros(self.num_slots, dtype=bool)
 
     def start(self, slot: int, measured_task: np.ndarray, state: bytes) -> None:
+        """A new episode in ``slot``: full health."""
         self.health[slot] = MAX_HEALTH
         self.depleted[slot] = False
 
     def after_step(self, env: Any, outcome: StepOutcome) -> None:
+        """Update health from what each slot ate this step and end the episodes whose health ran out."""
         self.depleted[:] = False
         for i in np.flatnonzero(outcome.reward):  # only steps that ate something change health
             fruit, bad = split_fruitbot_reward(outcome.reward[i], bool(outcome.complete[i]))
@@ -109,9 +111,11 @@ class FruitBotHealth(StepHook):
                 self.depleted[i] = True
 
     def info(self) -> dict[str, np.ndarray]:
+        """``health`` and ``health_depleted`` per slot, for the step's info."""
         return {"health": self.health.copy(), "health_depleted": self.depleted.copy()}
 
     def paint(self, frames: np.ndarray, slots: np.ndarray) -> None:
+        """Draw the health pips into the top-right corner of each frame."""
         alive_of = self.health[slots]
         scale = max(frames.shape[1] // 64, 1)
         size, gap = 4 * scale, scale

@@ -214,6 +214,7 @@ class PlunderJuicePenalty(StepHook):
         return self._stepper
 
     def start(self, slot: int, measured_task: np.ndarray, state: bytes) -> None:
+        """A new episode in ``slot``: remember its penalty and, unless it is vanilla's, its start state."""
         theta_2 = int(measured_task[1])
         self.penalty[slot] = 0.01 * theta_2
         active = theta_2 != _VANILLA_THETA_2
@@ -284,6 +285,7 @@ class PlunderJuicePenalty(StepHook):
             self.state_reads += 1
 
     def close(self) -> None:
+        """Close the scratch env used for replays."""
         if self._stepper is not None:
             self._stepper.close()
 
