@@ -29,10 +29,11 @@ test: $(STAMP)
 
 # The documentation site, in strict mode (a warning fails the build): build/site/index.html.
 # Redraws the level pictures whose task-space declaration changed and runs the teachers'
-# simulated-student comparison (cached under build/docs-cache).
+# simulated-student comparison (cached under build/docs-cache). -E reads every page again:
+# Sphinx repeats no warning of a page it does not reread, so a second strict build would pass.
 docs: $(STAMP)
 	CURRICULUM_DOCS_PICTURES=draw CURRICULUM_DOCS_RESULTS=compute \
-		$(BIN)/python -m sphinx -b html -c docs -W --keep-going -n -q . build/site
+		$(BIN)/python -m sphinx -b html -c docs -E -W --keep-going -n -q . build/site
 	@echo "site: build/site/index.html"
 
 clean:

@@ -85,6 +85,11 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> TrainConfig:
+        """A config from a mapping (a config file, a run's ``config.json``), checked by :meth:`validate`.
+
+        The entries the trainer adds to ``config.json`` (:data:`DERIVED_KEYS`) are ignored; an
+        unknown entry is an :class:`UnknownNameError` listing the known ones.
+        """
         known = {f.name for f in dataclasses.fields(cls)}
         data = {k: v for k, v in data.items() if k not in DERIVED_KEYS}
         unknown = sorted(set(data) - known)

@@ -87,38 +87,47 @@ class RunDir:
 
     @property
     def config(self) -> Path:
+        """``config.json``: the resolved config and the task space, what ``--resume`` and the readers rebuild the run from."""
         return self.root / self.CONFIG
 
     @property
     def metrics(self) -> Path:
+        """``metrics.csv``: one row per PPO update, the table ``curate-plot`` and the experiment read."""
         return self.root / self.METRICS
 
     @property
     def curriculum(self) -> Path:
+        """``curriculum.jsonl``: one object per update with the tasks the teacher started and its state."""
         return self.root / self.CURRICULUM
 
     @property
     def result(self) -> Path:
+        """``result.json``: whether and when θ_t was solved, written when the run ends."""
         return self.root / self.RESULT
 
     @property
     def checkpoint(self) -> Path:
+        """``checkpoint/``: the last complete checkpoint (weights, teacher state, ``trainer.json``)."""
         return self.root / self.CHECKPOINT
 
     @property
     def lock(self) -> Path:
+        """``.lock``: names the one process writing this run (:class:`RunLock`)."""
         return self.root / self.LOCK
 
     @property
     def eval(self) -> Path:
+        """``eval/``: where ``curate-eval`` writes its table and figure unless told otherwise."""
         return self.root / self.EVAL
 
     @property
     def checkpoint_new(self) -> Path:
+        """``.checkpoint.new/``: the checkpoint being written, renamed to ``checkpoint/`` once complete."""
         return self.root / self.CHECKPOINT_NEW
 
     @property
     def checkpoint_previous(self) -> Path:
+        """``.checkpoint.previous/``: the checkpoint being replaced, kept until the new one is in place."""
         return self.root / self.CHECKPOINT_PREVIOUS
 
     def checkpoint_folder(self) -> Path | None:
@@ -253,10 +262,17 @@ class RunLock:
     """
 
     def __init__(self, path: Path, owner: dict[str, Any], notes: list[str]) -> None:
-        self.path, self.owner, self.notes = path, owner, notes
+        self.path = path  #: the ``.lock`` file
+        self.owner = owner  #: what the file records about this process: pid, host, command, start time
+        self.notes = notes  #: one line per lock taken over from a dead process (for the run's log)
 
     @classmethod
     def acquire(cls, run_dir: str | Path) -> RunLock:
+        """Take the lock of ``run_dir`` (created if missing) for this process.
+
+        Raises :class:`RunLockedError` naming the holder when a live process on this host, or any
+        process on another host, holds it; a lock left by a dead process is taken over.
+        """
         paths = RunDir(run_dir)
         paths.root.mkdir(parents=True, exist_ok=True)
         owner = {

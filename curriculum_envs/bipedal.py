@@ -80,6 +80,7 @@ __all__ = [
     "ZeroShotEnv",
     "ZERO_SHOT_SUITE",
     "evaluate_zero_shot",
+    "make_zero_shot_env",
     "register_bipedal_envs",
     "STUMP_WIDTH",
     "STUMP_FLOAT",

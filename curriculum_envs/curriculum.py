@@ -127,6 +127,7 @@ class CurriculumVectorEnv(VectorEnv):
 
     @property
     def episodes_finished(self) -> int:
+        """Episodes the teacher has learnt from so far (refused and cut-short ones not counted): a progress count for logs."""
         return self.curriculum.episodes_finished
 
     # ------------------------------------------------------------------ slots

@@ -46,6 +46,8 @@ class EnvRegistration:
     disable_env_checker: bool = False
 
     def register(self) -> None:
+        """Register this id with Gymnasium, unless it already is (importing the package twice, or a
+        worker process that imported it, must not fail or replace a registration)."""
         if self.id not in gym.registry:
             gym.register(
                 self.id,

@@ -101,8 +101,8 @@ class EpisodeLedger:
         self.num_slots = num_slots
         self.task = np.zeros((num_slots, dim), dtype=np.float64)
         self.level_seed = np.full(num_slots, -1, dtype=np.int64)
-        self.episode_return = np.zeros(num_slots, dtype=np.float64)
-        self.length = np.zeros(num_slots, dtype=np.int64)
+        self.episode_return = np.zeros(num_slots, dtype=np.float64)  #: each slot's return so far, float64 ``[num_slots]``
+        self.length = np.zeros(num_slots, dtype=np.int64)  #: each slot's steps so far, int64 ``[num_slots]``
         self.episode_id = np.full(num_slots, -1, dtype=np.int64)
         self.replay = np.zeros(num_slots, dtype=bool)
         self.running = np.zeros(num_slots, dtype=bool)  # an episode the teacher waits for
@@ -222,7 +222,7 @@ class Curriculum:
         self.space = space
         self.teacher = resolve_teacher(teacher, space, teacher_kwargs, seed)
         self.pin_levels = bool(pin_levels)
-        self.ledger = EpisodeLedger(num_slots, space.dim)
+        self.ledger = EpisodeLedger(num_slots, space.dim)  #: the running episodes of every slot
         self.level_rng = np.random.default_rng(seed)
         self.next_id = 0
         self.episodes_finished = 0

@@ -193,6 +193,8 @@ class VectorSlots(VectorEnv):
         return {"seed": seed, "options": options}
 
     def start_slots(self, slots: np.ndarray, tasks: np.ndarray, level_seeds: np.ndarray) -> tuple[Any, dict[str, Any]]:
+        """Reset the sub-envs of ``slots`` with their task and level seed in the reset options
+        (:meth:`SlotVectorEnv.start_slots`); async mode messages only those slots' workers."""
         slots = [int(i) for i in np.asarray(slots).reshape(-1)]
         kwargs = [self._reset_kwargs(i, task, int(seed)) for i, task, seed in zip(slots, tasks, level_seeds)]
         infos: dict[str, Any] = {}
@@ -222,6 +224,8 @@ class VectorSlots(VectorEnv):
         return concatenate(self.single_observation_space, rows, batch), infos
 
     def step_slots(self, actions: Any, active: np.ndarray | None = None):
+        """Step the sub-envs of the active slots (:meth:`SlotVectorEnv.step_slots`); with every slot
+        active in async mode this is gymnasium's own step, one message to each worker."""
         if active is None or active.all():
             if isinstance(self.env, AsyncVectorEnv):
                 return self.env.step(actions)
@@ -261,12 +265,15 @@ class VectorSlots(VectorEnv):
         return self.env.render()
 
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """Call method ``name`` of every sub-env (gymnasium's ``call``): one result per slot."""
         return self.env.call(name, *args, **kwargs)
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
+        """Attribute ``name`` of every sub-env (gymnasium's ``get_attr``): one value per slot."""
         return self.env.get_attr(name)
 
     def set_attr(self, name: str, values: Any) -> None:
+        """Set attribute ``name`` of every sub-env (gymnasium's ``set_attr``: one value, or one per slot)."""
         self.env.set_attr(name, values)
 
     def close_extras(self, **kwargs: Any) -> None:

@@ -159,6 +159,8 @@ class Axis:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Axis:
+        """An axis from its declaration (one entry of a task space's ``axes``); an unknown key, a
+        missing name or bound, or a bad value is a :class:`TaskSpaceError` naming the axis."""
         if not isinstance(data, Mapping):
             raise TaskSpaceError(f"an axis declaration must be a mapping, got {data!r}")
         known = {"name", "low", "high", "kind", "type", "step", "description"}

@@ -141,6 +141,8 @@ class TeacherActor:
         return {**self.spec(), "client": self._clients}
 
     def assign_episode(self, episode_id: int) -> None:
+        """Tie the draw just handed out to ``episode_id`` (:meth:`Teacher.assign_episode`); clients
+        send ids already offset by their client number, so ids of different clients never meet."""
         self.teacher.assign_episode(episode_id)
 
     def sample(self) -> list[float]:

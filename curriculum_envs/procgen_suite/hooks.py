@@ -77,6 +77,7 @@ class StepOutcome:
 
     @classmethod
     def of(cls, actions: np.ndarray, reward: np.ndarray, done: np.ndarray, complete: np.ndarray, obs: np.ndarray) -> "StepOutcome":
+        """The outcome of a step before any hook acted: no episode ended by a hook yet."""
         return cls(actions, reward, done, complete, obs, np.zeros(done.shape[0], dtype=bool))
 
     def end(self, slot: int) -> None:

@@ -530,6 +530,7 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
 
     @property
     def episodes_finished(self) -> int:
+        """Episodes the teacher has learnt from so far (refused and cut-short ones not counted): a progress count for logs."""
         return self.curriculum.episodes_finished
 
     def get_attr(self, name: str) -> tuple[Any, ...]:

@@ -31,7 +31,7 @@ task unchanged.
    least replay support only if its score is at least that slot's score. Once a learner reports
    scores, a new level is offered when its learner score arrives, so it is compared on the
    buffer's scale (a return-based score is on another one).
-5. Gradient masking: the wrapper reports ``info["replay"]`` (from :meth:`is_replay_level`); a
+5. Gradient masking: the wrapper reports ``info["replay"]`` (from :meth:`RobustPLR.is_replay_level`); a
    PLR⊥ learner makes gradient updates only on episodes flagged as replays ("gradient updates
    only occur on replayed levels"): no parameter changes because of another episode's steps,
    and a rollout without replays makes no update.

@@ -48,6 +48,8 @@ class SettingReader:
         self.owner = owner
 
     def bad(self, what: str, expected: str, value: Any) -> ValueError:
+        """The error for setting ``what``: ``"<owner>: <what> must be <expected>, got <value>"``, for the
+        checks a teacher writes itself to word like these."""
         return ValueError(f"{self.owner}: {what} must be {expected}, got {value!r}")
 
     def integer(self, value: Any, what: str, minimum: int = 0, maximum: int | None = None) -> int:
@@ -115,6 +117,8 @@ class StateReader:
         self.prefix = prefix
 
     def bad(self, what: str, problem: str) -> CheckpointError:
+        """The error for state entry ``what``: ``"<prefix>state entry '<what>' <problem>"``, for the
+        checks a teacher writes itself to word like these."""
         return CheckpointError(f"{self.prefix}state entry {what!r} {problem}")
 
     def integer(self, value: Any, what: str, minimum: int = 0) -> int:
@@ -134,6 +138,7 @@ class StateReader:
         return seed
 
     def number(self, value: Any, what: str, *, optional: bool = False, limit: float = MAGNITUDE_LIMIT) -> float | None:
+        """A finite number of magnitude ≤ ``limit`` (None passes with ``optional``); a bool or text is refused."""
         if value is None and optional:
             return None
         if not _is_real(value) or not math.isfinite(float(value)) or abs(float(value)) > limit:
@@ -141,6 +146,7 @@ class StateReader:
         return float(value)
 
     def array(self, value: Any, shape: tuple[int, ...], what: str, *, limit: float = MAGNITUDE_LIMIT) -> np.ndarray:
+        """A float64 array of exactly ``shape``, every entry finite and of magnitude ≤ ``limit``."""
         try:
             array = np.asarray(value, dtype=np.float64)
         except (TypeError, ValueError, OverflowError):
@@ -154,6 +160,8 @@ class StateReader:
         return array
 
     def covariance(self, value: Any, dim: int, what: str) -> np.ndarray:
+        """A ``dim`` × ``dim`` covariance: an :meth:`array` that is symmetric and positive semi-definite
+        (up to rounding), so sampling from it cannot fail later."""
         cov = self.array(value, (dim, dim), what)
         scale = max(1.0, float(np.abs(cov).max()))
         if not np.allclose(cov, cov.T, rtol=0.0, atol=1e-9 * scale):
@@ -163,6 +171,7 @@ class StateReader:
         return cov
 
     def task(self, space: TaskSpace, value: Any, what: str) -> list[float]:
+        """A task of ``space`` (one :meth:`TaskSpace.validate` accepts), as a list of floats."""
         try:
             array = np.asarray(value, dtype=np.float64)
         except (TypeError, ValueError, OverflowError):

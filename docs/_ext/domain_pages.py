@@ -46,6 +46,7 @@ class Domain:
     draw: Callable[[Path], None]
     example_id: str
     extra: list[str] = field(default_factory=list)
+    see_also: str = ""
 
 
 def _fmt(value: float) -> str:
@@ -184,6 +185,7 @@ def domains() -> list[Domain]:
             draw=draw_bipedal,
             example_id="CurriculumBipedalWalker-v0",
             extra=zero_shot_section(bipedal),
+            see_also="How θ becomes terrain, rule by rule: [BipedalWalker's terrain task space](../../bipedal-terrain.md).",
         ),
     ]
     try:
@@ -217,6 +219,11 @@ def domains() -> list[Domain]:
                 picture_key={"renderer": "render_suite", "mode": mode, "seed": seed},
                 draw=draw_procgen(name),
                 example_id=f"Curriculum{name}-v0",
+                see_also=(
+                    "How a level reaches a slot of the vector env: [the native Procgen vector env](../../procgen/vector-env.md); "
+                    "what a game module declares: [writing a Procgen game module](../../procgen/game-modules.md); how faithful "
+                    "the levels are to Procgen's: [Procgen fidelity](../../procgen-fidelity.md)."
+                ),
             )
         )
     return found
@@ -334,6 +341,7 @@ def domain_page(domain: Domain, pictures: str, manifest: dict) -> str:
         "",
         f"**Intervention.** {domain.intervention} How each axis is realized: {{mod}}`{domain.api}`.",
         "",
+        *([domain.see_also, ""] if domain.see_also else []),
         *task_space_section(domain),
         "## Registered ids",
         "",

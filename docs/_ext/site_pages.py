@@ -178,7 +178,8 @@ def readme_section(pattern: str) -> tuple[str, str | None] | None:
 
 def include_readme(heading: str, until: str | None) -> list[str]:
     """A MyST include of the README between two headings, its links kept relative to the README."""
-    options = [f":start-after: {heading}"] + ([f":end-before: {until}"] if until else [])
+    # Quoted: an unquoted option value starting with "#" would be read as a comment (no value).
+    options = [f":start-after: {json.dumps(heading, ensure_ascii=False)}"] + ([f":end-before: {json.dumps(until, ensure_ascii=False)}"] if until else [])
     return ["```{include} ../../README.md", *options, ":relative-docs: .", ":relative-images:", "```", ""]
 
 
@@ -259,6 +260,10 @@ def check_docstring(app: Sphinx, what: str, name: str, obj: object, skip: bool, 
     Autodoc silently leaves such a member out; in the strict build the warning fails the build.
     Data attributes are left alone: a class documents its fields in its own docstring.
     """
+    if isinstance(obj, (classmethod, staticmethod)):
+        obj = obj.__func__
+    elif inspect.ismethod(obj):  # a classmethod, as the class hands it out
+        obj = obj.__func__
     if not is_public(name) or not (inspect.isfunction(obj) or inspect.isclass(obj) or isinstance(obj, property) or inspect.ismethoddescriptor(obj)):
         return None
     if skip and getattr(obj, "__doc__", None):

@@ -12,7 +12,7 @@
 FruitBot-T is more than the completion-bonus rule (a health
 system, App. E.2): its ids are built on
 :data:`~curriculum_envs.procgen_suite.games.fruitbot_terminal.FRUITBOT_TERMINAL`, FruitBot's
-GameSpec with the health step hook (:data:`TERMINAL_VARIANT_SPECS`), in the single env and the
+GameSpec with the health step hook (:func:`terminal_spec` picks it), in the single env and the
 native vector env alike. Plunder-T keeps Plunder's own hook (the juice penalty θ_2).
 
 Example:
