@@ -283,7 +283,8 @@ def task_space_section(domain: Domain) -> list[str]:
         if space.train_solved_threshold is not None and space.train_solved_threshold != space.solved_threshold:
             solved += f" (training tasks: {_fmt(space.train_solved_threshold)})"
         lines.append(f"| {mode or '—'} | {_task(space, space.easiest)} | {_task(space, space.target_task)} | {solved} |")
-    lines += ["", "Axes are ordered by difficulty (larger = harder): θ_e is every axis's low, θ_t the declared target.", ""]
+    lines += ["", "Axes are ordered by difficulty (larger = harder): θ_e is every axis's low, θ_t the declared target, R_S the "
+        "return at which a task counts as solved (training stops when θ_t's evaluation return reaches it).", ""]
     defaults = first.teacher_defaults
     if defaults:
         where = f"the {modes[0]} task space" if modes[0] else "this task space"

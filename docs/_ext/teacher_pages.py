@@ -15,6 +15,7 @@ import hashlib
 import importlib.util
 import inspect
 import json
+import re
 from pathlib import Path
 
 from sphinx.util import logging
@@ -71,14 +72,39 @@ def teacher_classes() -> dict[str, type]:
     }
 
 
+ROLE = re.compile(r":[\w:]+:`~?([^`]+)`")
+"""A Sphinx role in a docstring (``:class:`~x.Y```): shown as code in a table, where it cannot resolve."""
+
+
+def argument_docs(cls: type) -> dict[str, str]:
+    """What the ``Args:`` section of a class docstring says of each argument (``a, b: text`` gives both)."""
+    doc = inspect.getdoc(cls) or ""
+    match = re.search(r"^Args:\n((?:(?:    .*)?\n?)+)", doc, flags=re.M)
+    if match is None:
+        return {}
+    entries: dict[str, str] = {}
+    names: list[str] = []
+    for line in match.group(1).splitlines():
+        head = re.match(r"    ([\w, ]+):\s*(.*)", line)
+        if head and not line.startswith("     "):
+            names = [name.strip() for name in head.group(1).split(",")]
+            for name in names:
+                entries[name] = head.group(2)
+        elif names and line.strip():
+            for name in names:
+                entries[name] += " " + line.strip()
+    return {name: ROLE.sub(r"``\1``", text).replace("|", "\\|") for name, text in entries.items()}
+
+
 def settings_table(cls: type) -> list[str]:
-    """The constructor's keyword settings with their defaults."""
-    rows = ["| setting | default |", "|---|---|"]
+    """The constructor's keyword settings with their defaults and what the class docstring says of each."""
+    meanings = argument_docs(cls)
+    rows = ["| setting | default | meaning |", "|---|---|---|"]
     for parameter in inspect.signature(cls.__init__).parameters.values():
         if parameter.name in ("self", "space") or parameter.kind in (parameter.VAR_KEYWORD, parameter.VAR_POSITIONAL):
             continue
         default = "required" if parameter.default is parameter.empty else f"`{parameter.default!r}`"
-        rows.append(f"| `{parameter.name}` | {default} |")
+        rows.append(f"| `{parameter.name}` | {default} | {meanings.get(parameter.name, '')} |")
     return rows
 
 
