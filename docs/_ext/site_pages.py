@@ -69,6 +69,17 @@ def _directive_for(obj: object) -> str:
     return "py:data"
 
 
+def plain_signature(obj: object) -> str:
+    """``(name, space, **kwargs)``: the parameters without their annotations (the defining module's
+    page has those), so that an entry does not read as a call without arguments; '' if unknown."""
+    try:
+        signature = inspect.signature(obj)
+    except (TypeError, ValueError):
+        return ""
+    parameters = [parameter.replace(annotation=inspect.Parameter.empty) for parameter in signature.parameters.values()]
+    return str(signature.replace(parameters=parameters, return_annotation=inspect.Signature.empty))
+
+
 def exports_block(package: str) -> str:
     """One short entry per name a package re-exports, pointing at the module that defines it.
 
@@ -86,8 +97,10 @@ def exports_block(package: str) -> str:
         if home is None or home == package or not hasattr(obj, "__qualname__"):
             continue
         canonical = f"{home}.{obj.__qualname__}"
+        directive = _directive_for(obj)
+        signature = plain_signature(obj) if directive == "py:function" else ""
         lines += [
-            f".. {_directive_for(obj)}:: {name}",
+            f".. {directive}:: {name}{signature}",
             "   :no-index:",
             "",
             f"   {summary(obj)} Defined in :mod:`{home}`: :py:obj:`{canonical}`.",
