@@ -35,6 +35,7 @@ NOT_RUN = {
     ("docs/integrations", 'ray.init()  # or ray.init(address="auto") on a cluster node, see below'): "starts Ray; the README's Ray block runs",
     ("docs/integrations", 'ray.init(address="auto")'): "needs a running Ray cluster and a policy",
     ("docs/integrations", 'flat = TaskContextObservation(my_box_parametric_env, mode="concat")   # θ appended to a 1-D Box'): "a sketch with your own env",
+    ("docs/procgen/game-modules", "GameSpec("): "the fields of a GameSpec with placeholders; the games/*.py modules are the real ones (their tests run them)",
 }
 
 
