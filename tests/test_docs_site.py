@@ -126,8 +126,9 @@ def _parse_only(monkeypatch) -> None:
 
 
 def _commands(source: str) -> list[list[str]]:
+    """The commands of a shell block: comments dropped, ``\\``-continued lines joined, redirections cut."""
     commands = []
-    for line in source.splitlines():
+    for line in source.replace("\\\n", " ").splitlines():
         line = line.split(" #")[0].strip()
         if line and not line.startswith("#"):
             commands.append(shlex.split(line.split(">")[0]))
@@ -152,6 +153,8 @@ def test_every_shell_command_parses(site, monkeypatch):
             continue
         for argv in _commands(source):
             program, args = argv[0], argv[1:]
+            if Path(program).name == "python" and program != "python":  # .venv/bin/python
+                program = "python"
             if program == "make":
                 assert set(args) <= targets, f"{page}: make {args}: no such target"
                 checked += 1
