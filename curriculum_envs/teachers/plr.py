@@ -93,7 +93,7 @@ import numpy as np
 from curriculum_envs.errors import CheckpointError
 from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND, LEVEL_SEED_LIMIT
 from curriculum_envs.spaces import TaskSpace
-from curriculum_envs.teachers.base import Episode, Teacher, register_teacher
+from curriculum_envs.teachers.base import RETURN_LIMIT, Episode, Teacher, register_teacher
 from curriculum_envs.teachers.plr_weights import (
     maxmc_score,
     neighbour_baseline,
@@ -101,7 +101,7 @@ from curriculum_envs.teachers.plr_weights import (
     replacement_slot,
     staleness_weights,
 )
-from curriculum_envs.teachers.readers import SettingReader, StateReader
+from curriculum_envs.teachers.readers import MAGNITUDE_LIMIT, SettingReader, StateReader
 
 __all__ = [
     "REPLAY_DECISIONS",
@@ -564,6 +564,8 @@ class RobustPLR(Teacher):
             value = math.nan
         if not math.isfinite(value):
             raise ValueError(f"{self.name}: a learner score must be a finite number, got {score!r}")
+        if abs(value) > RETURN_LIMIT:  # the saved state's reader would refuse it, and the checkpoint with it
+            raise ValueError(f"{self.name}: a learner score must have a magnitude of at most {RETURN_LIMIT:g}, got {score!r}")
         score = value
         episode = self.check_episode(episode)  # the same task key observe() used
         self.state.learner_scores += 1
@@ -778,8 +780,10 @@ class RobustPLR(Teacher):
         try:
             tasks = np.asarray(value["tasks"], dtype=np.float64).reshape(-1, self.space.dim)
             returns = np.asarray(value["returns"], dtype=np.float64).reshape(-1)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):  # 10**400 overflows a float
             raise _bad("baseline", "holds non-numeric tasks or returns") from None
+        if returns.size and float(np.abs(returns).max()) > MAGNITUDE_LIMIT:
+            raise _bad("baseline", f"holds a return of magnitude above {MAGNITUDE_LIMIT:g}")
         if tasks.shape[0] != filled or returns.shape[0] != filled:
             raise _bad("baseline", f"must hold {filled} tasks and returns for count {count}")
         if not (np.isfinite(tasks).all() and np.isfinite(returns).all()) or ((tasks < 0) | (tasks > 1)).any():
