@@ -91,6 +91,11 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> TrainConfig:
+        """A config from a mapping (a config file, a run's ``config.json``), checked by :meth:`validate`.
+
+        The entries the trainer adds to ``config.json`` (:data:`DERIVED_KEYS`) are ignored; an
+        unknown entry is an :class:`UnknownNameError` listing the known ones.
+        """
         known = {f.name for f in dataclasses.fields(cls)}
         data = {k: v for k, v in data.items() if k not in DERIVED_KEYS}
         unknown = sorted(set(data) - known)
@@ -101,6 +106,7 @@ class TrainConfig:
         return cfg
 
     def validate(self) -> None:
+        """Check and normalize every entry in place; a bad one raises ValueError naming the key and the value."""
         self.frames = as_int(self.frames, "frames")  # accepts 1e8
         self.seed = as_int(self.seed, "seed")
         if self.seed < 0:  # numpy's and gymnasium's seeding refuse it later, without naming the key
@@ -164,6 +170,7 @@ class TrainConfig:
         return get_preset(self.preset) if self.preset else preset_for_env(self.env)
 
     def ppo_config(self) -> PPOConfig:
+        """The preset's PPO hyperparameters with this config's ``ppo`` overrides applied."""
         return self.preset_obj().ppo.with_overrides(self.ppo)
 
     def resolve(self) -> dict[str, Any]:

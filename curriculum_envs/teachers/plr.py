@@ -31,7 +31,7 @@ task unchanged.
    least replay support only if its score is at least that slot's score. Once a learner reports
    scores, a new level is offered when its learner score arrives, so it is compared on the
    buffer's scale (a return-based score is on another one).
-5. Gradient masking: the wrapper reports ``info["replay"]`` (from :meth:`is_replay_level`); a
+5. Gradient masking: the wrapper reports ``info["replay"]`` (from :meth:`RobustPLR.is_replay_level`); a
    PLR⊥ learner makes gradient updates only on episodes flagged as replays ("gradient updates
    only occur on replayed levels"): no parameter changes because of another episode's steps,
    and a rollout without replays makes no update.
@@ -160,6 +160,7 @@ class Level:
 
     @property
     def key(self) -> tuple[tuple[float, ...], int]:
+        """(task, level seed): what identifies the level in the buffer."""
         return tuple(self.task), self.level_seed
 
     @property
@@ -168,6 +169,7 @@ class Level:
         return self.return_score if self.learner_score is None else self.learner_score
 
     def add_return(self, episode_return: float) -> None:
+        """Count one more episode on this level and update its mean and max return."""
         self.episodes += 1
         self.mean_return += (episode_return - self.mean_return) / self.episodes
         self.max_return = max(self.max_return, episode_return)
