@@ -92,6 +92,7 @@ class RayOptions:
     max_failures: int = 3
 
     def describe(self) -> str:
+        """One line for the experiment's output: where the trials run and what each one gets."""
         where = f"Ray at {self.address}" if self.address else "Ray (local or RAY_ADDRESS)"
         return (f"{where}; each trial {self.cpus_per_trial:g} CPU(s), {self.gpus_per_trial:g} GPU, "
                 f"up to {self.max_failures} retries")
