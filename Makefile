@@ -24,7 +24,10 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/python -m agents_torchrl.demo
 
+# ruff (configured in pyproject.toml) first: lint and format are checked, not rewritten.
 test: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 	$(BIN)/python -m pytest -q
 
 # The documentation site, in strict mode (a warning fails the build): build/site/index.html.

@@ -61,7 +61,15 @@ MODEL_FILE, TEACHER_FILE, TRAINER_FILE = RunDir.MODEL, RunDir.TEACHER, RunDir.TR
 
 # Config entries that may differ when a run is resumed (where it runs, how long, how it logs).
 RESUMABLE_SETTINGS = (
-    "frames", "max_updates", "time_limit", "device", "workers", "threads", "logger", "progress", "checkpoint_every"
+    "frames",
+    "max_updates",
+    "time_limit",
+    "device",
+    "workers",
+    "threads",
+    "logger",
+    "progress",
+    "checkpoint_every",
 )
 """The settings a user may change on ``--resume``, in the order error messages list them."""
 # ... plus the run directory itself (``out``: resuming elsewhere is resuming a copy) and the
@@ -105,8 +113,9 @@ def config_differences(saved: Mapping[str, Any], current: Mapping[str, Any]) -> 
     return lines
 
 
-def _mismatch_error(folder: Path, trainer: Mapping[str, Any], saved: Any, current: Mapping[str, Any] | None,
-                    expected_hash: str) -> CheckpointError:
+def _mismatch_error(
+    folder: Path, trainer: Mapping[str, Any], saved: Any, current: Mapping[str, Any] | None, expected_hash: str
+) -> CheckpointError:
     differences = config_differences(saved, current) if isinstance(saved, Mapping) and current is not None else []
     what = (
         "; ".join(differences)
@@ -122,7 +131,6 @@ def _mismatch_error(folder: Path, trainer: Mapping[str, Any], saved: Any, curren
 def checkpoint_exists(run_dir: str | Path) -> bool:
     """Whether ``run_dir`` holds a checkpoint to resume from."""
     return RunDir(run_dir).has_checkpoint()
-
 
 
 def _record_digest(record: Mapping[str, Any]) -> str:
@@ -326,7 +334,9 @@ def load_checkpoint(
         model = torch.load(io.BytesIO(blobs[MODEL_FILE]), map_location="cpu", weights_only=True)
     except (pickle.UnpicklingError, RuntimeError, EOFError, ValueError, TypeError) as exc:
         first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise CheckpointError(f"checkpoint file {folder / MODEL_FILE} cannot be loaded as weights: {first_line}") from None
+        raise CheckpointError(
+            f"checkpoint file {folder / MODEL_FILE} cannot be loaded as weights: {first_line}"
+        ) from None
     if not isinstance(model, dict) or "agent" not in model:
         raise CheckpointError(f"checkpoint file {folder / MODEL_FILE} holds no agent state_dict")
     teacher = _parse_json(folder / TEACHER_FILE, blobs[TEACHER_FILE])

@@ -62,17 +62,31 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", help="run directory (default runs/<env>-<teacher>-<seed>)")
     parser.add_argument("--preset", help="multiroom, procgen or bipedal (default: from --env)")
     parser.add_argument("--config", type=Path, help="TOML / YAML / JSON file of TrainConfig entries")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override any entry, e.g. ppo.lr=3e-4 or eval_episodes=256 (repeatable)")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override any entry, e.g. ppo.lr=3e-4 or eval_episodes=256 (repeatable)",
+    )
     parser.add_argument("--eval-episodes", type=int, help="target-task episodes per evaluation (≥128 in the paper)")
     parser.add_argument("--checkpoint-every", type=int, help="PPO updates between checkpoints")
     parser.add_argument("--device", help="torch device, e.g. cuda or cpu")
-    parser.add_argument("--workers", type=int,
-                        help="step the sub-envs in this many worker processes (one per env, so it must equal "
-                             "ppo.num_envs; the teacher stays in the main process); 0 = none (default)")
-    parser.add_argument("--threads", type=int, help="torch intra-op threads (default: torch's; 1 is best on a busy CPU)")
-    parser.add_argument("--time-limit", type=float, metavar="SECONDS",
-                        help="stop after this much training time (resume later with --resume)")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        help="step the sub-envs in this many worker processes (one per env, so it must equal "
+        "ppo.num_envs; the teacher stays in the main process); 0 = none (default)",
+    )
+    parser.add_argument(
+        "--threads", type=int, help="torch intra-op threads (default: torch's; 1 is best on a busy CPU)"
+    )
+    parser.add_argument(
+        "--time-limit",
+        type=float,
+        metavar="SECONDS",
+        help="stop after this much training time (resume later with --resume)",
+    )
     parser.add_argument("--logger", choices=["csv", "tensorboard", "none"])
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--max-updates", type=int, help="stop after this many PPO updates")
@@ -141,7 +155,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             import torch
 
             if not torch.cuda.is_available():
-                raise ValueError(f"device {config.device!r}: no CUDA device is available here (torch.cuda.is_available() is False)")
+                raise ValueError(
+                    f"device {config.device!r}: no CUDA device is available here (torch.cuda.is_available() is False)"
+                )
         if args.resume is not None:
             # Before any env is built: names the entries that differ from the checkpoint's config.
             check_resume_config(args.resume, config.resolve())
@@ -156,8 +172,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         result = trainer.run()
     except KeyboardInterrupt:
         saved = RunDir(config.out).saved_update()
-        kept = "no checkpoint yet (nothing to resume)" if saved is None else (
-            f"checkpoint of update {saved} kept, continue with --resume {config.out}")
+        kept = (
+            "no checkpoint yet (nothing to resume)"
+            if saved is None
+            else (f"checkpoint of update {saved} kept, continue with --resume {config.out}")
+        )
         print(f"\ncurate-train: interrupted; {kept}", file=sys.stderr)
         return 130
     except (CurriculumEnvsError, OSError) as exc:

@@ -123,7 +123,9 @@ class TrainConfig:
             self.out = os.fspath(self.out)
         for name in ("teacher_kwargs", "ppo", "env_kwargs"):
             if not isinstance(getattr(self, name), Mapping):
-                raise ValueError(f"{name} must be a mapping of names to values (a JSON object), got {getattr(self, name)!r}")
+                raise ValueError(
+                    f"{name} must be a mapping of names to values (a JSON object), got {getattr(self, name)!r}"
+                )
         for name in ("eval_episodes", "eval_envs", "eval_every", "evaluator_episodes_per_task", "checkpoint_every"):
             value = as_int(getattr(self, name), name)
             if value < 1:
@@ -148,13 +150,19 @@ class TrainConfig:
         workers = self.workers
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
             raise ValueError(f"workers must be a non-negative integer (0 = no worker processes), got {workers!r}")
-        if self.score_function is not None and self.score_function not in ("positive_value_loss", "l1_value_loss", "none"):
+        if self.score_function is not None and self.score_function not in (
+            "positive_value_loss",
+            "l1_value_loss",
+            "none",
+        ):
             raise ValueError(
                 "score_function must be 'positive_value_loss', 'l1_value_loss', 'none' or None (the preset's), "
                 f"got {self.score_function!r}"
             )
         if self.replay_gradient_mask is not None and not isinstance(self.replay_gradient_mask, bool):
-            raise ValueError(f"replay_gradient_mask must be true, false or null (auto), got {self.replay_gradient_mask!r}")
+            raise ValueError(
+                f"replay_gradient_mask must be true, false or null (auto), got {self.replay_gradient_mask!r}"
+            )
         if self.solved_threshold is not None:
             self.solved_threshold = as_float(self.solved_threshold, "solved_threshold")
             if not math.isfinite(self.solved_threshold):  # nan: a run that can never be solved

@@ -30,7 +30,9 @@ from agents_torchrl.config import TrainConfig
 __all__ = ["main", "demo_config", "thin_trace"]
 
 
-def demo_config(out: str | Path = "demo_output/multiroom-curate", *, seed: int = 0, minutes: float = 3.0) -> TrainConfig:
+def demo_config(
+    out: str | Path = "demo_output/multiroom-curate", *, seed: int = 0, minutes: float = 3.0
+) -> TrainConfig:
     """The demo's run configuration (MultiRoom, CURATE, CPU, a small batch, ``minutes`` of training)."""
     frames_per_update = 16 * 128
     return TrainConfig(

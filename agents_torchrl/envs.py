@@ -319,9 +319,7 @@ class PolicyEvaluator:
         evaluation such as ``curate-eval``'s grid can drive a progress bar.
         """
         if self.agent is None:
-            raise RuntimeError(
-                "PolicyEvaluator has no policy yet: the trainer binds the agent before the first reset"
-            )
+            raise RuntimeError("PolicyEvaluator has no policy yet: the trainer binds the agent before the first reset")
         n = len(tasks) if tasks is not None else int(count or 0)
         returns = np.zeros(n, dtype=np.float64)
         if self.batched and tasks is not None and n:
@@ -337,8 +335,9 @@ class PolicyEvaluator:
         self.episodes_played += n
         return returns
 
-    def _play_wave(self, tasks: np.ndarray | None, episode_ids: list[int],
-                   on_episode_end: Callable[[int], Any] | None = None) -> np.ndarray:
+    def _play_wave(
+        self, tasks: np.ndarray | None, episode_ids: list[int], on_episode_end: Callable[[int], Any] | None = None
+    ) -> np.ndarray:
         envs = self.envs[: len(episode_ids)]
         observations = []
         for env, episode in zip(envs, episode_ids):
@@ -427,15 +426,21 @@ class PolicyEvaluator:
         return totals
 
     def _batched_observation_td(self, observations: Mapping[str, np.ndarray], rows: np.ndarray) -> TensorDict:
-        data = {key: torch.as_tensor(observations[key][rows], dtype=dtype)
-                for key, dtype in self._observation_entries(observations)}
+        data = {
+            key: torch.as_tensor(observations[key][rows], dtype=dtype)
+            for key, dtype in self._observation_entries(observations)
+        }
         return TensorDict(data, batch_size=[len(rows)], device=self.device)
 
     # --------------------------------------------------------------- checkpoint
     def state_dict(self) -> dict[str, Any]:
         """The evaluator's random state and counters, JSON-safe, for checkpoints."""
-        return {"rng": rng_state(self.rng), "calls": self.calls, "episodes_played": self.episodes_played,
-                "frames_played": self.frames_played}
+        return {
+            "rng": rng_state(self.rng),
+            "calls": self.calls,
+            "episodes_played": self.episodes_played,
+            "frames_played": self.frames_played,
+        }
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         """Restore what :meth:`state_dict` saved."""
@@ -471,4 +476,3 @@ def unbatched_observation_spec(env: GymWrapper | TransformedEnv) -> Composite:
     """The observation spec of one sub-env (batch dims dropped)."""
     spec = env.observation_spec
     return spec[(0,) * len(env.batch_size)] if env.batch_size else spec
-

@@ -127,8 +127,7 @@ def parse_tasks(text: str, space: TaskSpace) -> np.ndarray:
         if len(values) != space.dim:
             hint = " (separate tasks with ';', e.g. '1;2;4')" if space.dim == 1 else ""
             raise InvalidTaskError(
-                f"{where} has {len(values)} value(s); this space has {space.dim} axes "
-                f"{list(space.names)}{hint}"
+                f"{where} has {len(values)} value(s); this space has {space.dim} axes {list(space.names)}{hint}"
             )
         try:
             tasks.append(space.validate(values))
@@ -348,10 +347,17 @@ def plot_results(
             j, i = int(np.argmax(tx)), int(np.argmax(ty))
             from matplotlib.patches import Rectangle
 
-            ax.add_patch(Rectangle(
-                (x_edges[j], y_edges[i]), x_edges[j + 1] - x_edges[j], y_edges[i + 1] - y_edges[i],
-                fill=False, edgecolor="tab:red", linewidth=2.5, label="θ_t",
-            ))
+            ax.add_patch(
+                Rectangle(
+                    (x_edges[j], y_edges[i]),
+                    x_edges[j + 1] - x_edges[j],
+                    y_edges[i + 1] - y_edges[i],
+                    fill=False,
+                    edgecolor="tab:red",
+                    linewidth=2.5,
+                    label="θ_t",
+                )
+            )
         else:
             ax.scatter([target[0]], [target[1]], marker="*", s=160, color="tab:red", edgecolor="white", label="θ_t")
         if xs.size <= 20:
@@ -440,8 +446,9 @@ def evaluate_run(
     validated = np.array([space.validate(task) for task in tasks]).reshape(len(tasks), space.dim)
     if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
-    if num_envs is not None and (isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer))
-                                 or num_envs < 1):
+    if num_envs is not None and (
+        isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1
+    ):
         raise ValueError(f"num_envs must be a positive integer or None (the run's eval_envs), got {num_envs!r}")
     env_kwargs = dict(config.get("env_kwargs") or {})
     eval_id = envs.evaluation_env_id(env_id)
@@ -459,7 +466,9 @@ def evaluate_run(
     try:
         agent.modules.load_state_dict(state["model"]["agent"])
     except RuntimeError as exc:  # shape / key mismatch: a checkpoint from another network
-        raise EvaluationError(f"{RunDir(run_dir).checkpoint}: the saved agent does not fit the {config.get('preset')!r} network: {exc}") from None
+        raise EvaluationError(
+            f"{RunDir(run_dir).checkpoint}: the saved agent does not fit the {config.get('preset')!r} network: {exc}"
+        ) from None
     agent.modules.eval()
     evaluator = envs.PolicyEvaluator(
         eval_id, width, observation_spec, seed=seed, device=device, env_kwargs=env_kwargs
@@ -509,8 +518,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--episodes", type=_positive_int, default=10, help="episodes per task")
     parser.add_argument("--device", default="cpu", help="torch device for the policy")
     parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation episodes")
-    parser.add_argument("--envs", type=_positive_int, default=None,
-                        help="envs stepped together (default: the run's eval_envs)")
+    parser.add_argument(
+        "--envs", type=_positive_int, default=None, help="envs stepped together (default: the run's eval_envs)"
+    )
     parser.add_argument("--out", type=Path, default=None, help="output folder (default: RUN/eval)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
@@ -543,8 +553,10 @@ def workload_line(run: Path, config: Mapping[str, Any], tasks: int, episodes: in
         except Exception:  # noqa: BLE001 - the line is informative only; evaluate_run reports real errors
             pass
     steps = f" of up to {limit} steps each" if limit else ""
-    return (f"curate-eval: {run}: {tasks} task{'s' if tasks != 1 else ''} × {episodes} "
-            f"episode{'s' if episodes != 1 else ''} = {tasks * episodes} episodes{steps}")
+    return (
+        f"curate-eval: {run}: {tasks} task{'s' if tasks != 1 else ''} × {episodes} "
+        f"episode{'s' if episodes != 1 else ''} = {tasks * episodes} episodes{steps}"
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -574,8 +586,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     print(workload_line(args.run, config, len(tasks), args.episodes), file=sys.stderr, flush=True)
     try:
-        results = evaluate_run(args.run, tasks, args.episodes, args.device, seed=args.seed, num_envs=args.envs,
-                               progress=not args.no_progress)
+        results = evaluate_run(
+            args.run,
+            tasks,
+            args.episodes,
+            args.device,
+            seed=args.seed,
+            num_envs=args.envs,
+            progress=not args.no_progress,
+        )
     except (EvaluationError, CheckpointError, RunDirectoryError, RunFormatError) as exc:
         print(f"curate-eval: error: {exc}", file=sys.stderr)
         return 1
@@ -584,8 +603,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         written = [write_table(results, out / "eval.csv")]
         figure = plot_results(space, tasks, [list(r.returns) for r in results], out / "eval.png")
     except OSError as exc:
-        print(f"curate-eval: error: cannot write the results in {out}: {exc.strerror or exc}; the table above is "
-              "all that was kept", file=sys.stderr)
+        print(
+            f"curate-eval: error: cannot write the results in {out}: {exc.strerror or exc}; the table above is "
+            "all that was kept",
+            file=sys.stderr,
+        )
         return 1
     if figure is not None:
         written.append(figure)

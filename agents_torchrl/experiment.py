@@ -119,8 +119,13 @@ class Domain:
 DOMAINS: dict[str, Domain] = {
     d.name: d
     for d in (
-        Domain("multiroom", "CurriculumMultiRoom-v0", 100_000_000, 10,
-               ("curate", "curate-0.3", "ic", "dr", "robust_plr", "accel", "nc")),
+        Domain(
+            "multiroom",
+            "CurriculumMultiRoom-v0",
+            100_000_000,
+            10,
+            ("curate", "curate-0.3", "ic", "dr", "robust_plr", "accel", "nc"),
+        ),
         Domain("leaper", "CurriculumLeaper-v0", 150_000_000, 10, ("curate", "ic", "dr", "robust_plr", "accel", "nc")),
         # Fig. 6 reports 4 trials; Table 2 states no f_max for BipedalWalker, the trainer's 1e8 is used.
         Domain("bipedal", "CurriculumBipedalWalker-v0", 100_000_000, 4, ("curate", "dr", "robust_plr", "accel")),
@@ -149,7 +154,13 @@ class Budget:
 BUDGETS: dict[str, Budget] = {
     b.name: b
     for b in (
-        Budget("paper", 1.0, None, {}, "the paper's protocol: full f_max, the paper's number of trials, Table 2's PPO batch"),
+        Budget(
+            "paper",
+            1.0,
+            None,
+            {},
+            "the paper's protocol: full f_max, the paper's number of trials, Table 2's PPO batch",
+        ),
         Budget(
             "cpu",
             0.02,
@@ -170,8 +181,14 @@ BUDGETS: dict[str, Budget] = {
             "tiny",
             5.12e-6,
             1,
-            {"ppo.num_envs": 4, "ppo.rollout_length": 32, "ppo.epochs": 2, "eval_episodes": 8, "eval_envs": 8,
-             "checkpoint_every": 1},
+            {
+                "ppo.num_envs": 4,
+                "ppo.rollout_length": 32,
+                "ppo.epochs": 2,
+                "eval_episodes": 8,
+                "eval_envs": 8,
+                "checkpoint_every": 1,
+            },
             "a smoke test of minutes: 4 envs × 32 steps per PPO update, f_max = 4 updates, 1 seed by default, "
             "8 target episodes per evaluation",
         ),
@@ -259,8 +276,18 @@ def plan_runs(
     for name in methods:
         method = METHODS[name]
         for seed in seeds:
-            runs.append(RunSpec(name, seed, out / name / f"seed{seed}", domain.env, method.teacher,
-                                dict(method.teacher_kwargs), frames, dict(settings)))
+            runs.append(
+                RunSpec(
+                    name,
+                    seed,
+                    out / name / f"seed{seed}",
+                    domain.env,
+                    method.teacher,
+                    dict(method.teacher_kwargs),
+                    frames,
+                    dict(settings),
+                )
+            )
     return runs
 
 
@@ -271,8 +298,19 @@ def train_command(run: RunSpec, *, resume: bool, python: str = sys.executable) -
         # config.json holds the rest; f_max may have been raised since (a larger budget)
         return base + ["--resume", str(run.out), "--frames", str(run.frames), "--no-progress"]
     command = base + [
-        "--env", run.env, "--teacher", run.teacher, "--teacher-kwargs", json.dumps(dict(run.teacher_kwargs)),
-        "--seed", str(run.seed), "--frames", str(run.frames), "--out", str(run.out), "--no-progress",
+        "--env",
+        run.env,
+        "--teacher",
+        run.teacher,
+        "--teacher-kwargs",
+        json.dumps(dict(run.teacher_kwargs)),
+        "--seed",
+        str(run.seed),
+        "--frames",
+        str(run.frames),
+        "--out",
+        str(run.out),
+        "--no-progress",
     ]
     for key, value in run.settings.items():
         command += ["--set", f"{key}={json.dumps(value)}"]
@@ -309,8 +347,18 @@ def last_update_tasks(run_dir: Path, tail_bytes: int = 1 << 20) -> np.ndarray | 
 def _foreign_entries(folder: Path) -> list[str]:
     """Names in ``folder`` that are not part of a run directory (a trainer killed before its
     first checkpoint leaves only run files; anything else is someone else's)."""
-    layout = {RunDir.CONFIG, RunDir.METRICS, RunDir.CURRICULUM, RunDir.RESULT, RunDir.CHECKPOINT, RunDir.LOGS,
-              RunDir.LOCK, RunDir.CHECKPOINT_NEW, RunDir.CHECKPOINT_PREVIOUS, RunDir.EVAL}
+    layout = {
+        RunDir.CONFIG,
+        RunDir.METRICS,
+        RunDir.CURRICULUM,
+        RunDir.RESULT,
+        RunDir.CHECKPOINT,
+        RunDir.LOGS,
+        RunDir.LOCK,
+        RunDir.CHECKPOINT_NEW,
+        RunDir.CHECKPOINT_PREVIOUS,
+        RunDir.EVAL,
+    }
     try:
         names = sorted(p.name for p in folder.iterdir())
     except (FileNotFoundError, NotADirectoryError):
@@ -334,13 +382,15 @@ def run_status(run: RunSpec) -> str:
             f"{', ...' if len(foreign) > 5 else ''}); it is left as it is: move them, or choose another --out"
         )
     if config is not None:
-        expected = {"env": run.env, "teacher": run.teacher, "seed": run.seed,
-                    "teacher_kwargs": dict(run.teacher_kwargs)}
+        expected = {
+            "env": run.env,
+            "teacher": run.teacher,
+            "seed": run.seed,
+            "teacher_kwargs": dict(run.teacher_kwargs),
+        }
         found = {key: config.get(key) for key in expected}
         if found != expected:
-            raise ValueError(
-                f"{run.out} holds a different run ({found}); expected {expected}: choose another --out"
-            )
+            raise ValueError(f"{run.out} holds a different run ({found}); expected {expected}: choose another --out")
     result = read_json_or_none(RunDir(run.out).result)
     if result is not None and (result.get("solved") or int(result.get("frames", 0)) >= run.frames):
         return "done"
@@ -375,7 +425,9 @@ def run_outcome(result: Mapping[str, Any]) -> Outcome:
     else:
         updates, frames = result.get("gradient_updates", result.get("updates")), result.get("frames")
     if updates is None or frames is None:
-        raise ValueError(f"result.json lacks updates/frames for a {'solved' if solved else 'finished'} run: {dict(result)}")
+        raise ValueError(
+            f"result.json lacks updates/frames for a {'solved' if solved else 'finished'} run: {dict(result)}"
+        )
     return Outcome(solved, int(updates), int(frames))
 
 
@@ -485,8 +537,10 @@ class _Runs:
                 pass
         name = signal.Signals(signum).name
         if self.signals == 1:
-            self.say(f"{name}: no further run starts; the {len(children)} running trainer(s) finish their PPO update "
-                     "and write a checkpoint (interrupt again to stop them now)")
+            self.say(
+                f"{name}: no further run starts; the {len(children)} running trainer(s) finish their PPO update "
+                "and write a checkpoint (interrupt again to stop them now)"
+            )
         else:
             self.say(f"{name}: stopping the {len(children)} running trainer(s) now; each keeps its newest checkpoint")
 
@@ -506,9 +560,12 @@ class _Runs:
                 if self.stopping.is_set():
                     self.not_started.append(run)
                     return run, None
-                self.say(f"start  {run.method} seed {run.seed} ({'resuming' if status == 'resume' else 'new'}) → {run.out}")
-                child = subprocess.Popen(command, stdout=handle, stderr=subprocess.STDOUT, env=self.env,
-                                         start_new_session=True)
+                self.say(
+                    f"start  {run.method} seed {run.seed} ({'resuming' if status == 'resume' else 'new'}) → {run.out}"
+                )
+                child = subprocess.Popen(
+                    command, stdout=handle, stderr=subprocess.STDOUT, env=self.env, start_new_session=True
+                )
                 self._children.add(child)
             try:
                 code = child.wait()
@@ -518,21 +575,26 @@ class _Runs:
         result = read_json_or_none(RunDir(run.out).result)
         if code == 0 and result is not None:
             state = "solved" if result.get("solved") else "not solved"
-            self.say(f"finish {run.method} seed {run.seed}: {state} after {result.get('updates')} updates / "
-                     f"{result.get('frames')} frames ({time.monotonic() - started:.0f} s)")
+            self.say(
+                f"finish {run.method} seed {run.seed}: {state} after {result.get('updates')} updates / "
+                f"{result.get('frames')} frames ({time.monotonic() - started:.0f} s)"
+            )
         elif self.stopping.is_set():
             self.stopped.append(run)
             saved = RunDir(run.out).saved_update()
-            self.say(f"stop   {run.method} seed {run.seed}: "
-                     + ("no checkpoint yet" if saved is None else f"checkpoint of update {saved} kept"))
+            self.say(
+                f"stop   {run.method} seed {run.seed}: "
+                + ("no checkpoint yet" if saved is None else f"checkpoint of update {saved} kept")
+            )
         else:
             tail = log.read_text().strip().splitlines()[-3:]
             self.say(f"FAILED {run.method} seed {run.seed} (exit {code}); see {log}: " + " | ".join(tail))
         return run, code
 
 
-def run_all(runs: Sequence[RunSpec], jobs: int, say: Any,
-            runner: _Runs | None = None) -> list[tuple[RunSpec, int | None]]:
+def run_all(
+    runs: Sequence[RunSpec], jobs: int, say: Any, runner: _Runs | None = None
+) -> list[tuple[RunSpec, int | None]]:
     """Run every run that is not done, ``jobs`` trainer processes at a time (see :class:`_Runs`)."""
     todo = []
     for run in runs:
@@ -592,15 +654,24 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--domain", default="multiroom", choices=sorted(DOMAINS))
     parser.add_argument("--methods", help=f"comma-separated, from {', '.join(METHODS)} (default: the domain's)")
-    parser.add_argument("--budget", default="paper", choices=list(BUDGETS),
-                        help="; ".join(f"{b.name}: {b.description}" for b in BUDGETS.values()))
+    parser.add_argument(
+        "--budget",
+        default="paper",
+        choices=list(BUDGETS),
+        help="; ".join(f"{b.name}: {b.description}" for b in BUDGETS.values()),
+    )
     parser.add_argument("--seeds", type=int, help="trials per method (default: the budget's)")
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--frames", type=float, help="f_max per run (default: the budget's)")
     parser.add_argument("--jobs", type=int, default=1, help="trainer processes at a time")
     parser.add_argument("--out", type=Path, help="experiment folder (default runs/experiment-<domain>-<budget>)")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="extra trainer config entry for every run (curate-train --set), repeatable")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="extra trainer config entry for every run (curate-train --set), repeatable",
+    )
     parser.add_argument("--no-run", action="store_true", help="only summarize what is already there")
     parser.add_argument("--no-plots", action="store_true")
     from agents_torchrl.experiment_ray import add_arguments
@@ -630,8 +701,10 @@ def _methods_flag(parser: argparse.ArgumentParser, value: str | None, domain: Do
         return list(domain.default_methods)
     methods = [m.strip() for m in value.split(",")]
     if not any(methods):
-        parser.error(f"--methods is empty; give comma-separated names from {', '.join(METHODS)}, "
-                     "or leave it out for the domain's")
+        parser.error(
+            f"--methods is empty; give comma-separated names from {', '.join(METHODS)}, "
+            "or leave it out for the domain's"
+        )
     if "" in methods:
         parser.error(f"--methods {value!r} has an empty name; give comma-separated names from {', '.join(METHODS)}")
     unique = list(dict.fromkeys(methods))
@@ -695,7 +768,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"curate-experiment: {statement}")
     backend = f"{args.jobs} job(s)" if ray_options is None else ray_options.describe()
     print(f"methods: {', '.join(methods)}; {backend}; output {out}")
-    print(f"teacher settings on {domain.name} (the paper's for this domain):\n{describe_settings(method_settings(domain, methods))}")
+    print(
+        f"teacher settings on {domain.name} (the paper's for this domain):\n{describe_settings(method_settings(domain, methods))}"
+    )
     runs = plan_runs(domain, methods, seeds, out, frames, settings)
     runner = _Runs(_child_environment(args.jobs), say)
     # The local backend forwards SIGINT / SIGTERM to its trainers; Ray Tune handles them itself
@@ -723,37 +798,51 @@ def main(argv: Sequence[str] | None = None) -> int:
             signal.signal(sig, handler)
     if runner.stopping.is_set() or interrupted:
         stopped = runner.stopped or interrupted
-        saved = [f"{r.method}/seed{r.seed}" + (f" (update {u})" if (u := RunDir(r.out).saved_update()) is not None else " (none)")
-                 for r in stopped]
-        waiting = (f"{len(runner.not_started)} queued run(s) not started; rerun the same command to continue"
-                   if ray_options is None else "rerun the same command to restore the Tune experiment")
-        print(f"curate-experiment: interrupted; checkpoints kept: {', '.join(saved) or 'none'}; {waiting}",
-              file=sys.stderr)
+        saved = [
+            f"{r.method}/seed{r.seed}"
+            + (f" (update {u})" if (u := RunDir(r.out).saved_update()) is not None else " (none)")
+            for r in stopped
+        ]
+        waiting = (
+            f"{len(runner.not_started)} queued run(s) not started; rerun the same command to continue"
+            if ray_options is None
+            else "rerun the same command to restore the Tune experiment"
+        )
+        print(
+            f"curate-experiment: interrupted; checkpoints kept: {', '.join(saved) or 'none'}; {waiting}",
+            file=sys.stderr,
+        )
         return 130
 
     rows = [(m, table1_stats([o for _, o in table[m]])) for m in methods if m in table]
     frame_rows = [(m, table1_stats([o for _, o in table[m]], "frames")) for m in methods if m in table]
     finished = {(r.method, r.seed) for trials in table.values() for r, _ in trials}
     pending = [f"{r.method}/seed{r.seed}" for r in runs if (r.method, r.seed) not in finished]
-    text = "\n".join([
-        f"Budget: {statement}",
-        "",
-        "PPO updates to solve the target task (×10³; unsolved trials count with the updates they ran):",
-        "",
-        format_table(rows, scale=1e3, unit="PPO updates ×10³") if rows else "(no finished trial yet)",
-        "",
-        "Frames to solve the target task (×10⁶):",
-        "",
-        format_table(frame_rows, scale=1e6, unit="frames ×10⁶") if frame_rows else "(no finished trial yet)",
-    ])
+    text = "\n".join(
+        [
+            f"Budget: {statement}",
+            "",
+            "PPO updates to solve the target task (×10³; unsolved trials count with the updates they ran):",
+            "",
+            format_table(rows, scale=1e3, unit="PPO updates ×10³") if rows else "(no finished trial yet)",
+            "",
+            "Frames to solve the target task (×10⁶):",
+            "",
+            format_table(frame_rows, scale=1e6, unit="frames ×10⁶") if frame_rows else "(no finished trial yet)",
+        ]
+    )
     results = {m: [read_json_or_none(RunDir(r.out).result) or {} for r, _ in table[m]] for m in table}
-    best = {m: [x["best_target_return"] for x in v if x.get("best_target_return") is not None] for m, v in results.items()}
+    best = {
+        m: [x["best_target_return"] for x in v if x.get("best_target_return") is not None] for m, v in results.items()
+    }
     thresholds = {x.get("solved_threshold") for v in results.values() for x in v} - {None}
     best_line = "; ".join(f"{m} {np.mean(v):.3f}" for m, v in best.items() if v)
     if best_line:
         needs = f", solving needs R_S = {', '.join(f'{t:g}' for t in sorted(thresholds))}" if thresholds else ""
         text += f"\n\nBest target return reached (mean over trials{needs}): {best_line}"
-    last_tasks = {m: [t.mean(axis=0) for r, _ in table[m] if (t := last_update_tasks(r.out)) is not None] for m in table}
+    last_tasks = {
+        m: [t.mean(axis=0) for r, _ in table[m] if (t := last_update_tasks(r.out)) is not None] for m in table
+    }
     tasks_line = "; ".join(
         f"{m} ({', '.join(f'{x:.2f}' for x in np.mean(v, axis=0))})" for m, v in last_tasks.items() if v
     )
@@ -765,8 +854,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / "table.md").write_text(text + "\n")
     summary = {
-        "domain": domain.name, "env": domain.env, "budget": budget.name, "frames": frames, "seeds": seeds,
-        "settings": settings, "statement": statement,
+        "domain": domain.name,
+        "env": domain.env,
+        "budget": budget.name,
+        "frames": frames,
+        "seeds": seeds,
+        "settings": settings,
+        "statement": statement,
         "methods": {m: {"updates": asdict(s), "frames": asdict(f)} for (m, s), (_, f) in zip(rows, frame_rows)},
         "runs": {m: [{"seed": r.seed, "dir": str(r.out), **asdict(o)} for r, o in table[m]] for m in table},
     }
@@ -775,8 +869,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         for path in write_plots(runs, out, say):
             print(f"plot: {path}")
     if failures:
-        print(f"curate-experiment: {len(failures)} run(s) failed: "
-              + ", ".join(f"{r.method}/seed{r.seed}" for r in failures), file=sys.stderr)
+        print(
+            f"curate-experiment: {len(failures)} run(s) failed: "
+            + ", ".join(f"{r.method}/seed{r.seed}" for r in failures),
+            file=sys.stderr,
+        )
         return 1
     return 0
 

@@ -94,24 +94,38 @@ class RayOptions:
     def describe(self) -> str:
         """One line for the experiment's output: where the trials run and what each one gets."""
         where = f"Ray at {self.address}" if self.address else "Ray (local or RAY_ADDRESS)"
-        return (f"{where}; each trial {self.cpus_per_trial:g} CPU(s), {self.gpus_per_trial:g} GPU, "
-                f"up to {self.max_failures} retries")
+        return (
+            f"{where}; each trial {self.cpus_per_trial:g} CPU(s), {self.gpus_per_trial:g} GPU, "
+            f"up to {self.max_failures} retries"
+        )
 
 
 # ------------------------------------------------------------------------------- CLI
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The ``--ray`` flags (a group of their own in ``curate-experiment --help``)."""
     group = parser.add_argument_group(
-        "Ray cluster", "run every (method, seed) as a Ray Tune trial instead of a local process (--jobs)")
-    group.add_argument("--ray", nargs="?", const="", metavar="ADDRESS",
-                       help="run on Ray: no ADDRESS for Ray's default (RAY_ADDRESS, else a local instance), "
-                            "'auto' on a cluster node, HOST:6379, or 'local' for a new local instance")
-    group.add_argument("--cpus-per-trial", type=float, metavar="N",
-                       help="CPUs reserved per trial, also its torch threads (default 1)")
-    group.add_argument("--gpus-per-trial", type=float, metavar="G",
-                       help="GPUs per trial, a fraction shares one, e.g. 0.25 (default 0; a trial with a GPU trains on cuda)")
-    group.add_argument("--max-failures", type=int, metavar="N",
-                       help="retries of a failed trial from its last checkpoint (default 3)")
+        "Ray cluster", "run every (method, seed) as a Ray Tune trial instead of a local process (--jobs)"
+    )
+    group.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        metavar="ADDRESS",
+        help="run on Ray: no ADDRESS for Ray's default (RAY_ADDRESS, else a local instance), "
+        "'auto' on a cluster node, HOST:6379, or 'local' for a new local instance",
+    )
+    group.add_argument(
+        "--cpus-per-trial", type=float, metavar="N", help="CPUs reserved per trial, also its torch threads (default 1)"
+    )
+    group.add_argument(
+        "--gpus-per-trial",
+        type=float,
+        metavar="G",
+        help="GPUs per trial, a fraction shares one, e.g. 0.25 (default 0; a trial with a GPU trains on cuda)",
+    )
+    group.add_argument(
+        "--max-failures", type=int, metavar="N", help="retries of a failed trial from its last checkpoint (default 3)"
+    )
 
 
 def options_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> RayOptions | None:
@@ -123,8 +137,10 @@ def options_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace)
             parser.error(f"{', '.join(named)} only apply to Ray trials: add --ray [ADDRESS]")
         return None
     if args.jobs != 1:
-        parser.error(f"--jobs {args.jobs} is for local processes; with --ray the cluster's free resources "
-                     "and --cpus-per-trial / --gpus-per-trial decide how many trials run at a time")
+        parser.error(
+            f"--jobs {args.jobs} is for local processes; with --ray the cluster's free resources "
+            "and --cpus-per-trial / --gpus-per-trial decide how many trials run at a time"
+        )
     defaults = RayOptions()
     cpus = defaults.cpus_per_trial if given["cpus_per_trial"] is None else given["cpus_per_trial"]
     gpus = defaults.gpus_per_trial if given["gpus_per_trial"] is None else given["gpus_per_trial"]
@@ -252,20 +268,28 @@ def _release_lock_of_lost_attempt(run_dir: Path, log: Any) -> None:
     for node in nodes:  # every live node of that name (containers may share one)
         strategy = NodeAffinitySchedulingStrategy(node["NodeID"], soft=False)
         try:
-            if ray.get(_remote_process_alive().options(scheduling_strategy=strategy).remote(pid),
-                       timeout=LOCK_CHECK_TIMEOUT_S):
+            if ray.get(
+                _remote_process_alive().options(scheduling_strategy=strategy).remote(pid), timeout=LOCK_CHECK_TIMEOUT_S
+            ):
                 return
         except (ray.exceptions.RayError, TimeoutError) as exc:  # unknown: RunLock refuses, naming the holder
-            print(f"{run_dir.name}: kept the lock of process {pid} on node {host}: the node did not say whether it "
-                  f"still runs ({type(exc).__name__})", file=log, flush=True)
+            print(
+                f"{run_dir.name}: kept the lock of process {pid} on node {host}: the node did not say whether it "
+                f"still runs ({type(exc).__name__})",
+                file=log,
+                flush=True,
+            )
             return
     if read_json_or_none(path) != holder:  # taken meanwhile
         return
     with contextlib.suppress(FileNotFoundError):
         path.unlink()
     where = "a node that has left the cluster" if not nodes else f"node {host}, where it no longer runs"
-    print(f"{run_dir.name}: removed the lock of process {pid} on {where} (an earlier attempt of this trial)",
-          file=log, flush=True)
+    print(
+        f"{run_dir.name}: removed the lock of process {pid} on {where} (an earlier attempt of this trial)",
+        file=log,
+        flush=True,
+    )
 
 
 def _final_metrics(result: Mapping[str, Any], resumed_from: int) -> dict[str, Any]:
@@ -291,8 +315,11 @@ def train_trial(config: Mapping[str, Any], *, after_report: Callable[[int], None
     run.out.parent.mkdir(parents=True, exist_ok=True)
     context = tune.get_context()
     console = sys.stdout  # the trial actor's log (Ray's dashboard); the run's own output goes to its .log
-    with (run.out.parent / f"{run.out.name}.log").open("a") as log, \
-            contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
+    with (
+        (run.out.parent / f"{run.out.name}.log").open("a") as log,
+        contextlib.redirect_stdout(log),
+        contextlib.redirect_stderr(log),
+    ):
         _release_lock_of_lost_attempt(run.out, log)
         checkpoint = tune.get_checkpoint()
         if checkpoint is not None:
@@ -314,8 +341,11 @@ def train_trial(config: Mapping[str, Any], *, after_report: Callable[[int], None
         argv = train_command(run, resume=status == "resume")[3:] + ["--threads", str(max(1, int(cpus)))]
         if ray.get_gpu_ids():
             argv += ["--device", "cuda"]
-        print(f"$ ray trial {context.get_trial_name()} (attempt in {context.get_trial_id()}): curate-train "
-              f"{' '.join(argv)}", flush=True)
+        print(
+            f"$ ray trial {context.get_trial_name()} (attempt in {context.get_trial_id()}): curate-train "
+            f"{' '.join(argv)}",
+            flush=True,
+        )
         train_config = config_from_args(build_parser().parse_args(argv))
         if status == "resume":
             check_resume_config(run.out, train_config.resolve())
@@ -326,12 +356,17 @@ def train_trial(config: Mapping[str, Any], *, after_report: Callable[[int], None
         def report(row: dict[str, Any], saved: Path | None) -> None:
             nonlocal reported
             metrics = {key: row[key] for key in ("update", "frames", "train_return", "target_return", "fps")}
-            metrics.update(solved=trainer.solved, best_target_return=trainer.best_target_return,
-                           resumed_from=resumed_from)
+            metrics.update(
+                solved=trainer.solved, best_target_return=trainer.best_target_return, resumed_from=resumed_from
+            )
             tune.report(metrics, checkpoint=None if saved is None else tune.Checkpoint.from_directory(str(saved)))
             reported = True
-            print(f"{context.get_trial_name()} update {row['update']}: {row['frames']} frames, "
-                  f"target return {row['target_return']:.3f}", file=console, flush=True)
+            print(
+                f"{context.get_trial_name()} update {row['update']}: {row['frames']} frames, "
+                f"target return {row['target_return']:.3f}",
+                file=console,
+                flush=True,
+            )
             if after_report is not None:
                 after_report(int(row["update"]))
 
@@ -368,20 +403,26 @@ def _narrator() -> Any:
 
         def on_trial_recover(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
             run = _run_of(trial.config["run"])
-            _say(f"retry  {run.method} seed {run.seed}: its process failed (failure {trial.num_failures}); "
-                 "continuing from its last checkpoint")
+            _say(
+                f"retry  {run.method} seed {run.seed}: its process failed (failure {trial.num_failures}); "
+                "continuing from its last checkpoint"
+            )
 
         def on_trial_complete(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
             run = _run_of(trial.config["run"])
             result = read_json_or_none(RunDir(run.out).result) or {}
             state = "solved" if result.get("solved") else "not solved"
-            _say(f"finish {run.method} seed {run.seed}: {state} after {result.get('updates')} updates / "
-                 f"{result.get('frames')} frames")
+            _say(
+                f"finish {run.method} seed {run.seed}: {state} after {result.get('updates')} updates / "
+                f"{result.get('frames')} frames"
+            )
 
         def on_trial_error(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
             run = _run_of(trial.config["run"])
-            _say(f"FAILED {run.method} seed {run.seed} after {trial.num_failures} failure(s); see "
-                 f"{run.out.parent / (run.out.name + '.log')} and {trial.path}")
+            _say(
+                f"FAILED {run.method} seed {run.seed} after {trial.num_failures} failure(s); see "
+                f"{run.out.parent / (run.out.name + '.log')} and {trial.path}"
+            )
 
     return Narrator()
 
@@ -397,8 +438,10 @@ def _connect(address: str | None, say: Callable[[str], None]) -> None:
     context = ray.init(address=address, log_to_driver=False)
     resources = ray.cluster_resources()
     url = getattr(context, "dashboard_url", None)
-    say(f"Ray {ray.__version__}: {resources.get('CPU', 0):g} CPUs, {resources.get('GPU', 0):g} GPUs in the cluster"
-        + (f"; dashboard http://{url}" if url else "; no dashboard (pip install 'ray[default]')"))
+    say(
+        f"Ray {ray.__version__}: {resources.get('CPU', 0):g} CPUs, {resources.get('GPU', 0):g} GPUs in the cluster"
+        + (f"; dashboard http://{url}" if url else "; no dashboard (pip install 'ray[default]')")
+    )
 
 
 def run_on_ray(
@@ -430,7 +473,9 @@ def run_on_ray(
     try:
         from ray import tune
     except ImportError as exc:
-        raise ImportError(f"curate-experiment --ray needs Ray Tune ({exc}): pip install 'curriculum-envs[ray]'") from None
+        raise ImportError(
+            f"curate-experiment --ray needs Ray Tune ({exc}): pip install 'curriculum-envs[ray]'"
+        ) from None
     _connect(options.address, say)
     storage = (Path(out) / TUNE_DIR).resolve()
     name = experiment_name(runs)
@@ -440,10 +485,13 @@ def run_on_ray(
     wrapped = tune.with_resources(function, resources)
     param_space = {"run": tune.grid_search([_trial_config(run) for run in runs])}
     if _restorable(path):
-        say(f"restoring the Tune experiment {path}: finished trials are kept, the others continue from their "
-            "checkpoints")
-        tuner = tune.Tuner.restore(str(path), trainable=wrapped, param_space=param_space,
-                                   resume_unfinished=True, resume_errored=True)
+        say(
+            f"restoring the Tune experiment {path}: finished trials are kept, the others continue from their "
+            "checkpoints"
+        )
+        tuner = tune.Tuner.restore(
+            str(path), trainable=wrapped, param_space=param_space, resume_unfinished=True, resume_errored=True
+        )
     else:
         say(f"Tune experiment {path}: {len(runs)} trial(s), {options.describe()}")
         tuner = tune.Tuner(
@@ -473,8 +521,7 @@ def run_on_ray(
         outcomes.append((run, 0 if done else 1 if result.error is not None else None))
     unfinished = [f"{run.method}/seed{run.seed}" for run, code in outcomes if code != 0]
     if unfinished:
-        say(f"not finished: {', '.join(unfinished)}; run the same command again to restore the Tune experiment "
-            f"{path}")
+        say(f"not finished: {', '.join(unfinished)}; run the same command again to restore the Tune experiment {path}")
     return outcomes
 
 

@@ -163,7 +163,9 @@ class ImpalaTrunk(nn.Module):
     ReLU → Linear → ReLU.
     """
 
-    def __init__(self, image_shape: tuple[int, int, int] = (64, 64, 3), channels: tuple[int, ...] = (16, 32, 32)) -> None:
+    def __init__(
+        self, image_shape: tuple[int, int, int] = (64, 64, 3), channels: tuple[int, ...] = (16, 32, 32)
+    ) -> None:
         super().__init__()
         height, width, in_channels = image_shape
         self.image_shape = tuple(image_shape)
@@ -246,7 +248,9 @@ def _num_actions(action_spec: TensorSpec) -> int:
 def _build_multiroom(observation_spec: Composite, action_spec: TensorSpec, recurrent_backend: str = "pad") -> Agent:
     for key in ("image", "direction"):
         if key not in observation_spec.keys():
-            raise ValueError(f"the multiroom network needs observation entries 'image' and 'direction'; spec has {list(observation_spec.keys())}")
+            raise ValueError(
+                f"the multiroom network needs observation entries 'image' and 'direction'; spec has {list(observation_spec.keys())}"
+            )
     image_shape = _leaf_shape(observation_spec["image"], 3)
     num_directions = int(getattr(observation_spec["direction"].space, "n", 4))
     num_actions = _num_actions(action_spec)
@@ -266,7 +270,8 @@ def _build_multiroom(observation_spec: Composite, action_spec: TensorSpec, recur
     for name, param in lstm.lstm.named_parameters():
         nn.init.zeros_(param) if "bias" in name else nn.init.orthogonal_(param)
     actor_head = nn.Sequential(
-        _orthogonal(nn.Linear(MULTIROOM_HIDDEN, 32), math.sqrt(2)), nn.Tanh(),
+        _orthogonal(nn.Linear(MULTIROOM_HIDDEN, 32), math.sqrt(2)),
+        nn.Tanh(),
         _orthogonal(nn.Linear(32, num_actions), 0.01),
     )
     critic_head = nn.Sequential(
@@ -409,7 +414,7 @@ def build_policy(
 
 PRESET_REQUIREMENTS = {
     "multiroom": "Dict observations with 'image' (H×W×C Box) and 'direction' (Discrete) entries, Discrete actions "
-                 "(MiniGrid MultiRoom)",
+    "(MiniGrid MultiRoom)",
     "procgen": "one image observation (H×W×C Box), Discrete actions (the Procgen games)",
     "bipedal": "one flat vector observation (1-D Box), continuous Box actions (BipedalWalker, Pendulum)",
     "mlp": "one flat vector observation (1-D Box), Discrete or 1-D Box actions (your own env, e.g. CartPole)",
@@ -435,9 +440,13 @@ def _fits(model: str, observation: gym.Space, action: gym.Space) -> bool:
     entries = list(observation.spaces.values()) if isinstance(observation, spaces.Dict) else [observation]
     boxes = [s for s in entries if isinstance(s, spaces.Box)]
     if model == "multiroom":
-        return (discrete and isinstance(observation, spaces.Dict)
-                and isinstance(observation.spaces.get("image"), spaces.Box) and len(observation["image"].shape) == 3
-                and isinstance(observation.spaces.get("direction"), spaces.Discrete))
+        return (
+            discrete
+            and isinstance(observation, spaces.Dict)
+            and isinstance(observation.spaces.get("image"), spaces.Box)
+            and len(observation["image"].shape) == 3
+            and isinstance(observation.spaces.get("direction"), spaces.Discrete)
+        )
     if model == "procgen":
         return discrete and len(entries) == 1 and len(boxes) == 1 and len(boxes[0].shape) == 3
     flat = len(entries) == 1 and len(boxes) == 1 and len(boxes[0].shape) == 1
@@ -461,8 +470,7 @@ def check_env_fits(preset: str | Preset, observation_space: gym.Space, action_sp
     if _fits(preset.model, observation_space, action_space):
         return
     fitting = [name for name in sorted(PRESET_REQUIREMENTS) if _fits(name, observation_space, action_space)]
-    advice = (f"preset(s) that fit: {', '.join(fitting)} (--preset)" if fitting
-              else "no built-in preset fits it")
+    advice = f"preset(s) that fit: {', '.join(fitting)} (--preset)" if fitting else "no built-in preset fits it"
     supported = "; ".join(f"{name}: {needs}" for name, needs in sorted(PRESET_REQUIREMENTS.items()))
     raise ValueError(
         f"preset {preset.name!r} does not fit env {env_id!r}: the env has observations "

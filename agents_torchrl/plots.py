@@ -229,9 +229,7 @@ def _check_numeric(path: Path, column: str, cells: Sequence[Any]) -> None:
         return  # all numbers, or a genuine text column (none are expected; nothing plots them)
     i, value = text[0]
     more = f" (and {len(text) - 1} more row(s))" if len(text) > 1 else ""
-    raise RunFormatError(
-        f"{path}: row {i + 1} (line {i + 2}), column {column!r}: {value!r} is not a number{more}"
-    )
+    raise RunFormatError(f"{path}: row {i + 1} (line {i + 2}), column {column!r}: {value!r} is not a number{more}")
 
 
 def read_metrics(path: str | Path) -> dict[str, np.ndarray]:
@@ -685,8 +683,14 @@ def _draw_history(ax: Any, figure: Figure, history: CurriculumHistory, integer: 
         for j, (value, color) in enumerate(zip(history.values, _colors(history.values.size))):
             upper = cumulative[:, j]
             ax.fill_between(
-                history.update_edges, lower, upper, step="post", color=color, alpha=0.85,
-                linewidth=0, label=f"{history.axis} = {value:g}",
+                history.update_edges,
+                lower,
+                upper,
+                step="post",
+                color=color,
+                alpha=0.85,
+                linewidth=0,
+                label=f"{history.axis} = {value:g}",
             )
             lower = upper
         ax.set_xlim(history.update_edges[0], history.update_edges[-1])
@@ -878,9 +882,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         runs = [load_run(path) for path in args.runs]
         unknown = [key for key in keys if not any(key in run.config or key in (run.result or {}) for run in runs)]
         if unknown:
-            print(f"curate-plot: error: --group-by {', '.join(map(repr, unknown))}: no run's config.json or "
-                  f"result.json has {'that key' if len(unknown) == 1 else 'these keys'}; choices: "
-                  f"{', '.join(group_by_choices(runs))}", file=sys.stderr)
+            print(
+                f"curate-plot: error: --group-by {', '.join(map(repr, unknown))}: no run's config.json or "
+                f"result.json has {'that key' if len(unknown) == 1 else 'these keys'}; choices: "
+                f"{', '.join(group_by_choices(runs))}",
+                file=sys.stderr,
+            )
             return 2
         out = args.out if args.out is not None else (runs[0].path / "plots" if len(runs) == 1 else Path("plots"))
         written = make_plots(

@@ -288,15 +288,27 @@ PRESETS: dict[str, Preset] = {
             name=f"procgen-t{length}",
             model="procgen",
             ppo=PPOConfig(
-                gamma=0.999, gae_lambda=0.95, rollout_length=_power_of_two(length), epochs=3,
-                minibatches=64 * _power_of_two(length) // PROCGEN_MINIBATCH_SAMPLES, clip_epsilon=0.2,
-                clip_value_loss=True, num_envs=64, lr=5e-4, adam_eps=1e-5, entropy_coef=0.01, value_coef=0.5,
-                max_grad_norm=0.5, normalize_advantage=True, normalize_returns=True, value_loss="l2",
+                gamma=0.999,
+                gae_lambda=0.95,
+                rollout_length=_power_of_two(length),
+                epochs=3,
+                minibatches=64 * _power_of_two(length) // PROCGEN_MINIBATCH_SAMPLES,
+                clip_epsilon=0.2,
+                clip_value_loss=True,
+                num_envs=64,
+                lr=5e-4,
+                adam_eps=1e-5,
+                entropy_coef=0.01,
+                value_coef=0.5,
+                max_grad_norm=0.5,
+                normalize_advantage=True,
+                normalize_returns=True,
+                value_loss="l2",
                 recurrent=False,
             ),
             env_patterns=tuple(game.lower() for game, steps in PROCGEN_EPISODE_LENGTHS.items() if steps == length),
             description=f"IMPALA-CNN 16/32/32, Table 2 Procgen column with App. D.3's rollout for T = {length}: "
-                        f"{_power_of_two(length)} steps, minibatches of {PROCGEN_MINIBATCH_SAMPLES}",
+            f"{_power_of_two(length)} steps, minibatches of {PROCGEN_MINIBATCH_SAMPLES}",
             score_function="l1_value_loss",
         )
         for length in sorted(set(PROCGEN_EPISODE_LENGTHS.values()) - {500})
@@ -344,7 +356,7 @@ PRESETS: dict[str, Preset] = {
             entropy_coef=0.01,
         ),
         description="separate 64-64 Tanh MLPs for flat Box observations; categorical (Discrete) or "
-                    "diagonal Gaussian (Box) actions",
+        "diagonal Gaussian (Box) actions",
     ),
 }
 """The built-in presets, by name."""

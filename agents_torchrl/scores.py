@@ -68,9 +68,7 @@ class EpisodeScores:
         """Ids of episodes with scored steps that have not finished yet."""
         return list(self._sums)
 
-    def add(
-        self, episode_ids: np.ndarray, advantages: np.ndarray, done: np.ndarray
-    ) -> tuple[list[int], list[float]]:
+    def add(self, episode_ids: np.ndarray, advantages: np.ndarray, done: np.ndarray) -> tuple[list[int], list[float]]:
         """Add one batch (arrays of equal shape, e.g. ``[env, time]``); returns (ids, mean scores) of episodes that ended in it.
 
         Frames with a negative episode id (an env that does not number episodes) are ignored.

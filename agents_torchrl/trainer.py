@@ -78,7 +78,15 @@ from agents_torchrl.envs import (
 )
 from agents_torchrl.models import build_policy, check_env_fits
 from agents_torchrl.ppo import GRADIENT_MASK_KEY, PPOUpdater
-from agents_torchrl.run_dir import RunDir, RunLock, RunWriteError, atomic_write_json, atomic_write_text, check_writable, read_text
+from agents_torchrl.run_dir import (
+    RunDir,
+    RunLock,
+    RunWriteError,
+    atomic_write_json,
+    atomic_write_text,
+    check_writable,
+    read_text,
+)
 from agents_torchrl.scores import EpisodeScores
 
 __all__ = ["Trainer", "train", "METRIC_COLUMNS", "episode_statistics", "teacher_wants_replay_mask", "torch_device"]
@@ -364,8 +372,9 @@ class Trainer:
             except OSError:
                 pass
 
-    def _build(self, config: TrainConfig, resume: bool, checkpoint: dict[str, Any] | None,
-               counters: dict[str, Any]) -> None:
+    def _build(
+        self, config: TrainConfig, resume: bool, checkpoint: dict[str, Any] | None, counters: dict[str, Any]
+    ) -> None:
         """Envs, agent, evaluator, PPO, logger and run files (the constructor's second half)."""
         torch.manual_seed(config.seed)
         np.random.seed(config.seed % 2**32)
@@ -392,8 +401,9 @@ class Trainer:
             solved = self.task_space.solved_threshold
         self.solved_threshold: float | None = solved
         # 2. The agent, from the env's specs, once the preset's network is known to fit them.
-        check_env_fits(self.resolved["preset"], self.vec.single_observation_space, self.vec.single_action_space,
-                       config.env)
+        check_env_fits(
+            self.resolved["preset"], self.vec.single_observation_space, self.vec.single_action_space, config.env
+        )
         base = to_torchrl(self.vec, device=self.device)
         self.agent = build_policy(self.resolved["preset"], base.observation_spec, base.action_spec, device=self.device)
         # 3. The evaluator: installed before anything resets the env, so CURATE's initial
@@ -603,8 +613,17 @@ class Trainer:
             ) from None
         if self.logger is not None:
             step = row["frames"]
-            for key in ("train_return", "target_return", "fps", "loss_policy", "loss_value", "entropy", "kl_approx",
-                        "clip_fraction", "grad_norm"):
+            for key in (
+                "train_return",
+                "target_return",
+                "fps",
+                "loss_policy",
+                "loss_value",
+                "entropy",
+                "kl_approx",
+                "clip_fraction",
+                "grad_norm",
+            ):
                 value = row[key]
                 if isinstance(value, (int, float)) and math.isfinite(value):
                     self.logger.log_scalar(key, float(value), step=step)
@@ -673,11 +692,15 @@ class Trainer:
         shape = f"{self.ppo.num_envs} envs × {self.ppo.rollout_length} steps"
         plural = "s" if updates != 1 else ""
         if self.frames == 0:
-            return (f"f_max {self.config.frames} frames is rounded up to {updates} PPO update{plural} of {batch} "
-                    f"frames ({shape}): {updates * batch} frames in all")
-        return (f"f_max {self.config.frames} frames with {self.frames} done: the remaining {remaining} are rounded up "
-                f"to {updates} more PPO update{plural} of {batch} frames ({shape}), ending at "
-                f"{self.frames + updates * batch} frames")
+            return (
+                f"f_max {self.config.frames} frames is rounded up to {updates} PPO update{plural} of {batch} "
+                f"frames ({shape}): {updates * batch} frames in all"
+            )
+        return (
+            f"f_max {self.config.frames} frames with {self.frames} done: the remaining {remaining} are rounded up "
+            f"to {updates} more PPO update{plural} of {batch} frames ({shape}), ending at "
+            f"{self.frames + updates * batch} frames"
+        )
 
     def run(self, on_update: Callable[[dict[str, Any], Path | None], None] | None = None) -> dict[str, Any]:
         """Train until R_S on θ_t, f_max frames, or ``max_updates``; returns ``result.json``'s content.
@@ -694,8 +717,15 @@ class Trainer:
         if note is not None:
             print(f"{Path(cfg.out).name}: {note}", file=sys.stderr, flush=True)
         planned = self.frames + self.planned_updates() * self.ppo.frames_per_batch
-        bar = tqdm(total=planned, initial=self.frames, unit="frame", unit_scale=True,
-                   disable=not cfg.progress, dynamic_ncols=True, desc=Path(cfg.out).name)
+        bar = tqdm(
+            total=planned,
+            initial=self.frames,
+            unit="frame",
+            unit_scale=True,
+            disable=not cfg.progress,
+            dynamic_ncols=True,
+            desc=Path(cfg.out).name,
+        )
         if self._lock is None:  # a second run() of this trainer
             self._lock = RunLock.acquire(self.run_dir)
         self._stop_requested = self._stop_now = False
@@ -706,8 +736,12 @@ class Trainer:
                 # episode_id), and tracking them is per-step work on the collection hot path.
                 self._begin_rollout()
                 self.collector = Collector(
-                    self.env, self.agent.acting_policy(), frames_per_batch=self.ppo.frames_per_batch, total_frames=-1,
-                    device=self.device, track_traj_ids=False,
+                    self.env,
+                    self.agent.acting_policy(),
+                    frames_per_batch=self.ppo.frames_per_batch,
+                    total_frames=-1,
+                    device=self.device,
+                    track_traj_ids=False,
                 )
                 started = time.perf_counter()
                 for batch in self.collector:
@@ -802,9 +836,11 @@ class Trainer:
                 self._stop_now = True
                 raise KeyboardInterrupt
             self._stop_requested = True
-            self._say(f"{signal.Signals(signum).name}: stopping at the end of this PPO update (its log row and "
-                      "checkpoint are written); interrupt again to stop now and keep "
-                      + ("no checkpoint" if self.saved_updates is None else f"the checkpoint of update {self.saved_updates}"))
+            self._say(
+                f"{signal.Signals(signum).name}: stopping at the end of this PPO update (its log row and "
+                "checkpoint are written); interrupt again to stop now and keep "
+                + ("no checkpoint" if self.saved_updates is None else f"the checkpoint of update {self.saved_updates}")
+            )
 
         for sig in previous:
             signal.signal(sig, handler)

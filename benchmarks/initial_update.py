@@ -80,9 +80,16 @@ def run_one(domain: str, episodes: int, reading: str, seed: int) -> dict:
 
     with tempfile.TemporaryDirectory() as out:
         config = TrainConfig(
-            env=DOMAINS[domain], teacher="curate", teacher_kwargs={"lambda_theta_reading": reading}, seed=seed,
-            frames=1, out=str(Path(out) / "run"), logger="none", progress=False,
-            evaluator_episodes_per_task=episodes, threads=1,
+            env=DOMAINS[domain],
+            teacher="curate",
+            teacher_kwargs={"lambda_theta_reading": reading},
+            seed=seed,
+            frames=1,
+            out=str(Path(out) / "run"),
+            logger="none",
+            progress=False,
+            evaluator_episodes_per_task=episodes,
+            threads=1,
         )
         trainer = Trainer(config)
         try:
@@ -100,8 +107,17 @@ def run_one(domain: str, episodes: int, reading: str, seed: int) -> dict:
             trainer.env.reset()  # the collector's first reset: CURATE's initial update runs here
             assert teacher.updates == 1, "the first reset did not run the initial update"
             assert torch.get_num_threads() == 1
-            return summary(domain, episodes, reading, seed, teacher, evaluator.frames_played, spent[0],
-                           evaluator.episodes_played, mode="direct")
+            return summary(
+                domain,
+                episodes,
+                reading,
+                seed,
+                teacher,
+                evaluator.frames_played,
+                spent[0],
+                evaluator.episodes_played,
+                mode="direct",
+            )
         finally:
             trainer.close()
 
@@ -114,8 +130,16 @@ def run_pooled(domain: str, episode_counts: list[int], readings: list[str], seed
     from curriculum_envs.teachers import make_teacher
 
     with tempfile.TemporaryDirectory() as out:
-        config = TrainConfig(env=DOMAINS[domain], teacher="curate", seed=seed, frames=1, out=str(Path(out) / "run"),
-                             logger="none", progress=False, threads=1)
+        config = TrainConfig(
+            env=DOMAINS[domain],
+            teacher="curate",
+            seed=seed,
+            frames=1,
+            out=str(Path(out) / "run"),
+            logger="none",
+            progress=False,
+            threads=1,
+        )
         trainer = Trainer(config)  # the untrained policy and its evaluator; no reset, so no update yet
         try:
             space, evaluator = trainer.task_space, trainer.evaluator
@@ -148,24 +172,43 @@ def run_pooled(domain: str, episode_counts: list[int], readings: list[str], seed
             teacher = make_teacher("curate", space, seed=seed, lambda_theta_reading=reading)
             teacher.set_evaluator(evaluate)
             teacher.sample()  # runs the initial update
-            records.append(summary(domain, k, reading, seed, teacher, played["frames"], played["frames"] * cpu_per_frame,
-                                   played["episodes"], mode="pool"))
+            records.append(
+                summary(
+                    domain,
+                    k,
+                    reading,
+                    seed,
+                    teacher,
+                    played["frames"],
+                    played["frames"] * cpu_per_frame,
+                    played["episodes"],
+                    mode="pool",
+                )
+            )
     return records
 
 
 LAMBDA_INDEX = {"bounded": 0, "printed": 1}
 
 
-def summary(domain: str, k: int, reading: str, seed: int, teacher, frames: float, seconds: float, episodes: int,
-            mode: str) -> dict:
+def summary(
+    domain: str, k: int, reading: str, seed: int, teacher, frames: float, seconds: float, episodes: int, mode: str
+) -> dict:
     mean, cov = teacher.mean, teacher.cov
     draws = teacher.space.discretize(np.random.default_rng(seed).multivariate_normal(mean, cov, 2000))
     common = Counter(tuple(int(v) for v in row) for row in draws).most_common(3)
     return {
-        "domain": domain, "episodes": k, "reading": reading, "seed": seed, "mode": mode,
-        "theta_i": teacher.theta_i.tolist(), "cov": cov.tolist(),
+        "domain": domain,
+        "episodes": k,
+        "reading": reading,
+        "seed": seed,
+        "mode": mode,
+        "theta_i": teacher.theta_i.tolist(),
+        "cov": cov.tolist(),
         "most_common": [[list(task), count / len(draws)] for task, count in common],
-        "eval_seconds": seconds, "eval_frames": frames, "eval_episodes": episodes,
+        "eval_seconds": seconds,
+        "eval_frames": frames,
+        "eval_episodes": episodes,
     }
 
 
@@ -183,28 +226,37 @@ def table(records: list[dict]) -> str:
             continue
         lines += [f"\n{domain} — paper (App. F.1): {PAPER[domain]}", ""]
         if domain == "multiroom":
-            lines.append("| episodes per θ_j | λ reading | seeds | θ_i mean ± std | θ_i median | eval frames | eval CPU s |")
+            lines.append(
+                "| episodes per θ_j | λ reading | seeds | θ_i mean ± std | θ_i median | eval frames | eval CPU s |"
+            )
             lines.append("|---|---|---|---|---|---|---|")
         else:
-            lines.append("| episodes per θ_j | λ reading | seeds | mostly (R1, W0) | mostly (R0, W0) | other | "
-                         "θ_i mean | eval frames | eval CPU s |")
+            lines.append(
+                "| episodes per θ_j | λ reading | seeds | mostly (R1, W0) | mostly (R0, W0) | other | "
+                "θ_i mean | eval frames | eval CPU s |"
+            )
             lines.append("|---|---|---|---|---|---|---|---|---|")
         keys = sorted({(r.get("mode", "direct"), r["episodes"], r["reading"]) for r in rows})
         for mode, episodes, reading in keys:
-            group = [r for r in rows if (r.get("mode", "direct"), r["episodes"], r["reading"]) == (mode, episodes, reading)]
+            group = [
+                r for r in rows if (r.get("mode", "direct"), r["episodes"], r["reading"]) == (mode, episodes, reading)
+            ]
             theta = np.array([r["theta_i"] for r in group])
             frames = np.mean([r["eval_frames"] for r in group])
             seconds = np.mean([r["eval_seconds"] for r in group])
             head = f"| {episodes} ({mode}) | {reading} | {len(group)} |"
             if domain == "multiroom":
-                lines.append(f"{head} {theta[:, 0].mean():.3f} ± {theta[:, 0].std():.3f} | "
-                             f"{np.median(theta[:, 0]):.3f} | {frames:.0f} | {seconds:.1f} |")
+                lines.append(
+                    f"{head} {theta[:, 0].mean():.3f} ± {theta[:, 0].std():.3f} | "
+                    f"{np.median(theta[:, 0]):.3f} | {frames:.0f} | {seconds:.1f} |"
+                )
             else:
                 modes = [tuple(r["most_common"][0][0]) for r in group]
                 r1w0, r0w0 = modes.count((1, 0)), modes.count((0, 0))
                 mean = ", ".join(f"{v:.2f}" for v in theta.mean(axis=0))
-                lines.append(f"{head} {r1w0} | {r0w0} | {len(group) - r1w0 - r0w0} | ({mean}) | "
-                             f"{frames:.0f} | {seconds:.1f} |")
+                lines.append(
+                    f"{head} {r1w0} | {r0w0} | {len(group) - r1w0 - r0w0} | ({mean}) | {frames:.0f} | {seconds:.1f} |"
+                )
     return "\n".join(lines)
 
 
@@ -229,8 +281,11 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"unknown domains {unknown}; known: {sorted(DOMAINS)}")
         episodes = [int(e) for e in args.episodes.split(",")]
         readings = [r.strip() for r in args.readings.split(",") if r.strip()]
-        done = {(r["domain"], r["episodes"], r["reading"], r["seed"]) for r in load(args.results)
-                if r.get("mode", "direct") == args.mode}
+        done = {
+            (r["domain"], r["episodes"], r["reading"], r["seed"])
+            for r in load(args.results)
+            if r.get("mode", "direct") == args.mode
+        }
         shard, shards = (int(x) for x in args.shard.split("/"))
         for seed in range(shard, args.seeds, shards):  # seeds outermost: a partial run covers every candidate
             for domain in domains:
@@ -240,8 +295,11 @@ def main(argv: list[str] | None = None) -> int:
                     for record in run_pooled(domain, episodes, readings, seed, args.pool):
                         with args.results.open("a") as handle:
                             handle.write(json.dumps(record) + "\n")
-                        print(f"{domain} k={record['episodes']} {record['reading']} seed={seed}: "
-                              f"θ_i={np.round(record['theta_i'], 3).tolist()} mode={record['most_common'][0]}", flush=True)
+                        print(
+                            f"{domain} k={record['episodes']} {record['reading']} seed={seed}: "
+                            f"θ_i={np.round(record['theta_i'], 3).tolist()} mode={record['most_common'][0]}",
+                            flush=True,
+                        )
                     continue
                 for k in episodes:
                     for reading in readings:
@@ -250,9 +308,12 @@ def main(argv: list[str] | None = None) -> int:
                         record = run_one(domain, k, reading, seed)
                         with args.results.open("a") as handle:
                             handle.write(json.dumps(record) + "\n")
-                        print(f"{domain} k={k} {reading} seed={seed}: θ_i={np.round(record['theta_i'], 3).tolist()} "
-                              f"mode={record['most_common'][0]} {record['eval_frames']} frames "
-                              f"{record['eval_seconds']:.1f} s", flush=True)
+                        print(
+                            f"{domain} k={k} {reading} seed={seed}: θ_i={np.round(record['theta_i'], 3).tolist()} "
+                            f"mode={record['most_common'][0]} {record['eval_frames']} frames "
+                            f"{record['eval_seconds']:.1f} s",
+                            flush=True,
+                        )
     print(table(load(args.results)))
     return 0
 

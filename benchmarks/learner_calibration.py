@@ -97,8 +97,12 @@ class Curve:
         self.lengths.append(mean_length)
         if self.report_every and len(self.frames) % self.report_every == 0:
             kl = f", policy KL per update {self.kls[-1]:.1e}" if self.kls else ""
-            print(f"  {self.label}: {frames / 1e6:.2f} M frames, training return {mean_return:.3f}, "
-                  f"episode length {mean_length:.1f}{kl}", file=sys.stderr, flush=True)
+            print(
+                f"  {self.label}: {frames / 1e6:.2f} M frames, training return {mean_return:.3f}, "
+                f"episode length {mean_length:.1f}{kl}",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def frames_to(self, level: float) -> int | None:
         for frames, value in zip(self.frames, self.returns):
@@ -210,7 +214,11 @@ class SeparateConvAgent(nn.Module):
         return None
 
     def forward(self, image: torch.Tensor, direction: torch.Tensor, starts: torch.Tensor, state: Any):
-        return self.actor_net(image, direction, starts, state)[0], self.critic_net(image, direction, starts, state)[1], state
+        return (
+            self.actor_net(image, direction, starts, state)[0],
+            self.critic_net(image, direction, starts, state)[1],
+            state,
+        )
 
 
 class SharedMlpAgent(nn.Module):
@@ -222,7 +230,12 @@ class SharedMlpAgent(nn.Module):
         super().__init__()
         self.trunk = nn.Sequential(nn.Linear(7 * 7 * 3 + 4, 64), nn.Tanh(), nn.Linear(64, 64), nn.Tanh())
         self.actor, self.critic = nn.Linear(64, num_actions), nn.Linear(64, 1)
-        for layer, gain in ((self.trunk[0], np.sqrt(2)), (self.trunk[2], np.sqrt(2)), (self.actor, 0.01), (self.critic, 1.0)):
+        for layer, gain in (
+            (self.trunk[0], np.sqrt(2)),
+            (self.trunk[2], np.sqrt(2)),
+            (self.actor, 0.01),
+            (self.critic, 1.0),
+        ):
             nn.init.orthogonal_(layer.weight, gain), nn.init.zeros_(layer.bias)
 
     def initial_state(self, batch: int) -> Any:
@@ -353,8 +366,9 @@ def _fixed_task_envs(rooms: int, envs: int, seed: int) -> gym.vector.VectorEnv:
     return vec
 
 
-def minimal_ppo(agent_cls: type[nn.Module], rooms: int, seed: int, max_frames: int, s: Settings,
-                stop_at: float) -> Curve:
+def minimal_ppo(
+    agent_cls: type[nn.Module], rooms: int, seed: int, max_frames: int, s: Settings, stop_at: float
+) -> Curve:
     """Train a minimal PPO loop on a fixed task until the training return reaches ``stop_at``."""
     torch.manual_seed(seed)
     vec = _fixed_task_envs(rooms, s.envs, seed)
@@ -366,8 +380,9 @@ def minimal_ppo(agent_cls: type[nn.Module], rooms: int, seed: int, max_frames: i
     episode_return, episode_length = np.zeros(s.envs), np.zeros(s.envs, dtype=int)
     curve, frames, began = Curve(label=f"{agent_cls.__name__} seed {seed}", report_every=5), 0, time.perf_counter()
     while frames < max_frames:
-        buf: dict[str, list[torch.Tensor]] = {k: [] for k in ("image", "direction", "start", "action", "logp", "value",
-                                                              "reward", "done", "bootstrap")}
+        buf: dict[str, list[torch.Tensor]] = {
+            k: [] for k in ("image", "direction", "start", "action", "logp", "value", "reward", "done", "bootstrap")
+        }
         state0 = state
         finished_returns, finished_lengths = [], []
         with torch.no_grad():
@@ -389,11 +404,17 @@ def minimal_ppo(agent_cls: type[nn.Module], rooms: int, seed: int, max_frames: i
                     fstate = None if state is None else tuple(x[:, idx] for x in state)
                     _, fval, _ = agent(fimg, fdir, torch.zeros(len(idx), 1, dtype=torch.bool), fstate)
                     bootstrap[idx] = fval[:, 0]
-                for key, val in (("image", image), ("direction", direction), ("start", starts), ("action", action),
-                                 ("logp", dist.log_prob(action)), ("value", value[:, 0]),
-                                 ("reward", torch.as_tensor(reward, dtype=torch.float32)),
-                                 ("done", torch.as_tensor(done)),
-                                 ("bootstrap", bootstrap * torch.as_tensor(trunc, dtype=torch.float32))):
+                for key, val in (
+                    ("image", image),
+                    ("direction", direction),
+                    ("start", starts),
+                    ("action", action),
+                    ("logp", dist.log_prob(action)),
+                    ("value", value[:, 0]),
+                    ("reward", torch.as_tensor(reward, dtype=torch.float32)),
+                    ("done", torch.as_tensor(done)),
+                    ("bootstrap", bootstrap * torch.as_tensor(trunc, dtype=torch.float32)),
+                ):
                     buf[key].append(val)
                 episode_return += reward
                 episode_length += 1
@@ -402,8 +423,12 @@ def minimal_ppo(agent_cls: type[nn.Module], rooms: int, seed: int, max_frames: i
                     finished_lengths.append(episode_length[i])
                 episode_return[done], episode_length[done] = 0.0, 0
                 start = done
-            _, last_value, _ = agent(torch.as_tensor(obs["image"])[:, None], torch.as_tensor(obs["direction"])[:, None],
-                                     torch.as_tensor(start)[:, None], state)
+            _, last_value, _ = agent(
+                torch.as_tensor(obs["image"])[:, None],
+                torch.as_tensor(obs["direction"])[:, None],
+                torch.as_tensor(start)[:, None],
+                state,
+            )
         data = {k: torch.stack(v, 1) for k, v in buf.items()}  # [envs, rollout]
         advantages = torch.zeros(s.envs, s.rollout)
         gae, next_value = torch.zeros(s.envs), last_value[:, 0]
@@ -421,8 +446,12 @@ def minimal_ppo(agent_cls: type[nn.Module], rooms: int, seed: int, max_frames: i
                 hs, cs, st = [], [], state0
                 for begin in range(0, s.rollout, length):
                     hs.append(st[0]), cs.append(st[1])
-                    _, _, st = agent(data["image"][:, begin:begin + length], data["direction"][:, begin:begin + length],
-                                     data["start"][:, begin:begin + length], st)
+                    _, _, st = agent(
+                        data["image"][:, begin : begin + length],
+                        data["direction"][:, begin : begin + length],
+                        data["start"][:, begin : begin + length],
+                        st,
+                    )
             width = hs[0].shape[-1]
             seq_states = (torch.stack(hs, 2).reshape(1, -1, width), torch.stack(cs, 2).reshape(1, -1, width))
 
@@ -456,8 +485,11 @@ def minimal_ppo(agent_cls: type[nn.Module], rooms: int, seed: int, max_frames: i
             log_ratio = torch.distributions.Categorical(logits=logits).log_prob(flat["action"]) - flat["logp"]
             curve.kls.append(float((log_ratio.exp() - 1 - log_ratio).mean()))
         frames += s.envs * s.rollout
-        curve.add(frames, float(np.mean(finished_returns)) if finished_returns else 0.0,
-                  float(np.mean(finished_lengths)) if finished_lengths else float(s.rollout))
+        curve.add(
+            frames,
+            float(np.mean(finished_returns)) if finished_returns else 0.0,
+            float(np.mean(finished_lengths)) if finished_lengths else float(s.rollout),
+        )
         if curve.returns[-1] >= stop_at:
             break
     vec.close()
@@ -475,24 +507,41 @@ class _StoppingTrainer(Trainer):
         super()._record(row, tasks, described)
         # mean episode length ≈ frames of the rollout / episodes that ended in it
         episodes = max(1, int(row["train_episodes"]))
-        self.curve.add(int(row["frames"]), float(np.nan_to_num(row["train_return"])),
-                       self.ppo.frames_per_batch / episodes)
+        self.curve.add(
+            int(row["frames"]), float(np.nan_to_num(row["train_return"])), self.ppo.frames_per_batch / episodes
+        )
 
     def _done(self) -> bool:
         return super()._done() or (bool(self.curve.returns) and self.curve.returns[-1] >= self.stop_at)
 
 
-def reference(rooms: int, seed: int, max_frames: int, s: Settings, stop_at: float,
-              overrides: Sequence[str] = ()) -> Curve:
+def reference(
+    rooms: int, seed: int, max_frames: int, s: Settings, stop_at: float, overrides: Sequence[str] = ()
+) -> Curve:
     """Train agents_torchrl's Trainer on the fixed task (target evaluation off)."""
     with tempfile.TemporaryDirectory() as out:
         data: dict[str, Any] = {
-            "env": "CurriculumMultiRoom-v0", "seed": seed, "frames": max_frames, "out": out,
-            "fixed_task": [float(rooms)], "eval_every": 10**9, "checkpoint_every": 10**9,
-            "progress": False, "logger": "none",
-            "ppo": {"num_envs": s.envs, "rollout_length": s.rollout, "lr": s.lr, "epochs": s.epochs,
-                    "minibatches": s.minibatches, "gamma": s.gamma, "gae_lambda": s.lam,
-                    "clip_epsilon": s.clip, "entropy_coef": s.entropy, "sequence_length": s.bptt},
+            "env": "CurriculumMultiRoom-v0",
+            "seed": seed,
+            "frames": max_frames,
+            "out": out,
+            "fixed_task": [float(rooms)],
+            "eval_every": 10**9,
+            "checkpoint_every": 10**9,
+            "progress": False,
+            "logger": "none",
+            "ppo": {
+                "num_envs": s.envs,
+                "rollout_length": s.rollout,
+                "lr": s.lr,
+                "epochs": s.epochs,
+                "minibatches": s.minibatches,
+                "gamma": s.gamma,
+                "gae_lambda": s.lam,
+                "clip_epsilon": s.clip,
+                "entropy_coef": s.entropy,
+                "sequence_length": s.bptt,
+            },
         }
         for override in overrides:
             data = merge(data, parse_override(override))
@@ -524,7 +573,9 @@ MINIMAL_AGENTS: dict[str, type[nn.Module]] = {
 
 
 def _minimal(agent_cls: type[nn.Module]) -> Callable[..., Curve]:
-    def learner(rooms: int, seed: int, max_frames: int, s: Settings, stop_at: float, overrides: Sequence[str] = ()) -> Curve:
+    def learner(
+        rooms: int, seed: int, max_frames: int, s: Settings, stop_at: float, overrides: Sequence[str] = ()
+    ) -> Curve:
         return minimal_ppo(agent_cls, rooms, seed, max_frames, s, stop_at)
 
     return learner
@@ -551,9 +602,14 @@ def main() -> None:
     parser.add_argument("--max-frames", type=float, default=1e6)
     parser.add_argument("--stop-at", type=float, default=0.9, help="stop a run once its training return reaches this")
     parser.add_argument("--bptt", type=int, default=32, help="truncated-BPTT length of the LSTM learners")
-    parser.add_argument("--set", nargs="*", default=[], metavar="LEARNER:KEY=VALUE",
-                        help="a setting of one learner: minimal:lr=3e-4 (a Settings field) or "
-                             "reference:ppo.lr=3e-4 (a TrainConfig override)")
+    parser.add_argument(
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="LEARNER:KEY=VALUE",
+        help="a setting of one learner: minimal:lr=3e-4 (a Settings field) or "
+        "reference:ppo.lr=3e-4 (a TrainConfig override)",
+    )
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--csv", default=None, help="write every update's training return here")
     args = parser.parse_args()
@@ -577,14 +633,18 @@ def main() -> None:
                 curve = LEARNERS[learner](rooms, seed, int(args.max_frames), settings, args.stop_at, overrides)
                 summary.setdefault((learner, rooms), []).append(curve)
                 reach = {level: curve.frames_to(level) for level in LEVELS}
-                print(f"{learner:13s} rooms={rooms} seed={seed}: "
-                      + ", ".join(f"→{level}: {'—' if f is None else f'{f / 1e6:.2f} M'}" for level, f in reach.items())
-                      + f"; last return {curve.returns[-1]:.3f}; {len(curve.frames)} updates in {curve.seconds:.0f} s",
-                      flush=True)
-                rows += [{"learner": learner, "rooms": rooms, "seed": seed, "frames": f, "train_return": r}
-                         for f, r in zip(curve.frames, curve.returns)]
+                print(
+                    f"{learner:13s} rooms={rooms} seed={seed}: "
+                    + ", ".join(f"→{level}: {'—' if f is None else f'{f / 1e6:.2f} M'}" for level, f in reach.items())
+                    + f"; last return {curve.returns[-1]:.3f}; {len(curve.frames)} updates in {curve.seconds:.0f} s",
+                    flush=True,
+                )
+                rows += [
+                    {"learner": learner, "rooms": rooms, "seed": seed, "frames": f, "train_return": r}
+                    for f, r in zip(curve.frames, curve.returns)
+                ]
     print()
-    print(f"| learner | rooms | frames to 0.7 (median, seeds there) | frames to 0.9 | s per update |")
+    print("| learner | rooms | frames to 0.7 (median, seeds there) | frames to 0.9 | s per update |")
     print("|---|---|---|---|---|")
     for (learner, rooms), curves in summary.items():
         per_update = sum(c.seconds for c in curves) / max(1, sum(len(c.frames) for c in curves))

@@ -38,13 +38,26 @@ from agents_torchrl.trainer import Trainer
 
 def _collect(sequence_length: int, seed: int):
     config = TrainConfig(
-        env="CurriculumMultiRoom-v0", teacher="dr", seed=seed, frames=10**9, out=tempfile.mkdtemp(), max_updates=1,
-        ppo={"sequence_length": sequence_length}, eval_every=10**9, checkpoint_every=10**9, progress=False,
+        env="CurriculumMultiRoom-v0",
+        teacher="dr",
+        seed=seed,
+        frames=10**9,
+        out=tempfile.mkdtemp(),
+        max_updates=1,
+        ppo={"sequence_length": sequence_length},
+        eval_every=10**9,
+        checkpoint_every=10**9,
+        progress=False,
         logger="none",
     )
     trainer = Trainer(config)
-    collector = Collector(trainer.env, trainer.agent.acting_policy(), frames_per_batch=trainer.ppo.frames_per_batch,
-                          total_frames=-1, track_traj_ids=False)
+    collector = Collector(
+        trainer.env,
+        trainer.agent.acting_policy(),
+        frames_per_batch=trainer.ppo.frames_per_batch,
+        total_frames=-1,
+        track_traj_ids=False,
+    )
     batch = trainer.updater.prepare(next(iter(collector)))
     collector.shutdown()
     return trainer, batch
@@ -82,8 +95,10 @@ def main() -> None:
         state = {k: v.clone() for k, v in trainer.agent.modules.state_dict().items()}
         starts = int(batch.get("is_init").sum())
         ppo = trainer.ppo
-        print(f"batch {ppo.num_envs} × {ppo.rollout_length}, {starts} episode starts, {ppo.epochs} epochs, "
-              f"{ppo.sequence_length}-step sequences, one torch thread")
+        print(
+            f"batch {ppo.num_envs} × {ppo.rollout_length}, {starts} episode starts, {ppo.epochs} epochs, "
+            f"{ppo.sequence_length}-step sequences, one torch thread"
+        )
         rounds: dict[str, list[float]] = {"packed": [], "grouped": [], "floor": []}
         for _ in range(args.repeats):
             rounds["packed"].append(_timed_update(trainer, batch, state, LSTMModule))
@@ -92,8 +107,10 @@ def main() -> None:
         best = {name: min(values) for name, values in rounds.items()}
         for name, seconds in best.items():
             print(f"  {name:8s} {seconds:6.2f} CPU-s per update")
-        print(f"  grouped / packed = {best['grouped'] / best['packed']:.2f}; "
-              f"grouped / floor = {best['grouped'] / best['floor']:.2f}")
+        print(
+            f"  grouped / packed = {best['grouped'] / best['packed']:.2f}; "
+            f"grouped / floor = {best['grouped'] / best['floor']:.2f}"
+        )
     finally:
         trainer.close()
 

@@ -106,7 +106,13 @@ class SlotCurriculum:
         finished = np.flatnonzero(done)
         for i in finished.tolist():
             self.teacher.observe(
-                Episode(self.task[i].copy(), float(self.episode_return[i]), int(self.length[i]), int(self.level_seed[i]), int(self.episode_id[i]))
+                Episode(
+                    self.task[i].copy(),
+                    float(self.episode_return[i]),
+                    int(self.length[i]),
+                    int(self.level_seed[i]),
+                    int(self.episode_id[i]),
+                )
             )
         for i in finished.tolist():
             self.pending[i] = self._draw()
@@ -177,7 +183,9 @@ def main() -> None:
     parser.add_argument("--teacher", default="curate")
     args = parser.parse_args()
     steps = args.steps if len(args.steps) == len(args.num_envs) else args.steps[:1] * len(args.num_envs)
-    print("| slots | steps | episodes (rooms 1/2/3/4) | Sync steps/s | batched steps/s | ratio (wall) | ratio (CPU) | layer / env |")
+    print(
+        "| slots | steps | episodes (rooms 1/2/3/4) | Sync steps/s | batched steps/s | ratio (wall) | ratio (CPU) | layer / env |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for num_envs, count in zip(args.num_envs, steps):
         r = compare(num_envs, count, args.blocks, args.seed, args.teacher)

@@ -92,7 +92,16 @@ def lockstep(
     twins = [ParametricMultiRoom(max_steps=max_steps) for _ in range(num_envs)]
     dists: list[np.ndarray | None] = [None] * num_envs
     label: list[tuple[int, int]] = [(0, 0)] * num_envs
-    covered = {"episodes": 0, "steps": 0, "goals": 0, "truncated": 0, "both": 0, "longest_goal": 0, "toggles": 0, "rooms": Counter()}
+    covered = {
+        "episodes": 0,
+        "steps": 0,
+        "goals": 0,
+        "truncated": 0,
+        "both": 0,
+        "longest_goal": 0,
+        "toggles": 0,
+        "rooms": Counter(),
+    }
 
     def start(slots: np.ndarray) -> None:
         rooms = rng.integers(1, 5, len(slots))
@@ -121,7 +130,10 @@ def lockstep(
         for i in range(num_envs):
             where = f"slot {i}, step {twins[i].step_count}, rooms {label[i][0]}, level seed {label[i][1]}"
             if not active[i]:
-                assert np.array_equal(obs["image"][i], before["image"][i]) and obs["direction"][i] == before["direction"][i], where
+                assert (
+                    np.array_equal(obs["image"][i], before["image"][i])
+                    and obs["direction"][i] == before["direction"][i]
+                ), where
                 assert reward[i] == 0 and not terminated[i] and not truncated[i], where
                 continue
             if actions[i] == _TOGGLE:
@@ -141,7 +153,9 @@ def lockstep(
             covered["truncated"] += int(truncated.sum())
             covered["both"] += int((terminated & truncated).sum())
             if terminated.any():
-                covered["longest_goal"] = max(covered["longest_goal"], max(twins[i].step_count for i in np.flatnonzero(terminated)))
+                covered["longest_goal"] = max(
+                    covered["longest_goal"], max(twins[i].step_count for i in np.flatnonzero(terminated))
+                )
             covered["rooms"].update(label[i][0] for i in ended.tolist())
             start(ended)
             started += ended.size
@@ -163,8 +177,13 @@ def main() -> None:
     for policy in args.policies.split(","):
         began = time.perf_counter()
         covered = lockstep(
-            args.episodes, policy, num_envs=args.num_envs, max_steps=args.max_steps,
-            idle=args.idle, epsilon=args.epsilon, seed=args.seed,
+            args.episodes,
+            policy,
+            num_envs=args.num_envs,
+            max_steps=args.max_steps,
+            idle=args.idle,
+            epsilon=args.epsilon,
+            seed=args.seed,
         )
         print(
             f"{policy}: identical over {covered['episodes']} episodes ({covered['steps']} steps; episodes per "

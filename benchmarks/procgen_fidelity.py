@@ -72,7 +72,9 @@ def task_grid(space, rng: np.random.Generator, interior: int = 12, full_limit: i
     return corners + inside
 
 
-def _stat_estimates(name: str, gen: LevelGenerator, theta: tuple[int, ...], states: list, seeds: list[int]) -> dict[int, float]:
+def _stat_estimates(
+    name: str, gen: LevelGenerator, theta: tuple[int, ...], states: list, seeds: list[int]
+) -> dict[int, float]:
     """θ̂ per distribution axis from the content of the levels of one task."""
     out: dict[int, float] = {}
     if name == "Jumper":
@@ -212,7 +214,9 @@ def fidelity(spec, mode: str, seeds: int, rng: np.random.Generator) -> list[dict
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, default=8, help="level seeds per task")
-    parser.add_argument("--stat-seeds", type=int, default=64, help="level seeds per task for games with distribution axes")
+    parser.add_argument(
+        "--stat-seeds", type=int, default=64, help="level seeds per task for games with distribution axes"
+    )
     parser.add_argument("--games", default="", help="comma-separated game names (default: every game module)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the task grid and the level seeds")
     args = parser.parse_args()

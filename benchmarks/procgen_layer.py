@@ -50,7 +50,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     bench = _procgen_levels()
     print(f"machine: {bench.machine()}")
-    print(f"{args.envs} slots, random actions, {args.steps} steps per side; layer = replay ÷ curriculum, ratio = bare ÷ curriculum")
+    print(
+        f"{args.envs} slots, random actions, {args.steps} steps per side; layer = replay ÷ curriculum, ratio = bare ÷ curriculum"
+    )
     header = f"{'game':<17} {'mode':<5}" + "".join(f" | {t + ' layer':>17} {'ratio':>6}" for t in args.teachers)
     print(header)
     missed = []

@@ -247,7 +247,9 @@ NOOP = 4
 """Procgen's no-op action (the empty key combination): the agent stands still."""
 
 
-def time_level_cost(name: str, mode: str, steps: int = 200, num_envs: int = 64, rounds: int = 3, seed: int = 0) -> dict[str, float]:
+def time_level_cost(
+    name: str, mode: str, steps: int = 200, num_envs: int = 64, rounds: int = 3, seed: int = 0
+) -> dict[str, float]:
     """Procgen's own ms/step on levels of fixed θ (θ_e, the middle of Θ, θ_t), beside its own
     default levels, with no-op actions and no layer at all.
 
@@ -325,13 +327,17 @@ def machine() -> str:
 
 def main(argv: Sequence[str] | None = None, *, only_start: bool = False) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--games", nargs="*", default=list(GAME_SPECS), help=f"games (default: all of {list(GAME_SPECS)})")
+    parser.add_argument(
+        "--games", nargs="*", default=list(GAME_SPECS), help=f"games (default: all of {list(GAME_SPECS)})"
+    )
     parser.add_argument("--mode", default="easy", choices=["easy", "hard"])
     parser.add_argument("--starts", type=int, default=300, help="level starts timed per game")
     parser.add_argument("--steps", type=int, default=2000, help="vector steps timed per side and game")
     parser.add_argument("--envs", type=int, default=64, help="slots of the vector envs")
     parser.add_argument("--only-start", action="store_true", help="only the level-start part")
-    parser.add_argument("--teacher", default="curate", help="the vector env's teacher (default curate, as the goal states)")
+    parser.add_argument(
+        "--teacher", default="curate", help="the vector env's teacher (default curate, as the goal states)"
+    )
     args = parser.parse_args(argv)
     only_start = only_start or args.only_start
     unknown = sorted(set(args.games) - set(GAME_SPECS))
@@ -339,7 +345,9 @@ def main(argv: Sequence[str] | None = None, *, only_start: bool = False) -> int:
         parser.error(f"unknown games {unknown}; known: {list(GAME_SPECS)}")
     print(f"machine: {machine()}")
     print(f"\nlevel start ({args.mode}, {args.starts} starts per game, θ uniform over Θ, fresh seeds; ms)")
-    print(f"{'game':<10} {'median':>7} {'p99':>7} {'cpu med':>8} {'cpu p99':>8} {'jumps':>6} | {'from reset':>10} {'p99':>7} | {'fresh env build':>15} {'build+close':>12} {'p99':>7} | {'speed-up':>8}")
+    print(
+        f"{'game':<10} {'median':>7} {'p99':>7} {'cpu med':>8} {'cpu p99':>8} {'jumps':>6} | {'from reset':>10} {'p99':>7} | {'fresh env build':>15} {'build+close':>12} {'p99':>7} | {'speed-up':>8}"
+    )
     starts, vectors = {}, {}
     for name in args.games:
         r = starts[name] = time_level_starts(name, args.mode, args.starts)
@@ -353,7 +361,9 @@ def main(argv: Sequence[str] | None = None, *, only_start: bool = False) -> int:
         print(f"\ngoal (level start median < {LEVEL_START_GOAL_MS:g} ms):")
         print("\n".join(goal_lines(starts, {})))
         return 0
-    print(f"\nvector env ({args.mode}, {args.envs} slots, {args.teacher}, random actions, {args.steps} steps per side; steps/s)")
+    print(
+        f"\nvector env ({args.mode}, {args.envs} slots, {args.teacher}, random actions, {args.steps} steps per side; steps/s)"
+    )
     print(
         f"{'game':<10} {'curriculum':>10} {'bare':>8} {'ratio':>6} {'pair median':>12} | {'replay':>7} {'layer':>6} {'levels':>7} | "
         f"{'episodes/step':>14} {'built ahead':>12}"
@@ -369,7 +379,9 @@ def main(argv: Sequence[str] | None = None, *, only_start: bool = False) -> int:
         f"\nProcgen's own cost of θ-levels ({args.mode}, {args.envs} slots, bare env, no-op actions, no layer; "
         "ms/step, and default levels ÷ θ-levels as speed)"
     )
-    print(f"{'game':<10} {'default':>8} | {'θ_e':>7} {'speed':>6} | {'middle':>7} {'speed':>6} | {'θ_t':>7} {'speed':>6} | {'ends/step':>9}")
+    print(
+        f"{'game':<10} {'default':>8} | {'θ_e':>7} {'speed':>6} | {'middle':>7} {'speed':>6} | {'θ_t':>7} {'speed':>6} | {'ends/step':>9}"
+    )
     for name in args.games:
         r = time_level_cost(name, args.mode, num_envs=args.envs)
         ends = max(r[f"{label}_ends_per_step"] for label in ("default", "θ_e", "middle", "θ_t"))

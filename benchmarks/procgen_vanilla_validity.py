@@ -76,10 +76,15 @@ def main(argv: list[str] | None = None) -> int:
     for game in args.games:
         for mode in args.modes:
             start = time.perf_counter()
-            checked, refused, first = sweep(game, mode, range(args.seeds), args.play_levels, args.play_steps, args.every)
+            checked, refused, first = sweep(
+                game, mode, range(args.seeds), args.play_levels, args.play_steps, args.every
+            )
             total_checked += checked
             total_refused += refused
-            print(f"{game:<10} {mode:<5} {checked:>8} {refused:>8} {time.perf_counter() - start:>6.1f}  {first[:150]}", flush=True)
+            print(
+                f"{game:<10} {mode:<5} {checked:>8} {refused:>8} {time.perf_counter() - start:>6.1f}  {first[:150]}",
+                flush=True,
+            )
     print(f"all: {total_checked} vanilla states checked, {total_refused} refused")
     return 1 if total_refused else 0
 

@@ -43,16 +43,17 @@ import curriculum_envs  # noqa: F401  (registers ParametricMultiRoom-v0)
 from curriculum_envs import Axis, TaskSpace
 from curriculum_envs.teachers import Episode
 from curriculum_envs.teachers.curate import Curate
-from curriculum_envs.teachers.curate_maths import automatic_hyperparameters, curriculum_reward, discretized_gaussian_sample
+from curriculum_envs.teachers.curate_maths import (
+    automatic_hyperparameters,
+    curriculum_reward,
+    discretized_gaussian_sample,
+)
 from curriculum_envs.teachers.reps import reps_update
 
 
 def space_of(dim: int) -> TaskSpace:
     """d axes; even positions integer in [0, 4], odd ones continuous in [0, 1]."""
-    axes = [
-        Axis(f"a{i}", 0, 4, kind="int") if i % 2 == 0 else Axis(f"a{i}", 0.0, 1.0)
-        for i in range(dim)
-    ]
+    axes = [Axis(f"a{i}", 0, 4, kind="int") if i % 2 == 0 else Axis(f"a{i}", 0.0, 1.0) for i in range(dim)]
     return TaskSpace(axes, solved_threshold=0.7, name=f"bench-{dim}d")
 
 
@@ -76,8 +77,15 @@ def time_round(space: TaskSpace, samples: int, repeats: int, rng: np.random.Gene
 
     def fit() -> None:
         nu = curriculum_reward(
-            thetas, returns, solved_threshold=0.7, theta_e=space.easiest, theta_t=space.target_task,
-            lambda_theta=hyper.lambda_theta, lambda_d=hyper.lambda_d, use_dist=True, theta_i=hyper.mean0,
+            thetas,
+            returns,
+            solved_threshold=0.7,
+            theta_e=space.easiest,
+            theta_t=space.target_task,
+            lambda_theta=hyper.lambda_theta,
+            lambda_d=hyper.lambda_d,
+            use_dist=True,
+            theta_i=hyper.mean0,
         )
         mean, _, _ = reps_update(thetas, nu, 0.75, 0.05)
         space.clip(mean)
@@ -155,30 +163,44 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not dims or min(dims) < 1:
         parser.error(f"--dims must be positive, got {args.dims!r}")
 
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-          f"python {platform.python_version()}, numpy {np.__version__}; CPU time, medians of {args.repeats} repeats")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+        f"python {platform.python_version()}, numpy {np.__version__}; CPU time, medians of {args.repeats} repeats"
+    )
     episode = episode_seconds(args.episodes, args.seed)
-    print(f"MultiRoom episode (reset + 80 random steps, uniform rooms): {episode * 1e3:.2f} ms CPU "
-          f"(median of {args.episodes})")
+    print(
+        f"MultiRoom episode (reset + 80 random steps, uniform rooms): {episode * 1e3:.2f} ms CPU "
+        f"(median of {args.episodes})"
+    )
     n_s = args.samples
-    print(f"N_s = {n_s}; an initial update (N_r = 4) is fed by {4 * n_s} episodes "
-          f"({4 * n_s * episode * 1e3:.0f} ms), a later one (N_r = 2) by {2 * n_s} ({2 * n_s * episode * 1e3:.0f} ms)\n")
+    print(
+        f"N_s = {n_s}; an initial update (N_r = 4) is fed by {4 * n_s} episodes "
+        f"({4 * n_s * episode * 1e3:.0f} ms), a later one (N_r = 2) by {2 * n_s} ({2 * n_s * episode * 1e3:.0f} ms)\n"
+    )
 
-    header = (f"{'dim':>3} {'REPS fit':>10} {'(1 thread)':>10} {'discretize':>11} {'initial upd':>12} {'later upd':>10} "
-              f"{'sample':>8} {'initial/eps':>12} {'later/eps':>10} {'sample/ep':>10}")
+    header = (
+        f"{'dim':>3} {'REPS fit':>10} {'(1 thread)':>10} {'discretize':>11} {'initial upd':>12} {'later upd':>10} "
+        f"{'sample':>8} {'initial/eps':>12} {'later/eps':>10} {'sample/ep':>10}"
+    )
     print(header + "\n" + "-" * len(header))
     rng = np.random.default_rng(args.seed)
     for dim in dims:
         space = space_of(dim)
         fit, single, discretize = time_round(space, n_s, args.repeats, rng)
         initial, later, sample = time_teacher(space, n_s, max(3, args.repeats // 4), args.seed)
-        print(f"{dim:>3} {fit * 1e3:8.2f}ms {single * 1e3:8.2f}ms {discretize * 1e6:9.0f}µs {initial * 1e3:10.2f}ms {later * 1e3:8.2f}ms "
-              f"{sample * 1e6:6.0f}µs {initial / (4 * n_s * episode):11.2%} {later / (2 * n_s * episode):9.2%} "
-              f"{sample / episode:9.3%}")
-    print("\n(1 thread): the same fit with BLAS limited to one thread (threadpoolctl); it should match "
-          "the default column now that the dual is solved without the BLAS")
-    print("ratios: teacher time / CPU time of the MultiRoom episodes that feed it (one per sample θ_j; "
-          "one per training task for 'sample')")
+        print(
+            f"{dim:>3} {fit * 1e3:8.2f}ms {single * 1e3:8.2f}ms {discretize * 1e6:9.0f}µs {initial * 1e3:10.2f}ms {later * 1e3:8.2f}ms "
+            f"{sample * 1e6:6.0f}µs {initial / (4 * n_s * episode):11.2%} {later / (2 * n_s * episode):9.2%} "
+            f"{sample / episode:9.3%}"
+        )
+    print(
+        "\n(1 thread): the same fit with BLAS limited to one thread (threadpoolctl); it should match "
+        "the default column now that the dual is solved without the BLAS"
+    )
+    print(
+        "ratios: teacher time / CPU time of the MultiRoom episodes that feed it (one per sample θ_j; "
+        "one per training task for 'sample')"
+    )
     return 0
 
 

@@ -75,8 +75,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--teachers", default=",".join(TEACHERS), help="comma-separated teacher names")
     parser.add_argument("--seeds", type=int, default=5, help="seeds per teacher (0 .. n-1)")
     parser.add_argument("--max-updates", type=int, default=800, help="budget in updates (unsolved runs count as it)")
-    parser.add_argument("--lambda-readings", action="store_true",
-                        help="run CURATE under App. B.1's readings of λ_θ and of λ_d (the defaults and each other one)")
+    parser.add_argument(
+        "--lambda-readings",
+        action="store_true",
+        help="run CURATE under App. B.1's readings of λ_θ and of λ_d (the defaults and each other one)",
+    )
     args = parser.parse_args(argv)
     spaces = [name.strip() for name in args.spaces.split(",") if name.strip()]
     unknown = sorted(set(spaces) - set(SPACES))
@@ -102,8 +105,14 @@ def main(argv: list[str] | None = None) -> int:
                 }
             for label, kwargs in variants.items():
                 start = time.perf_counter()
-                run = compare_teachers(space, [name], seeds, max_updates=args.max_updates,
-                                       teacher_kwargs={name: kwargs} if kwargs else None, **SIZES)
+                run = compare_teachers(
+                    space,
+                    [name],
+                    seeds,
+                    max_updates=args.max_updates,
+                    teacher_kwargs={name: kwargs} if kwargs else None,
+                    **SIZES,
+                )
                 results[label] = run[name]
                 seconds[label] = time.perf_counter() - start
         print(

@@ -119,9 +119,19 @@ def main() -> None:
     instrument_classes()
     with tempfile.TemporaryDirectory() as out:
         config = TrainConfig(
-            env="CurriculumMultiRoom-v0", teacher=args.teacher, seed=0, frames=10**12, out=out, max_updates=1,
-            ppo={"num_envs": args.envs, "rollout_length": args.rollout}, eval_episodes=args.eval_episodes,
-            eval_envs=args.eval_envs, eval_every=1, checkpoint_every=10**9, progress=False, logger="none",
+            env="CurriculumMultiRoom-v0",
+            teacher=args.teacher,
+            seed=0,
+            frames=10**12,
+            out=out,
+            max_updates=1,
+            ppo={"num_envs": args.envs, "rollout_length": args.rollout},
+            eval_episodes=args.eval_episodes,
+            eval_envs=args.eval_envs,
+            eval_every=1,
+            checkpoint_every=10**9,
+            progress=False,
+            logger="none",
             threads=args.threads,
         )
         trainer = Trainer(config)
@@ -142,11 +152,15 @@ def main() -> None:
         finally:
             trainer.close()
     n = args.updates
-    print(f"teacher={args.teacher}, {args.envs} envs x {args.rollout} steps, target evaluation {args.eval_episodes} "
-          f"episodes in {args.eval_envs} envs, {n} updates: {wall / n:.3f} s wall, {cpu / n:.3f} s CPU per update")
+    print(
+        f"teacher={args.teacher}, {args.envs} envs x {args.rollout} steps, target evaluation {args.eval_episodes} "
+        f"episodes in {args.eval_envs} envs, {n} updates: {wall / n:.3f} s wall, {cpu / n:.3f} s CPU per update"
+    )
     for name, seconds in sorted(SECONDS.items(), key=lambda item: -item[1]):
         print(f"  {name:60s} {seconds / n * 1e3:8.1f} ms/update  {100 * seconds / wall:5.1f} %")
-    print("(entries nest: the curriculum vector env step contains the sub-env steps, EVALUATE its env steps and policy)")
+    print(
+        "(entries nest: the curriculum vector env step contains the sub-env steps, EVALUATE its env steps and policy)"
+    )
 
 
 if __name__ == "__main__":

@@ -36,7 +36,6 @@ import gymnasium as gym
 import numpy as np
 import torch
 from torch import nn
-from torch.nn import functional as F
 
 import curriculum_envs  # noqa: F401
 from agents_torchrl.config import TrainConfig
@@ -72,7 +71,9 @@ class MinimalAgent(nn.Module):
 def minimal_ppo(envs: int, rollout: int, updates: int, epochs: int, seq: int, seed: int) -> tuple[float, float]:
     """(frames per wall second, frames per CPU second) of the minimal loop."""
     torch.manual_seed(seed)
-    vec = gym.make_vec(ENV_ID, num_envs=envs, teacher="dr", autoreset_mode=gym.vector.AutoresetMode.SAME_STEP, seed=seed)
+    vec = gym.make_vec(
+        ENV_ID, num_envs=envs, teacher="dr", autoreset_mode=gym.vector.AutoresetMode.SAME_STEP, seed=seed
+    )
     agent = MinimalAgent()
     optimizer = torch.optim.Adam(agent.parameters(), lr=1e-4, eps=1e-5)
     gamma, lam, clip = 0.995, 0.95, 0.2
@@ -94,13 +95,25 @@ def minimal_ppo(envs: int, rollout: int, updates: int, epochs: int, seq: int, se
                 action = dist.sample()
                 obs, reward, term, trunc, _ = vec.step(action.numpy())
                 done = np.logical_or(term, trunc)
-                for k, v in (("image", image), ("direction", direction), ("start", starts), ("action", action),
-                             ("logp", dist.log_prob(action)), ("value", value[:, 0]),
-                             ("reward", torch.as_tensor(reward, dtype=torch.float32)), ("done", torch.as_tensor(done))):
+                for k, v in (
+                    ("image", image),
+                    ("direction", direction),
+                    ("start", starts),
+                    ("action", action),
+                    ("logp", dist.log_prob(action)),
+                    ("value", value[:, 0]),
+                    ("reward", torch.as_tensor(reward, dtype=torch.float32)),
+                    ("done", torch.as_tensor(done)),
+                ):
                     buf[k].append(v)
                 start = done
-            _, last_value, _, _ = agent(torch.as_tensor(obs["image"])[:, None], torch.as_tensor(obs["direction"])[:, None],
-                                        torch.as_tensor(start)[:, None], h, c)
+            _, last_value, _, _ = agent(
+                torch.as_tensor(obs["image"])[:, None],
+                torch.as_tensor(obs["direction"])[:, None],
+                torch.as_tensor(start)[:, None],
+                h,
+                c,
+            )
         data = {k: torch.stack(v, 1) for k, v in buf.items()}  # [envs, rollout, ...]
         # GAE
         adv = torch.zeros(envs, rollout)
@@ -117,8 +130,13 @@ def minimal_ppo(envs: int, rollout: int, updates: int, epochs: int, seq: int, se
             states_h, states_c, hh, cc = [], [], h0, c0
             for s in range(0, rollout, seq):
                 states_h.append(hh), states_c.append(cc)
-                _, _, hh, cc = agent(data["image"][:, s : s + seq], data["direction"][:, s : s + seq],
-                                     data["start"][:, s : s + seq], hh, cc)
+                _, _, hh, cc = agent(
+                    data["image"][:, s : s + seq],
+                    data["direction"][:, s : s + seq],
+                    data["start"][:, s : s + seq],
+                    hh,
+                    cc,
+                )
         chunk = lambda x: x.reshape(envs, rollout // seq, seq, *x.shape[2:]).reshape(-1, seq, *x.shape[2:])  # noqa: E731
         flat = {k: chunk(v) for k, v in data.items()}
         flat_adv, flat_ret = chunk(adv), chunk(returns)
@@ -147,9 +165,17 @@ def trainer_fps(envs: int, rollout: int, updates: int, epochs: int, seq: int, se
     """(frames per wall second, frames per CPU second) of agents_torchrl's Trainer."""
     with tempfile.TemporaryDirectory() as out:
         config = TrainConfig(
-            env=ENV_ID, teacher="dr", seed=seed, frames=10**12, out=out, max_updates=1,
+            env=ENV_ID,
+            teacher="dr",
+            seed=seed,
+            frames=10**12,
+            out=out,
+            max_updates=1,
             ppo={"num_envs": envs, "rollout_length": rollout, "epochs": epochs, "sequence_length": seq},
-            eval_every=10**9, checkpoint_every=10**9, progress=False, logger="none",
+            eval_every=10**9,
+            checkpoint_every=10**9,
+            progress=False,
+            logger="none",
         )
         trainer = Trainer(config)
         try:
@@ -204,8 +230,10 @@ def main() -> None:
     if args.threads:
         torch.set_num_threads(args.threads)
     common = (args.envs, args.rollout, args.updates, args.epochs, args.sequence_length, args.seed)
-    print(f"MultiRoom, {args.envs} envs × {args.rollout} steps, {args.epochs} epochs, {args.updates} timed updates, "
-          f"torch threads {torch.get_num_threads()}")
+    print(
+        f"MultiRoom, {args.envs} envs × {args.rollout} steps, {args.epochs} epochs, {args.updates} timed updates, "
+        f"torch threads {torch.get_num_threads()}"
+    )
     rounds_t, rounds_m = [], []
     for _ in range(args.repeats):
         rounds_t.append(trainer_fps(*common))
@@ -215,10 +243,15 @@ def main() -> None:
     print(f"  trainer (TorchRL): {t_wall:8.0f} frames/s wall, {t_cpu:8.0f} frames/CPU-s")
     print(f"  minimal PPO loop : {m_wall:8.0f} frames/s wall, {m_cpu:8.0f} frames/CPU-s")
     print(f"  ratio trainer / minimal = {t_wall / m_wall:.2f} (wall), {t_cpu / m_cpu:.2f} (CPU time)")
-    floor = min(floor_seconds(args.envs, args.rollout, args.epochs, args.sequence_length, args.seed) for _ in range(args.repeats))
+    floor = min(
+        floor_seconds(args.envs, args.rollout, args.epochs, args.sequence_length, args.seed)
+        for _ in range(args.repeats)
+    )
     update = args.envs * args.rollout / t_cpu
-    print(f"  bare-torch floor of the PPO epochs: {floor:.2f} CPU-s; trainer's whole update {update:.2f} CPU-s "
-          f"= {update / floor:.2f}× the floor")
+    print(
+        f"  bare-torch floor of the PPO epochs: {floor:.2f} CPU-s; trainer's whole update {update:.2f} CPU-s "
+        f"= {update / floor:.2f}× the floor"
+    )
 
 
 if __name__ == "__main__":

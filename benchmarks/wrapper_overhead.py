@@ -291,7 +291,7 @@ def run_mode(
         names = list(built)
         for b in range(args.blocks):
             block = actions[args.warmup + b * args.block_steps : args.warmup + (b + 1) * args.block_steps]
-            for name in names[b % len(names):] + names[: b % len(names)]:
+            for name in names[b % len(names) :] + names[: b % len(names)]:
                 envs = built[name][0]
                 cpu_start, start = cpu_seconds(pids[name]), time.perf_counter()
                 for a in block:
@@ -325,16 +325,18 @@ def summarize(
         t, c = np.asarray(seconds), np.asarray(cpu[name])
         boot = c[resample].sum(axis=1) / bare_cpu[resample].sum(axis=1) - 1.0
         low, high = np.percentile(boot, [5, 95])
-        rows.append((
-            name,
-            steps / float(np.median(t)),
-            float(np.median(bare / t)),
-            float(np.median((t - bare) / bare)),
-            float(c.sum() / bare_cpu.sum() - 1.0),
-            float(low),
-            float(high),
-            float(np.median(c)) / steps * 1e6,
-        ))
+        rows.append(
+            (
+                name,
+                steps / float(np.median(t)),
+                float(np.median(bare / t)),
+                float(np.median((t - bare) / bare)),
+                float(c.sum() / bare_cpu.sum() - 1.0),
+                float(low),
+                float(high),
+                float(np.median(c)) / steps * 1e6,
+            )
+        )
     return rows
 
 
@@ -390,7 +392,7 @@ def replayed_machinery(args: argparse.Namespace, classes: Mapping[str, type]) ->
     best = {name: float("inf") for name in classes}
     for r in range(args.replays):
         names = list(classes)
-        for name in names[r % len(names):] + names[: r % len(names)]:
+        for name in names[r % len(names) :] + names[: r % len(names)]:
             replay = classes[name]([make_plain] * args.envs, teacher=args.teacher, seed=args.seed)
             outputs = iter(recording)
             for call in _sub_env_calls(replay):
@@ -413,7 +415,9 @@ def profile_step(args: argparse.Namespace, top: int) -> None:
     import pstats
 
     envs = CurriculumVectorEnv([make_plain] * args.envs, teacher=args.teacher, seed=args.seed)
-    actions = np.random.default_rng(args.seed).integers(0, 7, size=(args.warmup + args.blocks * args.block_steps, args.envs))
+    actions = np.random.default_rng(args.seed).integers(
+        0, 7, size=(args.warmup + args.blocks * args.block_steps, args.envs)
+    )
     envs.reset(seed=args.seed)
     profiler = cProfile.Profile()
     profiler.enable()
@@ -429,7 +433,9 @@ def profile_step(args: argparse.Namespace, top: int) -> None:
 
 
 def interleaved(
-    args: argparse.Namespace, modes: Sequence[str], recorded: tuple[list[list[Episode]], list[Episode]],
+    args: argparse.Namespace,
+    modes: Sequence[str],
+    recorded: tuple[list[list[Episode]], list[Episode]],
     version: str | None,
 ) -> None:
     """The side-by-side comparison of bare, ours and Syllabus: prints its table."""
@@ -438,25 +444,33 @@ def interleaved(
         times, cpu = run_mode(mode, args, recorded, version is not None)
         tables[mode] = summarize(times, cpu, args.block_steps)
 
-    header = (f"{'mode':<6} {'env':<12} {'steps/s':>8} {'ratio to bare':>14} {'wall overhead':>14} "
-              f"{'CPU overhead':>13} {'(90% interval)':>16} {'CPU µs/step':>12}")
+    header = (
+        f"{'mode':<6} {'env':<12} {'steps/s':>8} {'ratio to bare':>14} {'wall overhead':>14} "
+        f"{'CPU overhead':>13} {'(90% interval)':>16} {'CPU µs/step':>12}"
+    )
     print("\n" + header + "\n" + "-" * len(header))
     for mode, rows in tables.items():
         for name, sps, ratio, wall, cpu_overhead, low, high, cpu_us in rows:
             label = {"ours": f"ours/{args.teacher}"}.get(name, name)
             interval = f"[{low * 100:.1f}, {high * 100:.1f}]%"
-            print(f"{mode:<6} {label:<12} {sps:8.1f} {ratio:14.3f} {wall * 100:13.1f}% "
-                  f"{cpu_overhead * 100:12.1f}% {interval:>16} {cpu_us:12.0f}")
+            print(
+                f"{mode:<6} {label:<12} {sps:8.1f} {ratio:14.3f} {wall * 100:13.1f}% "
+                f"{cpu_overhead * 100:12.1f}% {interval:>16} {cpu_us:12.0f}"
+            )
         if version is None and not args.no_syllabus:
             print(f"{mode:<6} {'syllabus':<12} not installed")
     verdicts = []
     for mode, rows in tables.items():
         ours = next(r for r in rows if r[0] == "ours")
-        verdicts.append(f"{mode}: {ours[4] * 100:.1f}% CPU, {ours[3] * 100:.1f}% wall "
-                        f"({'meets' if ours[4] < GOAL else 'misses'} the {GOAL:.0%} goal on CPU time)")
+        verdicts.append(
+            f"{mode}: {ours[4] * 100:.1f}% CPU, {ours[3] * 100:.1f}% wall "
+            f"({'meets' if ours[4] < GOAL else 'misses'} the {GOAL:.0%} goal on CPU time)"
+        )
     print("\nour overhead — " + "; ".join(verdicts))
-    print("(one step = all sub-envs once; CPU = this process's threads + its env worker processes, "
-          "so it is steady under load from other jobs; wall time is not)")
+    print(
+        "(one step = all sub-envs once; CPU = this process's threads + its env worker processes, "
+        "so it is steady under load from other jobs; wall time is not)"
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -470,12 +484,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-syllabus", action="store_true", help="skip the Syllabus peer")
     parser.add_argument("--layer-only", action="store_true", help="only the replayed measurement of our layer")
-    parser.add_argument("--profile", type=int, metavar="TOP", default=0,
-                        help="also print a cProfile of our sync env step (the TOP functions)")
+    parser.add_argument(
+        "--profile",
+        type=int,
+        metavar="TOP",
+        default=0,
+        help="also print a cProfile of our sync env step (the TOP functions)",
+    )
     parser.add_argument("--replays", type=int, default=5, help="interleaved repeats of the replayed measurement")
-    parser.add_argument("--compare-with", type=Path, metavar="CURRICULUM_PY",
-                        help="another curriculum.py (e.g. from git show HEAD:curriculum_envs/curriculum.py): "
-                        "its layer is replayed beside the current one, before/after")
+    parser.add_argument(
+        "--compare-with",
+        type=Path,
+        metavar="CURRICULUM_PY",
+        help="another curriculum.py (e.g. from git show HEAD:curriculum_envs/curriculum.py): "
+        "its layer is replayed beside the current one, before/after",
+    )
     args = parser.parse_args(argv)
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     bad = [m for m in modes if m not in ("sync", "async")]
@@ -483,15 +506,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--modes: unknown {bad}; expected sync and/or async")
 
     version = None if args.no_syllabus else syllabus_version()
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-          f"python {platform.python_version()}, gymnasium {gym.__version__}, numpy {np.__version__}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+        f"python {platform.python_version()}, gymnasium {gym.__version__}, numpy {np.__version__}"
+    )
     print(f"syllabus-rl: {version or ('skipped' if args.no_syllabus else 'not installed')}")
     recorded = record_episodes(args.envs, args.warmup + args.blocks * args.block_steps + 1, args.seed, args.teacher)
     rooms = np.array([episode[0] for episode in recorded[1]])
     mix = ", ".join(f"{n} room{'s' if n > 1 else ''}: {np.mean(rooms == n):.2f}" for n in ROOMS)
     print(f"{len(rooms)} episodes of {args.teacher}, replayed by bare and syllabus on the same levels — {mix}")
-    print(f"{args.envs} MultiRoom sub-envs, random actions; {args.warmup} warm-up steps, then {args.blocks} "
-          f"interleaved blocks of {args.block_steps} steps each; medians over blocks\n")
+    print(
+        f"{args.envs} MultiRoom sub-envs, random actions; {args.warmup} warm-up steps, then {args.blocks} "
+        f"interleaved blocks of {args.block_steps} steps each; medians over blocks\n"
+    )
 
     classes: dict[str, type] = {"current": CurriculumVectorEnv}
     if args.compare_with is not None:
@@ -499,12 +526,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.layer_only:
         interleaved(args, modes, recorded, version)
     layer, sub_envs = replayed_machinery(args, classes)
-    print(f"\nour layer alone ({args.teacher}; sub-env outputs replayed, sync, CPU, best of {args.replays}): "
-          f"{layer['current']:.1f} µs per vector step = {layer['current'] / sub_envs * 100:.2f}% of the "
-          f"{sub_envs:.0f} µs the sub-envs take")
+    print(
+        f"\nour layer alone ({args.teacher}; sub-env outputs replayed, sync, CPU, best of {args.replays}): "
+        f"{layer['current']:.1f} µs per vector step = {layer['current'] / sub_envs * 100:.2f}% of the "
+        f"{sub_envs:.0f} µs the sub-envs take"
+    )
     if "compared" in layer:
-        print(f"  {args.compare_with}: {layer['compared']:.1f} µs per vector step "
-              f"({layer['compared'] / sub_envs * 100:.2f}%); current / compared = {layer['current'] / layer['compared']:.2f}")
+        print(
+            f"  {args.compare_with}: {layer['compared']:.1f} µs per vector step "
+            f"({layer['compared'] / sub_envs * 100:.2f}%); current / compared = {layer['current'] / layer['compared']:.2f}"
+        )
     if args.profile:
         profile_step(args, args.profile)
     return 0

@@ -131,9 +131,7 @@ def check_batch_size(single_space: gym.Space, actions: Any, num_envs: int) -> No
             )
 
 
-def check_actions(
-    single_space: gym.Space, actions: Any, num_envs: int, active: np.ndarray | None = None
-) -> list[Any]:
+def check_actions(single_space: gym.Space, actions: Any, num_envs: int, active: np.ndarray | None = None) -> list[Any]:
     """One action per sub-env, each checked by :func:`check_action` (only the ``active`` ones
     when a mask is given: the others are passed through, as gymnasium ignores them)."""
     check_batch_size(single_space, actions, num_envs)

@@ -43,7 +43,7 @@ from gymnasium.error import DependencyNotInstalled
 from gymnasium.utils import EzPickle
 
 from curriculum_envs.actions import check_action
-from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND, LEVEL_SEED_KEY, TASK_KEY, ParametricEnv
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND, TASK_KEY, ParametricEnv
 from curriculum_envs.spaces import Axis, TaskLike, TaskSpace
 
 try:

@@ -205,8 +205,11 @@ class CurriculumVectorEnv(VectorEnv):
             waiting = np.flatnonzero(self._needs_reset).tolist()
             raise RuntimeError(
                 f"sub-envs {waiting} have no running episode: call reset() first"
-                + ("; with autoreset DISABLED call reset(options={'reset_mask': mask}) for finished sub-envs"
-                   if self.autoreset_mode == AutoresetMode.DISABLED else "")
+                + (
+                    "; with autoreset DISABLED call reset(options={'reset_mask': mask}) for finished sub-envs"
+                    if self.autoreset_mode == AutoresetMode.DISABLED
+                    else ""
+                )
             )
         check_batch_size(self.single_action_space, actions, self.num_envs)
         mode = self.autoreset_mode
@@ -320,7 +323,9 @@ class CurriculumEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         )
         gym.Wrapper.__init__(self, env)
         self.task_space = task_space_of(env)
-        self.curriculum = Curriculum(self.task_space, teacher, teacher_kwargs=teacher_kwargs, seed=seed, pin_levels=pin_levels)
+        self.curriculum = Curriculum(
+            self.task_space, teacher, teacher_kwargs=teacher_kwargs, seed=seed, pin_levels=pin_levels
+        )
         self.teacher = self.curriculum.teacher
         self.pin_levels = pin_levels
         self._reporting = False  # True while the running episode belongs to the teacher

@@ -101,7 +101,9 @@ class EpisodeLedger:
         self.num_slots = num_slots
         self.task = np.zeros((num_slots, dim), dtype=np.float64)
         self.level_seed = np.full(num_slots, -1, dtype=np.int64)
-        self.episode_return = np.zeros(num_slots, dtype=np.float64)  #: each slot's return so far, float64 ``[num_slots]``
+        self.episode_return = np.zeros(
+            num_slots, dtype=np.float64
+        )  #: each slot's return so far, float64 ``[num_slots]``
         self.length = np.zeros(num_slots, dtype=np.int64)  #: each slot's steps so far, int64 ``[num_slots]``
         self.episode_id = np.full(num_slots, -1, dtype=np.int64)
         self.replay = np.zeros(num_slots, dtype=bool)
@@ -319,7 +321,9 @@ class Curriculum:
         checked = []
         for episode_id, score in zip(ids, values):
             if isinstance(score, bool) or not isinstance(score, (int, float)) or not math.isfinite(score):
-                raise ValueError(f"score of episode {episode_id} must be a finite number, got {score!r}; no score was applied")
+                raise ValueError(
+                    f"score of episode {episode_id} must be a finite number, got {score!r}; no score was applied"
+                )
             if abs(score) > RETURN_LIMIT:  # a teacher's saved state could not be read back
                 raise ValueError(
                     f"score of episode {episode_id} must have a magnitude of at most {RETURN_LIMIT:g}, got {score!r}; "
@@ -327,7 +331,9 @@ class Curriculum:
                 )
             whole = isinstance(episode_id, int) and not isinstance(episode_id, bool)
             if not (whole or isinstance(episode_id, float) and episode_id.is_integer()):
-                raise ValueError(f"episode ids are integers (info['finished_episode_id']), got {episode_id!r}; no score was applied")
+                raise ValueError(
+                    f"episode ids are integers (info['finished_episode_id']), got {episode_id!r}; no score was applied"
+                )
             checked.append((int(episode_id), float(score)))
         matched = 0
         for episode_id, score in checked:

@@ -464,7 +464,9 @@ class BatchedMultiRoom(VectorEnv):
         """The ``active`` mask, or None when every slot is active."""
         mask = np.asarray(active)
         if mask.dtype != np.bool_ or mask.shape != (self.num_envs,):
-            raise ValueError(f"active must be a boolean array of shape ({self.num_envs},), got {mask.dtype} of shape {mask.shape}")
+            raise ValueError(
+                f"active must be a boolean array of shape ({self.num_envs},), got {mask.dtype} of shape {mask.shape}"
+            )
         return None if mask.all() else mask
 
     def _check_slots(self, slots: Any) -> np.ndarray:
@@ -493,12 +495,16 @@ class BatchedMultiRoom(VectorEnv):
             if array.ndim <= 1:
                 return np.tile(space.validate(array.reshape(-1)), (count, 1))
             if array.ndim != 2:
-                raise InvalidTaskError(f"tasks must have shape ({count}, {space.dim}) or ({space.dim},), got {array.shape}")
+                raise InvalidTaskError(
+                    f"tasks must have shape ({count}, {space.dim}) or ({space.dim},), got {array.shape}"
+                )
             if array.shape == (count, space.dim) and array.dtype.kind in "iuf" and self._valid_tasks(array):
                 return array.astype(np.float64)
             rows = [space.validate(row) for row in array]
         if len(rows) != count:
-            raise InvalidTaskError(f"got {len(rows)} tasks for {count} slots; expected one task per slot, or one for all")
+            raise InvalidTaskError(
+                f"got {len(rows)} tasks for {count} slots; expected one task per slot, or one for all"
+            )
         return np.stack(rows)
 
     def _valid_tasks(self, tasks: np.ndarray) -> bool:
@@ -507,7 +513,10 @@ class BatchedMultiRoom(VectorEnv):
         space = self.task_space
         whole = tasks[:, space.integer_mask]
         return bool(
-            np.isfinite(tasks).all() and (tasks >= space.low).all() and (tasks <= space.high).all() and (whole == np.round(whole)).all()
+            np.isfinite(tasks).all()
+            and (tasks >= space.low).all()
+            and (tasks <= space.high).all()
+            and (whole == np.round(whole)).all()
         )
 
     def _check_level_seeds(self, level_seeds: Any, count: int) -> np.ndarray:
@@ -520,7 +529,9 @@ class BatchedMultiRoom(VectorEnv):
         if array.ndim == 0:
             array = np.full(count, array.item(), dtype=array.dtype)
         if array.shape != (count,):
-            raise InvalidTaskError(f"got {array.size} level seeds for {count} slots; expected one per slot, or one for all")
+            raise InvalidTaskError(
+                f"got {array.size} level seeds for {count} slots; expected one per slot, or one for all"
+            )
         if array.dtype.kind == "i" and ((array >= 0) | (array == -1)).all():
             return array.astype(np.int64, copy=False)
         for seed in array.tolist():
@@ -553,7 +564,9 @@ class BatchedMultiRoom(VectorEnv):
         options = dict(options or {})
         unknown = sorted(set(options) - {TASK_KEY, LEVEL_SEED_KEY, "reset_mask"})
         if unknown:
-            raise InvalidTaskError(f"unknown reset options {unknown}; BatchedMultiRoom accepts 'task', 'level_seed' and 'reset_mask'")
+            raise InvalidTaskError(
+                f"unknown reset options {unknown}; BatchedMultiRoom accepts 'task', 'level_seed' and 'reset_mask'"
+            )
         slots = self._all
         mask = options.get("reset_mask")
         if mask is not None:
@@ -588,7 +601,9 @@ class BatchedMultiRoom(VectorEnv):
         checked = self._check_actions(actions, None)
         restarting = self._autoreset.any() if mode == AutoresetMode.NEXT_STEP else False
         if not self._running.all():
-            stopped = np.flatnonzero(~self._running & ~self._autoreset) if restarting else np.flatnonzero(~self._running)
+            stopped = (
+                np.flatnonzero(~self._running & ~self._autoreset) if restarting else np.flatnonzero(~self._running)
+            )
             if stopped.size:
                 hint = (
                     "with autoreset DISABLED call reset(options={'reset_mask': mask}) for ended slots"
@@ -624,7 +639,9 @@ class BatchedMultiRoom(VectorEnv):
     def _mirror(self, slot: int) -> ParametricMultiRoom:
         """A ParametricMultiRoom holding a copy of slot ``slot``'s state (for render, get_attr, call)."""
         if self._mirror_env is None:
-            self._mirror_env = ParametricMultiRoom(render_mode=self.render_mode, max_steps=self.max_steps, **self._render_kwargs)
+            self._mirror_env = ParametricMultiRoom(
+                render_mode=self.render_mode, max_steps=self.max_steps, **self._render_kwargs
+            )
         env = self._mirror_env
         grid = self._cells[slot].reshape(_SIDE, _SIDE)[_PAD : _PAD + GRID_SIZE, _PAD : _PAD + GRID_SIZE]
         env.grid, _ = Grid.decode(decode_cells(grid))
@@ -654,7 +671,10 @@ class BatchedMultiRoom(VectorEnv):
     def get_attr(self, name: str) -> tuple[Any, ...]:
         """Each slot's ``name``: one set by :meth:`set_attr`, or the attribute of a
         ParametricMultiRoom in that slot's state (``grid``, ``agent_pos``, ``step_count``, ...)."""
-        return tuple(self._slot_attrs[i][name] if name in self._slot_attrs[i] else getattr(self._mirror(i), name) for i in range(self.num_envs))
+        return tuple(
+            self._slot_attrs[i][name] if name in self._slot_attrs[i] else getattr(self._mirror(i), name)
+            for i in range(self.num_envs)
+        )
 
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
         """Each slot's ``name(*args, **kwargs)`` (or its value, when not callable), as

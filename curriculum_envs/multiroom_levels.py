@@ -249,13 +249,18 @@ class MultiRoomLevels:
         env._gen_grid(env.width, env.height)  # ParametricMultiRoom's: checks the room count too
         codes: dict[int, int] = {}  # per object: MultiRoom draws every wall with one Wall instance
         cells = np.array(
-            [EMPTY if obj is None else codes.get(id(obj)) or codes.setdefault(id(obj), _code_of(obj)) for obj in env.grid.grid],
+            [
+                EMPTY if obj is None else codes.get(id(obj)) or codes.setdefault(id(obj), _code_of(obj))
+                for obj in env.grid.grid
+            ],
             dtype=np.uint8,
         ).reshape(GRID_SIZE, GRID_SIZE)
         cells.flags.writeable = False
         x, y = env.agent_pos
         gx, gy = env.goal_pos
-        level = MultiRoomLevel(cells, (int(x), int(y)), int(env.agent_dir), (int(gx), int(gy)), len(env.rooms), tuple(env.rooms))
+        level = MultiRoomLevel(
+            cells, (int(x), int(y)), int(env.agent_dir), (int(gx), int(gy)), len(env.rooms), tuple(env.rooms)
+        )
         self.generated += 1
         if self.cache_size:
             self._cache[key] = level

@@ -114,8 +114,9 @@ _BUILT_IN_MUTATIONS = ("step",)
 _BUILT_IN_GENERATORS = ("easiest", "uniform")
 
 
-def _register(table: dict[str, Callable[[], Callable[..., Any]]], reserved: tuple[str, ...], kind: str,
-              name: Any, fn: Any) -> None:
+def _register(
+    table: dict[str, Callable[[], Callable[..., Any]]], reserved: tuple[str, ...], kind: str, name: Any, fn: Any
+) -> None:
     if not isinstance(name, str) or not name or ":" in name:
         raise ValueError(f"{kind} name must be a non-empty string without ':', got {name!r}")
     if not callable(fn):
@@ -146,8 +147,9 @@ def level_generator_names() -> list[str]:
     return [*_BUILT_IN_GENERATORS, *sorted(_LEVEL_GENERATORS)]
 
 
-def _named(setting: str, spec: Any, table: dict[str, Callable[[], Callable[..., Any]]], names: list[str],
-           register: str) -> Callable[..., Any]:
+def _named(
+    setting: str, spec: Any, table: dict[str, Callable[[], Callable[..., Any]]], names: list[str], register: str
+) -> Callable[..., Any]:
     """The operator a setting names, or the callable given; anything else is an error naming the choices."""
     if callable(spec):
         return spec

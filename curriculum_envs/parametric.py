@@ -25,7 +25,7 @@ import gymnasium as gym
 import numpy as np
 
 from curriculum_envs.errors import InvalidTaskError
-from curriculum_envs.spaces import TaskLike, TaskSpace
+from curriculum_envs.spaces import TaskSpace
 
 __all__ = [
     "ParametricEnv", "ParametricWrapper", "task_space_of", "parse_reset_options", "check_level_seed", "TASK_KEY",
@@ -51,7 +51,11 @@ def check_level_seed(level_seed: Any) -> int | None:
     """``level_seed`` as an int (or None), or an :class:`InvalidTaskError` naming the bad value."""
     if level_seed is None:
         return None
-    if isinstance(level_seed, bool) or not isinstance(level_seed, (int, np.integer)) or not 0 <= level_seed < LEVEL_SEED_LIMIT:
+    if (
+        isinstance(level_seed, bool)
+        or not isinstance(level_seed, (int, np.integer))
+        or not 0 <= level_seed < LEVEL_SEED_LIMIT
+    ):
         raise InvalidTaskError(f"level_seed must be a non-negative integer below 2**63 or None, got {level_seed!r}")
     return int(level_seed)
 
@@ -190,9 +194,7 @@ class ParametricWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs, Parametric
         self._built_for: np.ndarray | None = None
         self.metadata = {**env.metadata, "task_space": space}
 
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[Any, dict[str, Any]]:
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
         theta, level_seed = parse_reset_options(self.task_space, options)
         _refuse_misspelt_options(options)
         task = self.task_space.as_mapping(theta)

@@ -70,7 +70,9 @@ def _uses_native_slots(base_id: str, env_kwargs: Mapping[str, Any], asynchronous
         what = "asynchronous=True" if asynchronous else f"max_episode_steps={env_kwargs['max_episode_steps']!r}"
         raise ValueError(
             f"{base_id}: backend={backend!r} steps every slot in one process with its own horizon, so {what} does not "
-            f"apply; use backend={single[0]!r} for it" if single else f"{base_id}: {what} does not apply to backend={backend!r}"
+            f"apply; use backend={single[0]!r} for it"
+            if single
+            else f"{base_id}: {what} does not apply to backend={backend!r}"
         )
     return not asynchronous and env_kwargs.get("max_episode_steps") is None
 
@@ -86,10 +88,12 @@ _VECTORIZERS: dict[tuple[str, str], Callable[[dict[str, Any]], Any]] = {
 }
 """Functions that build several copies of one env in this process, each read for how many."""
 
-_WORKERS = frozenset({
-    ("_async_worker", "gymnasium/vector/async_vector_env.py"),
-    ("_worker", "stable_baselines3/common/vec_env/subproc_vec_env.py"),
-})
+_WORKERS = frozenset(
+    {
+        ("_async_worker", "gymnasium/vector/async_vector_env.py"),
+        ("_worker", "stable_baselines3/common/vec_env/subproc_vec_env.py"),
+    }
+)
 """Worker-process loops of gymnasium's AsyncVectorEnv and SB3's SubprocVecEnv."""
 
 
@@ -151,14 +155,20 @@ def _keyword_names(creator: Any) -> frozenset[str] | None:
     """The keywords ``creator`` (a class or function) takes, following ``**kwargs`` up a class's
     MRO to the ``__init__`` that closes them; None when they stay open (any keyword may be read)."""
     names: set[str] = set()
-    functions = [c.__dict__["__init__"] for c in creator.__mro__ if "__init__" in c.__dict__] if inspect.isclass(creator) else [creator]
+    functions = (
+        [c.__dict__["__init__"] for c in creator.__mro__ if "__init__" in c.__dict__]
+        if inspect.isclass(creator)
+        else [creator]
+    )
     for function in functions:
         try:
             parameters = inspect.signature(function).parameters.values()
         except (TypeError, ValueError):
             return None
         kinds = {p.kind for p in parameters}
-        names.update(p.name for p in parameters if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self")
+        names.update(
+            p.name for p in parameters if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "self"
+        )
         if inspect.Parameter.VAR_KEYWORD not in kinds:
             return frozenset(names)
     return None
@@ -216,8 +226,11 @@ def make_curriculum_env(
             "sync/async vectorization_mode, SB3's DummyVecEnv / SubprocVecEnv / make_vec_env): every sub-env gets its "
             "own independent teacher. For one teacher serving all sub-envs, call "
             "gymnasium.make_vec(id, num_envs=N, teacher=...) without vectorization_mode "
-            + ("(one native Procgen env then steps all N slots in Procgen's own threads)" if native else
-               "(add asynchronous=True for worker processes)")
+            + (
+                "(one native Procgen env then steps all N slots in Procgen's own threads)"
+                if native
+                else "(add asynchronous=True for worker processes)"
+            )
             + "; for SB3, curriculum_envs.integrations.sb3.make_sb3_vec_env(id, num_envs=N, ...).",
             IndependentCurriculaWarning,
             stacklevel=stacklevel,

@@ -190,7 +190,10 @@ class VectorSlots(VectorEnv):
 
     def _reset_kwargs(self, slot: int, task: np.ndarray, level_seed: int) -> dict[str, Any]:
         seed, self._seeds[slot] = self._seeds[slot], None
-        options = {TASK_KEY: np.asarray(task, dtype=np.float64).tolist(), LEVEL_SEED_KEY: None if level_seed < 0 else int(level_seed)}
+        options = {
+            TASK_KEY: np.asarray(task, dtype=np.float64).tolist(),
+            LEVEL_SEED_KEY: None if level_seed < 0 else int(level_seed),
+        }
         return {"seed": seed, "options": options}
 
     def start_slots(self, slots: np.ndarray, tasks: np.ndarray, level_seeds: np.ndarray) -> tuple[Any, dict[str, Any]]:
@@ -218,7 +221,9 @@ class VectorSlots(VectorEnv):
                 if env.shared_memory:
                     obs = read_row(self.single_observation_space, env.observations, i)
                 else:
-                    write_rows(self.single_observation_space, env.observations, [i], _one(self.single_observation_space, obs))
+                    write_rows(
+                        self.single_observation_space, env.observations, [i], _one(self.single_observation_space, obs)
+                    )
                 rows.append(obs)
                 infos = self._add_info(infos, info, i)
         batch = create_empty_array(self.single_observation_space, len(rows))
@@ -246,7 +251,13 @@ class VectorSlots(VectorEnv):
                 self._slot_obs[i] = obs
                 infos = self._add_info(infos, info, i)
             batch = create_empty_array(self.single_observation_space, n)
-            return concatenate(self.single_observation_space, self._slot_obs, batch), rewards, terminated, truncated, infos
+            return (
+                concatenate(self.single_observation_space, self._slot_obs, batch),
+                rewards,
+                terminated,
+                truncated,
+                infos,
+            )
         env = self.env
         env._assert_is_running()
         for i in indices:
@@ -257,7 +268,9 @@ class VectorSlots(VectorEnv):
             obs, reward, term, trunc, info = result
             rewards[i], terminated[i], truncated[i] = reward, term, trunc
             if not env.shared_memory:
-                write_rows(self.single_observation_space, env.observations, [i], _one(self.single_observation_space, obs))
+                write_rows(
+                    self.single_observation_space, env.observations, [i], _one(self.single_observation_space, obs)
+                )
             infos = self._add_info(infos, info, i)
         return copy.deepcopy(env.observations), rewards, terminated, truncated, infos
 

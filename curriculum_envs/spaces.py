@@ -57,13 +57,16 @@ def _finite_number(value: Any, what: str) -> float:
     try:
         number = float(value)
     except OverflowError:  # an integer of hundreds of digits
-        raise TaskSpaceError(f"{what} must be a number of magnitude ≤ {BOUND_LIMIT:g}, got an integer of "
-                             f"{len(str(abs(int(value))))} digits") from None
+        raise TaskSpaceError(
+            f"{what} must be a number of magnitude ≤ {BOUND_LIMIT:g}, got an integer of "
+            f"{len(str(abs(int(value))))} digits"
+        ) from None
     if not math.isfinite(number):
         raise TaskSpaceError(f"{what} must be finite, got {value!r}")
     if abs(number) > BOUND_LIMIT:
-        raise TaskSpaceError(f"{what} must have a magnitude ≤ {BOUND_LIMIT:g} (so that high − low stays finite), "
-                             f"got {value!r}")
+        raise TaskSpaceError(
+            f"{what} must have a magnitude ≤ {BOUND_LIMIT:g} (so that high − low stays finite), got {value!r}"
+        )
     return number
 
 
@@ -284,9 +287,7 @@ class TaskSpace:
                 raise TaskSpaceError(
                     f"teacher_defaults[{teacher!r}] must be a mapping of that teacher's settings, got {settings!r}"
                 )
-        object.__setattr__(
-            self, "teacher_defaults", {str(k): dict(v) for k, v in self.teacher_defaults.items()}
-        )
+        object.__setattr__(self, "teacher_defaults", {str(k): dict(v) for k, v in self.teacher_defaults.items()})
         # Read-only arrays of the bounds, built once: clip/discretize run on every task draw.
         for attribute, values, dtype in (
             ("_low", [axis.low for axis in axes], np.float64),
@@ -366,8 +367,12 @@ class TaskSpace:
             unknown = sorted(set(map(str, task)) - set(self.names))
             missing = [n for n in self.names if n not in task]
             if unknown or missing:
-                problems = ([f"unknown axes {unknown}"] if unknown else []) + ([f"missing axes {missing}"] if missing else [])
-                raise InvalidTaskError(f"{what} {dict(task)!r}: {', '.join(problems)}; expected exactly {list(self.names)}")
+                problems = ([f"unknown axes {unknown}"] if unknown else []) + (
+                    [f"missing axes {missing}"] if missing else []
+                )
+                raise InvalidTaskError(
+                    f"{what} {dict(task)!r}: {', '.join(problems)}; expected exactly {list(self.names)}"
+                )
             values = [task[n] for n in self.names]
         elif task is None or isinstance(task, (str, bytes)):
             raise InvalidTaskError(
@@ -476,9 +481,7 @@ class TaskSpace:
     def as_mapping(self, task: TaskLike) -> dict[str, float | int]:
         """``{axis_name: value}`` with ints on integer axes — the readable form for logs."""
         array = self.validate(task)
-        return {
-            axis.name: int(value) if axis.is_integer else float(value) for axis, value in zip(self.axes, array)
-        }
+        return {axis.name: int(value) if axis.is_integer else float(value) for axis, value in zip(self.axes, array)}
 
     def uniform_gaussian(self, min_variance: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
         """The Gaussian N(μ, Σ) that best approximates the uniform distribution over Θ.

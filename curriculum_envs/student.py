@@ -232,7 +232,9 @@ def run_curriculum(
             counts: its frames were played.
     """
     space = teacher.space if isinstance(teacher, Teacher) else student.space
-    curriculum = Curriculum(space, teacher, num_slots=max(int(episodes_per_update), 1), teacher_kwargs=teacher_kwargs, pin_levels=False)
+    curriculum = Curriculum(
+        space, teacher, num_slots=max(int(episodes_per_update), 1), teacher_kwargs=teacher_kwargs, pin_levels=False
+    )
     teacher = curriculum.teacher
     r_s = space.solved_threshold if solved_threshold is None else float(solved_threshold)
     if r_s is None:

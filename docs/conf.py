@@ -39,9 +39,15 @@ nitpicky = True
 # Names of other libraries (no network at build time, so no intersphinx inventories): their
 # references stay plain text instead of links.
 nitpick_ignore_regex = [
-    (r"py:.*", r"(numpy|np|gym|gymnasium|torch|torchrl|tensordict|scipy|sklearn|minigrid|ray|stable_baselines3|procgen|gym3|matplotlib|argparse|collections|typing|pathlib|os|io|enum|dataclasses|concurrent|multiprocessing|threading|contextlib|types|abc|json|csv|random|logging|signal|subprocess|builtins|Box2D|pygame)(\..*)?"),
+    (
+        r"py:.*",
+        r"(numpy|np|gym|gymnasium|torch|torchrl|tensordict|scipy|sklearn|minigrid|ray|stable_baselines3|procgen|gym3|matplotlib|argparse|collections|typing|pathlib|os|io|enum|dataclasses|concurrent|multiprocessing|threading|contextlib|types|abc|json|csv|random|logging|signal|subprocess|builtins|Box2D|pygame)(\..*)?",
+    ),
     (r"py:.*", r"(dict|list|tuple|set|frozenset|str|int|float|bool|bytes|object|None|type|callable)(\[.*)?"),
-    (r"py:.*", r"(NDArray|ArrayLike|Path|Any|Callable|Sequence|Mapping|Iterable|Iterator|Literal|Optional|Union|TypeVar|Self|Generator|ndarray|Env|VectorEnv|Space|Box|Discrete|Dict|Tensor|TensorDict|TensorDictBase|Module|Figure|Axes|Namespace|ArgumentParser|Popen|Event|Lock|T|SupportsFloat)"),
+    (
+        r"py:.*",
+        r"(NDArray|ArrayLike|Path|Any|Callable|Sequence|Mapping|Iterable|Iterator|Literal|Optional|Union|TypeVar|Self|Generator|ndarray|Env|VectorEnv|Space|Box|Discrete|Dict|Tensor|TensorDict|TensorDictBase|Module|Figure|Axes|Namespace|ArgumentParser|Popen|Event|Lock|T|SupportsFloat)",
+    ),
 ]
 
 autodoc_default_options = {"members": True, "show-inheritance": True, "member-order": "bysource"}

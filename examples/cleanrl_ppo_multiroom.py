@@ -30,8 +30,11 @@ from torch.distributions.categorical import Categorical
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--env-id", default="curriculum_envs:CurriculumMultiRoom-v0",
-                   help="'module:EnvId' makes gymnasium import the module that registers the id")
+    p.add_argument(
+        "--env-id",
+        default="curriculum_envs:CurriculumMultiRoom-v0",
+        help="'module:EnvId' makes gymnasium import the module that registers the id",
+    )
     p.add_argument("--teacher", default="curate", help="curate, incremental, dr, target")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--total-timesteps", type=int, default=500_000)
@@ -69,8 +72,10 @@ class Agent(nn.Module):
         height, width, channels = image_shape
         self.n_directions = n_directions
         self.cnn = nn.Sequential(
-            layer_init(nn.Conv2d(channels, 16, 2)), nn.ReLU(),
-            layer_init(nn.Conv2d(16, 32, 2)), nn.ReLU(),
+            layer_init(nn.Conv2d(channels, 16, 2)),
+            nn.ReLU(),
+            layer_init(nn.Conv2d(16, 32, 2)),
+            nn.ReLU(),
             nn.Flatten(),
         )
         features = 32 * (height - 2) * (width - 2) + n_directions
@@ -169,7 +174,7 @@ def main(argv: list[str] | None = None) -> None:
         b_images = images.reshape((-1, *image_shape))
         b_directions, b_actions = directions.reshape(-1), actions.reshape(-1)
         b_logprobs, b_advantages = logprobs.reshape(-1), advantages.reshape(-1)
-        b_returns, b_values = returns.reshape(-1), values.reshape(-1)
+        b_returns = returns.reshape(-1)
 
         b_inds = np.arange(args.batch_size)
         for _ in range(args.update_epochs):
@@ -194,8 +199,11 @@ def main(argv: list[str] | None = None) -> None:
 
         mean_return = float(np.mean(recent_returns)) if recent_returns else float("nan")
         sps = int(global_step / (time.time() - start_time))
-        print(f"iteration={iteration}/{args.num_iterations} step={global_step} sps={sps} "
-              f"episodes={episodes} mean_return={mean_return:.3f}", flush=True)
+        print(
+            f"iteration={iteration}/{args.num_iterations} step={global_step} sps={sps} "
+            f"episodes={episodes} mean_return={mean_return:.3f}",
+            flush=True,
+        )
 
     # the curriculum's state, for logs (the only place the teacher is looked at)
     teacher = getattr(envs, "teacher", None)

@@ -38,7 +38,7 @@ class EnvWorker:
     """A rollout worker: its own vector env, the shared teacher behind it."""
 
     def __init__(self, index: int, num_envs: int, seed: int) -> None:
-        import curriculum_envs  # noqa: F401  (registers the ids in this process)
+        import curriculum_envs  # noqa: F401, F811  (registers the ids in this process)
 
         teacher = RemoteTeacher.from_name(TEACHER_NAME, namespace=NAMESPACE)
         self.envs = gym.make_vec("CurriculumMultiRoom-v0", num_envs=num_envs, teacher=teacher)
@@ -86,8 +86,11 @@ def main(argv: list[str] | None = None) -> None:
         reports = ray.get([worker.run.remote(args.steps) for worker in workers])
         total += sum(report["episodes"] for report in reports)
         where = sorted({(report["host"], report["pid"]) for report in reports})
-        print(f"round={round_index + 1} episodes={total} processes={len(where)} "
-              f"teacher={json.dumps(teacher.describe(), default=str)}", flush=True)
+        print(
+            f"round={round_index + 1} episodes={total} processes={len(where)} "
+            f"teacher={json.dumps(teacher.describe(), default=str)}",
+            flush=True,
+        )
     ray.get([worker.close.remote() for worker in workers])
     episodes, _ = teacher.counts()
     print(f"episodes workers={total} teacher={episodes}")

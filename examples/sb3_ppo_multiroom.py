@@ -42,8 +42,11 @@ class CurriculumLog(BaseCallback):
     def _on_rollout_end(self) -> None:
         recent = self.returns[-100:]
         mean = float(np.mean(recent)) if recent else float("nan")
-        print(f"steps={self.num_timesteps} episodes={self.episodes} mean_return={mean:.3f} "
-              f"teacher={json.dumps(self.training_env.teacher.describe(), default=str)}", flush=True)
+        print(
+            f"steps={self.num_timesteps} episodes={self.episodes} mean_return={mean:.3f} "
+            f"teacher={json.dumps(self.training_env.teacher.describe(), default=str)}",
+            flush=True,
+        )
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:

@@ -31,19 +31,50 @@ README = ROOT / "README.md"
 
 NOT_RUN = {
     # page, a line of the block → why the test does not execute it (the block is still required to exist)
-    ("docs/integrations", "model.learn(total_timesteps=200_000)"): "trains SB3 for minutes; the README's short SB3 block runs",
-    ("docs/integrations", 'ray.init()  # or ray.init(address="auto") on a cluster node, see below'): "starts Ray; the README's Ray block runs",
+    (
+        "docs/integrations",
+        "model.learn(total_timesteps=200_000)",
+    ): "trains SB3 for minutes; the README's short SB3 block runs",
+    (
+        "docs/integrations",
+        'ray.init()  # or ray.init(address="auto") on a cluster node, see below',
+    ): "starts Ray; the README's Ray block runs",
     ("docs/integrations", 'ray.init(address="auto")'): "needs a running Ray cluster and a policy",
-    ("docs/integrations", 'flat = TaskContextObservation(my_box_parametric_env, mode="concat")   # θ appended to a 1-D Box'): "a sketch with your own env",
-    ("docs/procgen/game-modules", "GameSpec("): "the fields of a GameSpec with placeholders; the games/*.py modules are the real ones (their tests run them)",
+    (
+        "docs/integrations",
+        'flat = TaskContextObservation(my_box_parametric_env, mode="concat")   # θ appended to a 1-D Box',
+    ): "a sketch with your own env",
+    (
+        "docs/procgen/game-modules",
+        "GameSpec(",
+    ): "the fields of a GameSpec with placeholders; the games/*.py modules are the real ones (their tests run them)",
 }
 
 
 @pytest.fixture(scope="module")
 def site(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("site")
-    env = {**os.environ, "CURRICULUM_DOCS_PICTURES": "cached", "CURRICULUM_DOCS_RESULTS": "skip", "OMP_NUM_THREADS": "1"}
-    command = [sys.executable, "-m", "sphinx", "-b", "html", "-c", "docs", "-W", "--keep-going", "-n", "-q", ".", str(out)]
+    env = {
+        **os.environ,
+        "CURRICULUM_DOCS_PICTURES": "cached",
+        "CURRICULUM_DOCS_RESULTS": "skip",
+        "OMP_NUM_THREADS": "1",
+    }
+    command = [
+        sys.executable,
+        "-m",
+        "sphinx",
+        "-b",
+        "html",
+        "-c",
+        "docs",
+        "-W",
+        "--keep-going",
+        "-n",
+        "-q",
+        ".",
+        str(out),
+    ]
     result = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, f"strict docs build failed:\n{result.stderr[-6000:]}"
     assert "WARNING" not in result.stderr, result.stderr[-6000:]
@@ -59,8 +90,16 @@ def code_blocks(site: Path) -> list[tuple[str, str, str]]:
 def test_the_site_has_a_page_for_every_domain_game_module_and_script(site):
     from curriculum_envs.procgen_suite.games import GAME_SPECS
 
-    for page in ("index.html", "docs/index.html", "README.html", "benchmarks/README.html", "docs/generated/teachers.html",
-                 "docs/generated/guarantees.html", "docs/generated/cli.html", "docs/generated/experiments.html"):
+    for page in (
+        "index.html",
+        "docs/index.html",
+        "README.html",
+        "benchmarks/README.html",
+        "docs/generated/teachers.html",
+        "docs/generated/guarantees.html",
+        "docs/generated/cli.html",
+        "docs/generated/experiments.html",
+    ):
         assert (site / page).is_file(), page
     for slug in ["multiroom", "bipedalwalker", *(name.lower() for name in GAME_SPECS)]:
         page = (site / "docs" / "generated" / "domains" / f"{slug}.html").read_text()
@@ -83,7 +122,10 @@ def test_the_api_pages_document_the_public_names(site):
     assert 'id="curriculum_envs.spaces.TaskSpace.from_file"' in spaces
     assert 'id="curriculum_envs.spaces.Axis"' in spaces
     top = (site / "docs/generated/api/curriculum_envs.html").read_text()
-    assert "make_teacher" in top and 'href="curriculum_envs.teachers.base.html#curriculum_envs.teachers.base.make_teacher"' in top
+    assert (
+        "make_teacher" in top
+        and 'href="curriculum_envs.teachers.base.html#curriculum_envs.teachers.base.make_teacher"' in top
+    )
     config = (site / "docs/generated/api/agents_torchrl.config.html").read_text()
     assert 'id="agents_torchrl.config.TrainConfig"' in config
 

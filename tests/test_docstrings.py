@@ -26,7 +26,10 @@ OWN_DOCTEST_TESTS = {  # modules whose examples another test file already runs
     "curriculum_envs.teachers.alp_gmm",
     "curriculum_envs.teachers.plr",
     "curriculum_envs.teachers.plr_weights",
-    *(f"curriculum_envs.procgen_suite.{name}" for name in ("levels", "vector", "single", "terminal", "registry", "hooks")),
+    *(
+        f"curriculum_envs.procgen_suite.{name}"
+        for name in ("levels", "vector", "single", "terminal", "registry", "hooks")
+    ),
     "curriculum_envs.procgen_suite.games.fruitbot_terminal",
     "curriculum_envs.procgen_suite.games.terminal_ids",
 }
@@ -40,7 +43,11 @@ def _modules() -> list[str]:
 
 
 def test_the_module_list_is_not_empty_and_skips_only_real_modules():
-    listed = {m.name for package in (curriculum_envs, agents_torchrl) for m in pkgutil.walk_packages(package.__path__, package.__name__ + ".")}
+    listed = {
+        m.name
+        for package in (curriculum_envs, agents_torchrl)
+        for m in pkgutil.walk_packages(package.__path__, package.__name__ + ".")
+    }
     assert OWN_DOCTEST_TESTS <= listed, OWN_DOCTEST_TESTS - listed
     assert len(_modules()) > 30
 

@@ -61,6 +61,7 @@ class TeacherMismatchError(ValueError):
     without this check a second ``host_teacher(name=...)`` with other arguments would train with
     the first one's teacher and task space and never say so."""
 
+
 _CLIENT_ID_BITS = 40
 """A client's episode ids are offset by its number << 40 in the actor (2**40 episodes per client)."""
 
@@ -425,7 +426,8 @@ def _check_same_teacher(
         differences.append(f"seed {running['seed']!r} (asked for {seed!r})")
     if differences:
         raise TeacherMismatchError(
-            f"a teacher actor named {name!r} already runs with " + "; ".join(differences)
+            f"a teacher actor named {name!r} already runs with "
+            + "; ".join(differences)
             + ". Pass the arguments it was created with, pick another name, or attach to it as it is "
             "with RemoteTeacher.from_name(name, namespace=...)"
         )

@@ -499,7 +499,12 @@ def decode(raw: bytes | bytearray | memoryview) -> ProcgenState:
 
 # -------------------------------------------------------------------------------- encoding
 def _write(
-    ops: list[tuple], obj: Any, extra: Mapping[str, Any], parts: list[bytes], strict: bool = False, packed: dict | None = None
+    ops: list[tuple],
+    obj: Any,
+    extra: Mapping[str, Any],
+    parts: list[bytes],
+    strict: bool = False,
+    packed: dict | None = None,
 ) -> None:
     # strict: int fields go to struct as they are, so a float or an out-of-range value raises
     # instead of being truncated by int(); packed: receives each entity vector's packed items
@@ -510,7 +515,9 @@ def _write(
             if strict:
                 parts.append(st.pack(*[getattr(obj, n) for n in names]))
             else:
-                parts.append(st.pack(*(int(getattr(obj, n)) if k != "f" else getattr(obj, n) for n, k in zip(names, kinds))))
+                parts.append(
+                    st.pack(*(int(getattr(obj, n)) if k != "f" else getattr(obj, n) for n, k in zip(names, kinds)))
+                )
             continue
         kind, name = op
         value = extra[name] if name.startswith("@") else getattr(obj, name)

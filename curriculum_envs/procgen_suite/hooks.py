@@ -76,7 +76,9 @@ class StepOutcome:
     ended_by_hook: np.ndarray
 
     @classmethod
-    def of(cls, actions: np.ndarray, reward: np.ndarray, done: np.ndarray, complete: np.ndarray, obs: np.ndarray) -> "StepOutcome":
+    def of(
+        cls, actions: np.ndarray, reward: np.ndarray, done: np.ndarray, complete: np.ndarray, obs: np.ndarray
+    ) -> "StepOutcome":
         """The outcome of a step before any hook acted: no episode ended by a hook yet."""
         return cls(actions, reward, done, complete, obs, np.zeros(done.shape[0], dtype=bool))
 

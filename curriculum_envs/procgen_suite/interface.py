@@ -25,7 +25,9 @@ ACTION_SPACE = spaces.Discrete(15)
 RENDER_FPS = 15
 """Procgen's own frame rate for videos (its interactive viewer runs at 15 frames per second)."""
 
-_PROCGEN_OPTIONS = frozenset({"center_agent", "use_backgrounds", "use_monochrome_assets", "restrict_themes", "paint_vel_info"})
+_PROCGEN_OPTIONS = frozenset(
+    {"center_agent", "use_backgrounds", "use_monochrome_assets", "restrict_themes", "paint_vel_info"}
+)
 
 
 def resolve_spec(game: str | GameSpec) -> GameSpec:
@@ -64,15 +66,23 @@ def check_actions(actions: Any, count: int) -> np.ndarray:
     """
     array = np.asarray(actions)
     if array.size != count:
-        raise ValueError(f"step got {array.size} actions for {count} slot{'s' if count != 1 else ''}; expected one per slot")
+        raise ValueError(
+            f"step got {array.size} actions for {count} slot{'s' if count != 1 else ''}; expected one per slot"
+        )
     array = array.reshape(count)
     if not (np.issubdtype(array.dtype, np.integer) or np.issubdtype(array.dtype, np.bool_)):
         if not np.issubdtype(array.dtype, np.floating):
-            raise TypeError(f"Procgen actions are integers 0 to {ACTION_SPACE.n - 1}, got {array.dtype} values {array.tolist()[:4]}")
+            raise TypeError(
+                f"Procgen actions are integers 0 to {ACTION_SPACE.n - 1}, got {array.dtype} values {array.tolist()[:4]}"
+            )
         fractional = array[~np.isfinite(array) | (array != np.round(array))]
         if fractional.size:
-            raise ValueError(f"action {fractional[0]!r} is not a whole number; Procgen's actions are 0 to {ACTION_SPACE.n - 1}")
+            raise ValueError(
+                f"action {fractional[0]!r} is not a whole number; Procgen's actions are 0 to {ACTION_SPACE.n - 1}"
+            )
     if array.min() < 0 or array.max() >= ACTION_SPACE.n:  # Procgen reads −1 as "force a reset"
         bad = array[(array < 0) | (array >= ACTION_SPACE.n)][0]
-        raise ValueError(f"action {int(bad)} is outside Procgen's {ACTION_SPACE.n} actions; expected 0 to {ACTION_SPACE.n - 1}")
+        raise ValueError(
+            f"action {int(bad)} is outside Procgen's {ACTION_SPACE.n} actions; expected 0 to {ACTION_SPACE.n - 1}"
+        )
     return array.astype(np.int32, copy=False)

@@ -135,7 +135,9 @@ class GameSpec:
             raise ValueError(f"{self.name}: base_seed= is for games realized by state editing (intervene=)")
         unknown = sorted(set(self.task_spaces) - set(DISTRIBUTION_MODES))
         if unknown or not self.task_spaces:
-            raise ValueError(f"{self.name}: task spaces must be declared for modes among {sorted(DISTRIBUTION_MODES)}, got {unknown}")
+            raise ValueError(
+                f"{self.name}: task spaces must be declared for modes among {sorted(DISTRIBUTION_MODES)}, got {unknown}"
+            )
 
     def task_space(self, distribution_mode: str) -> TaskSpace:
         """The task space of ``distribution_mode``; an unknown mode raises ValueError listing the declared ones."""
@@ -202,7 +204,15 @@ def make_procgen_env(game: str, num: int, distribution_mode: str, *, rand_seed: 
     return ProcgenGym3Env(num=num, env_name=game, distribution_mode=distribution_mode, rand_seed=rand_seed, **options)
 
 
-STEP_FIELDS = ("last_move_action", "move_action", "special_action", "action_vx", "action_vy", "action_vrot", "step_rand_int")
+STEP_FIELDS = (
+    "last_move_action",
+    "move_action",
+    "special_action",
+    "action_vx",
+    "action_vy",
+    "action_vrot",
+    "step_rand_int",
+)
 """Base fields the last step before a reset writes (``BasicAbstractGame::game_step``) and the
 reset leaves: after a seed jump they hold what the template's forced-reset step wrote, after a
 natural episode end what the episode's last step wrote. They are re-drawn by every step before
@@ -248,7 +258,9 @@ class SeedJumper:
         self._template = bytearray(template)
         self._seed_offset = offsets["current_level_seed"]
         _INT.pack_into(self._template, offsets["episodes_remaining"], 1)
-        self._stale = [(path.split(".")[0], path.split(".")[1], value) for path, value in STALE_FIELDS.get(game, {}).items()]
+        self._stale = [
+            (path.split(".")[0], path.split(".")[1], value) for path, value in STALE_FIELDS.get(game, {}).items()
+        ]
         self.jumps = 0
 
     def read_state(self) -> bytes:
@@ -284,7 +296,9 @@ class SeedJumper:
         self.env.close()
 
 
-def load_state(env: Any, index: int, data: bytes | ProcgenState, *, game: str, distribution_mode: int | None = None) -> None:
+def load_state(
+    env: Any, index: int, data: bytes | ProcgenState, *, game: str, distribution_mode: int | None = None
+) -> None:
     """``set_state`` of slot ``index``, only after the state passed :func:`~validation.validate`.
 
     ``data`` may be raw bytes (decoded and validated first) or a decoded state (validated, then
@@ -320,7 +334,9 @@ class LevelGenerator:
             match the env the levels are loaded into, which the suite's envs guarantee.
     """
 
-    def __init__(self, spec: GameSpec, distribution_mode: str = "easy", *, cache_size: int = 1024, **env_options: Any) -> None:
+    def __init__(
+        self, spec: GameSpec, distribution_mode: str = "easy", *, cache_size: int = 1024, **env_options: Any
+    ) -> None:
         self.spec = spec
         self.distribution_mode = distribution_mode
         self.task_space = spec.task_space(distribution_mode)
@@ -330,7 +346,9 @@ class LevelGenerator:
         reference = self.jumper.vanilla(0)  # what every jump shares: header and step fields
         self._reference_header = reference.header
         # the reference header's values in field order: a copy is one constructor call
-        self._reference_header_values = tuple(getattr(reference.header, f.name) for f in dataclasses.fields(reference.header))
+        self._reference_header_values = tuple(
+            getattr(reference.header, f.name) for f in dataclasses.fields(reference.header)
+        )
         self._reference_step = {name: getattr(reference.base, name) for name in STEP_FIELDS}
         self._base_seeds: dict[int, int] = {}  # level seed -> base seed, for the rule's recent answers
         self._cache: OrderedDict[tuple, Level] = OrderedDict()
@@ -401,7 +419,9 @@ class LevelGenerator:
         """
         spec = self.spec
         if spec.intervene is None:
-            raise ProcgenStateError(f"{spec.name} is realized by seed conditioning: its levels need make(), not make_from_reset()")
+            raise ProcgenStateError(
+                f"{spec.name} is realized by seed conditioning: its levels need make(), not make_from_reset()"
+            )
         theta = self.task_space.validate(task)
         state = codec.decode(raw)
         if state.game != spec.game or state.header.distribution_mode != self.mode_id:
@@ -410,7 +430,9 @@ class LevelGenerator:
                 f"expected {spec.game} in mode {self.mode_id}"
             )
         if state.header.cur_time != 0:
-            raise ProcgenStateError(f"make_from_reset: the state is {state.header.cur_time} steps into its episode, not just reset")
+            raise ProcgenStateError(
+                f"make_from_reset: the state is {state.header.cur_time} steps into its episode, not just reset"
+            )
         procgen_seed = int(state.header.current_level_seed)
         if level_seed is None:
             if spec.base_seed is not None:

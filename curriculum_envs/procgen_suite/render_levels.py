@@ -32,7 +32,12 @@ __all__ = ["render_level_grid", "main"]
 
 
 def render_level_grid(
-    game: str = "Leaper", *, distribution_mode: str = "easy", level_seed: int = 0, max_value: int = 3, hires: bool = True
+    game: str = "Leaper",
+    *,
+    distribution_mode: str = "easy",
+    level_seed: int = 0,
+    max_value: int = 3,
+    hires: bool = True,
 ) -> tuple[np.ndarray, list[tuple[int, ...]]]:
     """First frames of every θ whose first two entries run over {low … min(high, max_value)}
     (at least ``low``) on ``level_seed``; any further axes stay at θ_t.
@@ -47,10 +52,12 @@ def render_level_grid(
         thetas = list(itertools.product(*values))
         frames = []
         for theta in thetas:
-            full = list(theta) + [float(v) for v in space.target_task[len(theta):]]
+            full = list(theta) + [float(v) for v in space.target_task[len(theta) :]]
             obs, info = env.reset(options={"task": full, "level_seed": level_seed})
             if not np.array_equal(info["measured_task"][: len(theta)], np.asarray(theta, dtype=float)):
-                raise RuntimeError(f"{game}: measured θ {info['measured_task'].tolist()} differs from the request {full}")
+                raise RuntimeError(
+                    f"{game}: measured θ {info['measured_task'].tolist()} differs from the request {full}"
+                )
             frames.append(env.render() if hires else obs)
     finally:
         env.close()
@@ -64,7 +71,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--game", default="Leaper", help=f"suite game: {', '.join(GAME_SPECS)} (default Leaper)")
     parser.add_argument("--mode", default="easy", choices=["easy", "hard"], help="distribution mode")
     parser.add_argument("--seed", type=int, default=0, help="level seed (default 0)")
-    parser.add_argument("--max", type=int, default=3, dest="max_value", help="largest value drawn on each of the first two axes (default 3)")
+    parser.add_argument(
+        "--max",
+        type=int,
+        default=3,
+        dest="max_value",
+        help="largest value drawn on each of the first two axes (default 3)",
+    )
     parser.add_argument("--small", action="store_true", help="use the 64×64 observations")
     parser.add_argument("--out", default="procgen_levels.png", help="output PNG path")
     args = parser.parse_args(argv)

@@ -88,14 +88,20 @@ def draw_map(ax, state) -> None:
     grid = state.grid.as_array()
     ids = {v: k for k, v in enumerate(np.unique(grid))}
     tiles = np.vectorize(ids.get)(grid)
-    ax.imshow(tiles, origin="lower", cmap="Pastel1", interpolation="nearest", extent=(0, grid.shape[1], 0, grid.shape[0]))
+    ax.imshow(
+        tiles, origin="lower", cmap="Pastel1", interpolation="nearest", extent=(0, grid.shape[1], 0, grid.shape[0])
+    )
     from matplotlib.patches import Rectangle
 
     for e in state.entities:  # every entity as its collision box; the agent as a star
         if e.type == 0:
             ax.scatter(e.x, e.y, s=40, color="black", marker="*", zorder=3)
         else:
-            ax.add_patch(Rectangle((e.x - e.rx, e.y - e.ry), 2 * e.rx, 2 * e.ry, color=colours(e.type % 10), alpha=0.85, linewidth=0))
+            ax.add_patch(
+                Rectangle(
+                    (e.x - e.rx, e.y - e.ry), 2 * e.rx, 2 * e.ry, color=colours(e.type % 10), alpha=0.85, linewidth=0
+                )
+            )
     ax.set_xlim(0, grid.shape[1])
     ax.set_ylim(0, grid.shape[0])
     ax.set_xticks([])
@@ -112,14 +118,20 @@ def chosen_specs(games: str) -> list:
     unknown = [g for g in wanted if g.lower() not in by_name]
     if unknown:
         raise ValueError(f"unknown games {unknown}; the games are {', '.join(GAME_SPECS)}")
-    return list({by_name[g.lower()].name: by_name[g.lower()] for g in wanted}.values()) if wanted else list(GAME_SPECS.values())
+    return (
+        list({by_name[g.lower()].name: by_name[g.lower()] for g in wanted}.values())
+        if wanted
+        else list(GAME_SPECS.values())
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``python -m curriculum_envs.procgen_suite.render_suite``."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--games", default="", help="comma-separated names, any case (default: all 16 games)")
-    parser.add_argument("--mode", default=None, choices=["easy", "hard"], help="default: easy, or the game's MODES entry")
+    parser.add_argument(
+        "--mode", default=None, choices=["easy", "hard"], help="default: easy, or the game's MODES entry"
+    )
     parser.add_argument("--seed", type=int, default=0, help="level seed (default 0)")
     parser.add_argument("--out-dir", default=os.path.join("docs", "procgen"))
     args = parser.parse_args(argv)

@@ -86,7 +86,13 @@ class ParametricProcgenEnv(ParametricEnv):
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
 
-    def __init__(self, game: str | GameSpec = "Leaper", distribution_mode: str = "easy", render_mode: str | None = None, **procgen_options: Any) -> None:
+    def __init__(
+        self,
+        game: str | GameSpec = "Leaper",
+        distribution_mode: str = "easy",
+        render_mode: str | None = None,
+        **procgen_options: Any,
+    ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.game_spec = resolve_spec(game)
@@ -94,7 +100,9 @@ class ParametricProcgenEnv(ParametricEnv):
         space = self.game_spec.task_space(distribution_mode)
         options = _procgen_options(type(self).__name__, procgen_options)
         # a small cache: one per env, and a vector of single envs holds many of them
-        self.generator = LevelGenerator(self.game_spec, distribution_mode, cache_size=64, render_mode=render_mode, **options)
+        self.generator = LevelGenerator(
+            self.game_spec, distribution_mode, cache_size=64, render_mode=render_mode, **options
+        )
         self.procgen = self.generator.env
         self.metadata = {**type(self).metadata, "task_space": space}
         self.observation_space = OBSERVATION_SPACE
@@ -106,9 +114,13 @@ class ParametricProcgenEnv(ParametricEnv):
         self._length = 0
         self._needs_reset = True
         self._closed = False
-        self._hook = None if self.game_spec.step_hook is None else self.game_spec.step_hook(1, distribution_mode, **options)
+        self._hook = (
+            None if self.game_spec.step_hook is None else self.game_spec.step_hook(1, distribution_mode, **options)
+        )
 
-    def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: Mapping[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start task θ (``options["task"]``, default θ_t) on level ``options["level_seed"]``.
 
         Without a level seed one is drawn from the env's generator (seeded by ``seed``) and
@@ -145,7 +157,9 @@ class ParametricProcgenEnv(ParametricEnv):
             done = bool(first[0])
             frame = ob["rgb"][0]
         else:  # the game's rule may change the reward, the end and the frame
-            outcome = StepOutcome.of(self._action, rew, first.astype(bool), self.procgen._info["prev_level_complete"].astype(bool), ob["rgb"])
+            outcome = StepOutcome.of(
+                self._action, rew, first.astype(bool), self.procgen._info["prev_level_complete"].astype(bool), ob["rgb"]
+            )
             self._hook.after_step(self.procgen, outcome)
             complete, done = bool(outcome.complete[0]), bool(outcome.done[0])
             frame = self._paint(outcome.obs[0])

@@ -92,7 +92,13 @@ class TerminalReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise KeyError("TerminalReward needs info['prev_level_complete'] from the wrapped Procgen env")
         done = bool(terminated or truncated)
         info = {**info, "dense_reward": float(reward)}
-        return obs, float(terminal_rewards(done, bool(info["prev_level_complete"]), self.completion_bonus)), terminated, truncated, info
+        return (
+            obs,
+            float(terminal_rewards(done, bool(info["prev_level_complete"]), self.completion_bonus)),
+            terminated,
+            truncated,
+            info,
+        )
 
 
 class TerminalRewardVector(gym.vector.VectorWrapper):

@@ -89,7 +89,10 @@ _BACKGROUNDS = {
     "ninja": 70, "plunder": 4, "starpilot": 13,
 }  # fmt: skip
 _EXTRA_GRID_IDS = {"chaser": (1002,)}  # Chaser draws its small orbs (id 1002) itself
-_REQUIRED_TYPES: dict[str, tuple[tuple[int, str], ...]] = {"bossfight": ((2, "BOSS"), (3, "SHIELDS")), "jumper": ((1, "GOAL"),)}
+_REQUIRED_TYPES: dict[str, tuple[tuple[int, str], ...]] = {
+    "bossfight": ((2, "BOSS"), (3, "SHIELDS")),
+    "jumper": ((1, "GOAL"),),
+}
 _DISTRIBUTION_MODES = {0: "easy", 1: "hard", 2: "extreme", 10: "memory"}
 _EXTREME_GAMES = {"chaser", "dodgeball", "leaper", "starpilot"}
 _MEMORY_GAMES = {"caveflyer", "dodgeball", "heist", "jumper", "maze", "miner"}
@@ -115,7 +118,9 @@ def _check_randgen(game: str, name: str, gen: Any, *, must_be_seeded: bool) -> N
     if not isinstance(gen, RandGen):
         raise ProcgenStateError(f"{game} state: {name}: expected a RandGen, got {type(gen).__name__}")
     if gen.is_seeded not in (0, 1) or (must_be_seeded and gen.is_seeded != 1):
-        raise ProcgenStateError(f"{game} state: {name}.is_seeded is {gen.is_seeded!r}; Procgen asserts a seeded generator")
+        raise ProcgenStateError(
+            f"{game} state: {name}.is_seeded is {gen.is_seeded!r}; Procgen asserts a seeded generator"
+        )
     text = gen.state
     if type(text) is str and text in _VALID_MT_TEXTS:
         return
@@ -194,7 +199,9 @@ def _check_entity(game: str, where: str, entity: Entity, size: int | None = None
                 )
         for name in ("x", "y"):
             if abs(getattr(entity, name)) > _POSITION_FACTOR * size + _POSITION_MARGIN:
-                raise ProcgenStateError(f"{game} state: {where}.{name} = {getattr(entity, name)!r} is far outside the world")
+                raise ProcgenStateError(
+                    f"{game} state: {where}.{name} = {getattr(entity, name)!r} is far outside the world"
+                )
     limit = _THEMES[game].get(image_type)
     if limit is None:
         limit = 1 if abs(image_type) in _RESERVED_SINGLE_IMAGE else MAX_IMAGE_THEMES
@@ -338,7 +345,12 @@ def validate(state: ProcgenState, *, game: str | None = None, distribution_mode:
 
 
 def _validate(
-    state: ProcgenState, game: str | None, distribution_mode: int | None, *, check_ints: bool, packed: Mapping[str, bytes] | None = None
+    state: ProcgenState,
+    game: str | None,
+    distribution_mode: int | None,
+    *,
+    check_ints: bool,
+    packed: Mapping[str, bytes] | None = None,
 ) -> ProcgenState:
     """:func:`validate`; ``check_ints=False`` when a strict encode has just proven every int
     field a 32-bit int (:func:`checked_state_bytes`), the one check that encode repeats, and
@@ -351,7 +363,9 @@ def _validate(
     if name not in codec.TAIL_LAYOUTS:
         raise ProcgenStateError(f"state: game_name {name!r} is not a Procgen game; expected one of {', '.join(GAMES)}")
     if game is not None and name != game:
-        raise ProcgenStateError(f"{name} state: game_name is {name!r} but the env runs {game!r}; Procgen aborts on a mismatch")
+        raise ProcgenStateError(
+            f"{name} state: game_name is {name!r} but the env runs {game!r}; Procgen aborts on a mismatch"
+        )
     if not isinstance(tail, TAIL_TYPES[name]):
         raise ProcgenStateError(f"{name} state: tail is a {type(tail).__name__}, expected {TAIL_TYPES[name].__name__}")
     g = name
@@ -389,11 +403,15 @@ def _validate(
     if not 0 <= header.default_action < NUM_ACTIONS:
         raise ProcgenStateError(f"{g} state: default_action = {header.default_action}; expected 0 to {NUM_ACTIONS - 1}")
     if header.timeout <= 0 or header.cur_time < 0:
-        raise ProcgenStateError(f"{g} state: timeout = {header.timeout}, cur_time = {header.cur_time}; expected timeout > 0, cur_time >= 0")
+        raise ProcgenStateError(
+            f"{g} state: timeout = {header.timeout}, cur_time = {header.cur_time}; expected timeout > 0, cur_time >= 0"
+        )
     if header.episodes_remaining < 0:
         raise ProcgenStateError(f"{g} state: episodes_remaining = {header.episodes_remaining}; expected >= 0")
     if header.is_waiting_for_step != 0:
-        raise ProcgenStateError(f"{g} state: is_waiting_for_step = {header.is_waiting_for_step}; Procgen asserts it is 0")
+        raise ProcgenStateError(
+            f"{g} state: is_waiting_for_step = {header.is_waiting_for_step}; Procgen asserts it is 0"
+        )
     if header.done not in (0, 1) or header.level_complete not in (0, 1):
         raise ProcgenStateError(f"{g} state: done/level_complete must be 0 or 1")
     if not math.isfinite(header.reward) or not math.isfinite(header.last_reward):
@@ -404,7 +422,9 @@ def _validate(
         raise ProcgenStateError(f"{g} state: main_width × main_height = {w} × {h}; expected 1 to {_MAX_DIM} each")
     grid = state.grid
     if not isinstance(grid, Grid) or grid.w != w or grid.h != h:
-        raise ProcgenStateError(f"{g} state: grid is {getattr(grid, 'w', '?')} × {getattr(grid, 'h', '?')} but the world is {w} × {h}")
+        raise ProcgenStateError(
+            f"{g} state: grid is {getattr(grid, 'w', '?')} × {getattr(grid, 'h', '?')} but the world is {w} × {h}"
+        )
     data = np.asarray(grid.data)
     if data.ndim != 1 or data.shape[0] != w * h or base.grid_size != w * h:
         raise ProcgenStateError(
@@ -417,7 +437,9 @@ def _validate(
         drawable |= data == extra
     if not drawable.all():
         bad = int(data[np.flatnonzero(~drawable)[0]])
-        raise ProcgenStateError(f"{g} state: grid holds object id {bad}; ids >= {USE_ASSET_THRESHOLD} other than SPACE abort drawing")
+        raise ProcgenStateError(
+            f"{g} state: grid holds object id {bad}; ids >= {USE_ASSET_THRESHOLD} other than SPACE abort drawing"
+        )
     # --- background
     n_bg = 1 if base.use_procgen_background else _BACKGROUNDS[g]
     if base.use_procgen_background not in (0, 1) or not 0 <= base.background_index < n_bg:
@@ -437,17 +459,23 @@ def _validate(
             f"expected visibility in [1, {_MAX_DIM}] (Procgen divides by it) and min_visibility in [0, {_MAX_DIM}]"
         )
     if abs(base.maxspeed) > _MAX_SPEED or abs(base.action_vx) > 1 or abs(base.action_vy) > 1:
-        raise ProcgenStateError(f"{g} state: maxspeed / action_vx / action_vy out of range (|maxspeed| <= {_MAX_SPEED}, |action_v| <= 1)")
+        raise ProcgenStateError(
+            f"{g} state: maxspeed / action_vx / action_vy out of range (|maxspeed| <= {_MAX_SPEED}, |action_v| <= 1)"
+        )
     # --- entities
     if not isinstance(state.entities, list) or not all(isinstance(e, Entity) for e in state.entities):
         raise ProcgenStateError(f"{g} state: entities must be a list of Entity")
     _check_entities(g, "entities", state.entities, max(w, h), packed.get("@entities"))
     types = {e.type for e in state.entities}
     if PLAYER not in types:
-        raise ProcgenStateError(f"{g} state: entities: no PLAYER entity (type 0); Procgen aborts the process without one")
+        raise ProcgenStateError(
+            f"{g} state: entities: no PLAYER entity (type 0); Procgen aborts the process without one"
+        )
     for type_id, label in _REQUIRED_TYPES.get(g, ()):
         if type_id not in types:
-            raise ProcgenStateError(f"{g} state: entities: no {label} entity (type {type_id}); Procgen aborts the process without one")
+            raise ProcgenStateError(
+                f"{g} state: entities: no {label} entity (type {type_id}); Procgen aborts the process without one"
+            )
     _check_tail(state, g, packed)
     return state
 
@@ -466,7 +494,9 @@ def _check_tail(state: ProcgenState, g: str, packed: Mapping[str, bytes]) -> Non
     elif g == "starpilot":
         times = [s.spawn_time for s in tail.spawners]
         if any(a < b for a, b in zip(times, times[1:])):
-            raise ProcgenStateError(f"{g} state: spawners must be sorted by spawn_time, descending (Procgen pops from the back)")
+            raise ProcgenStateError(
+                f"{g} state: spawners must be sorted by spawn_time, descending (Procgen pops from the back)"
+            )
         if times and times[-1] < state.header.cur_time:
             raise ProcgenStateError(
                 f"{g} state: spawners: spawn_time {times[-1]} is before cur_time {state.header.cur_time}; it would stall every later spawner"
@@ -502,7 +532,9 @@ def _check_tail(state: ProcgenState, g: str, packed: Mapping[str, bytes]) -> Non
             raise ProcgenStateError(f"{g} state: lane speeds must be finite and non-zero")
     elif g == "maze":
         if tail.world_dim != base.main_width or not (3 <= tail.maze_dim <= tail.world_dim and tail.maze_dim % 2 == 1):
-            raise ProcgenStateError(f"{g} state: maze_dim = {tail.maze_dim}, world_dim = {tail.world_dim}; expected an odd maze inside the world")
+            raise ProcgenStateError(
+                f"{g} state: maze_dim = {tail.maze_dim}, world_dim = {tail.world_dim}; expected an odd maze inside the world"
+            )
 
 
 def checked_state_bytes(state: ProcgenState, *, game: str | None = None, distribution_mode: int | None = None) -> bytes:

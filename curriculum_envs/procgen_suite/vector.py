@@ -74,7 +74,13 @@ class _Draw:
         return self.draw.level_seed
 
 
-__all__ = ["ProcgenCurriculumVectorEnv", "make_procgen_curriculum_vector_env", "resolve_spec", "OBSERVATION_SPACE", "ACTION_SPACE"]
+__all__ = [
+    "ProcgenCurriculumVectorEnv",
+    "make_procgen_curriculum_vector_env",
+    "resolve_spec",
+    "OBSERVATION_SPACE",
+    "ACTION_SPACE",
+]
 
 _SLOT_MEMORY = 2**20
 """What one Procgen slot may take, an upper bound (measured: 0.17 MB for Leaper, 0.75 MB for Maze)."""
@@ -185,7 +191,12 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         # a Procgen level always has a seed: this env draws one where the teacher gives none,
         # from the curriculum's generator, once it knows whether a slot's own reset will serve
         self.curriculum = Curriculum(
-            self.task_space, teacher, num_slots=self.num_envs, teacher_kwargs=teacher_kwargs, seed=seed, pin_levels=False
+            self.task_space,
+            teacher,
+            num_slots=self.num_envs,
+            teacher_kwargs=teacher_kwargs,
+            seed=seed,
+            pin_levels=False,
         )
         self.teacher = self.curriculum.teacher
         self.pin_levels = pin_levels
@@ -200,7 +211,9 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         self._spare_resets: deque[tuple[bytes, int]] = deque()  # (state, its level seed)
         # where no reset is adopted, every natural reset is overwritten by set_state: point them
         # all at the easiest task's level, the cheapest for Procgen to build (see _with_next_seed)
-        self._discarded_reset_seed = None if self.adopt_resets else self.generator.make(self.task_space.low, 0).procgen_seed
+        self._discarded_reset_seed = (
+            None if self.adopt_resets else self.generator.make(self.task_space.low, 0).procgen_seed
+        )
         if self._discarded_reset_seed is not None and self._discarded_reset_seed >= LEVEL_SEED_DRAW_BOUND:
             self._discarded_reset_seed = None  # the range [s, s + 1) must fit an int32
         self._buffer = self.env._ffi.new(f"char[{MAX_STATE_SIZE}]")
@@ -219,7 +232,9 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         self._info_buffers = getattr(self.env, "_info", None)
         self._every = np.ones(n, dtype=bool)
         # the game's per-step rule (GameSpec.step_hook), None for most games: the plain path
-        self._hook = None if self.spec_game.step_hook is None else self.spec_game.step_hook(n, distribution_mode, **options)
+        self._hook = (
+            None if self.spec_game.step_hook is None else self.spec_game.step_hook(n, distribution_mode, **options)
+        )
         self._ended_by_hook = np.zeros(n, dtype=bool)  # DISABLED: a held slot Procgen did not reset
         self.levels_loaded = 0
         self.levels_built_ahead = 0  # loads whose level was ready before the slot's episode ended
@@ -371,7 +386,9 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         low_at, high_at, _ = self._seed_offsets
         next_seed = self._discarded_reset_seed
         if next_seed is None:
-            level_seed, next_seed = self._reset_seed_queue.popleft() if self._reset_seed_queue else self._draw_reset_seed()
+            level_seed, next_seed = (
+                self._reset_seed_queue.popleft() if self._reset_seed_queue else self._draw_reset_seed()
+            )
             self._reset_level_seeds[index] = level_seed
         patched = bytearray(data)
         _INT.pack_into(patched, low_at, next_seed)
@@ -413,7 +430,9 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
         if seed is not None:  # the same order as CurriculumVectorEnv: reseed, then hand tasks back
             base = seed if isinstance(seed, (int, np.integer)) else seed[0]
             if isinstance(base, bool) or not isinstance(base, (int, np.integer)) or base < 0:
-                raise ValueError(f"reset seed must be a non-negative integer (or a list whose first entry is one), got {seed!r}")
+                raise ValueError(
+                    f"reset seed must be a non-negative integer (or a list whose first entry is one), got {seed!r}"
+                )
             base = int(base)
             self.curriculum.reseed(base)
             self._reset_seed_queue.clear()
@@ -438,8 +457,11 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
             waiting = np.flatnonzero(self._needs_reset).tolist()
             raise RuntimeError(
                 f"slots {waiting} need a reset: call reset() first"
-                + ("" if self.autoreset_mode != AutoresetMode.DISABLED else
-                   "; with autoreset DISABLED call reset(options={'reset_mask': mask}) for finished slots")
+                + (
+                    ""
+                    if self.autoreset_mode != AutoresetMode.DISABLED
+                    else "; with autoreset DISABLED call reset(options={'reset_mask': mask}) for finished slots"
+                )
             )
         self._actions[:] = check_actions(actions, self.num_envs)
         self.env.act(self._actions)  # Procgen's threads step every slot ...
@@ -550,7 +572,9 @@ class ProcgenCurriculumVectorEnv(VectorEnv):
             if len(values) != self.num_envs:
                 raise ValueError(f"set_attr got {len(values)} values for {self.num_envs} slots; expected one per slot")
             if any(v is not values[0] and v != values[0] for v in values[1:]):
-                raise ValueError(f"set_attr({name!r}): all slots live in one Procgen env and share one value, got {values!r}")
+                raise ValueError(
+                    f"set_attr({name!r}): all slots live in one Procgen env and share one value, got {values!r}"
+                )
             values = values[0]
         setattr(self, name, values)
 

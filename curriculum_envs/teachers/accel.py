@@ -100,8 +100,10 @@ class AccelConfig:
         object.__setattr__(self, "num_bases", _positive_int(self.num_bases, "num_bases", owner))
         object.__setattr__(self, "replay_batch", _positive_int(self.replay_batch, "replay_batch", owner))
         if self.bases not in BASE_ORDERS:
-            raise ValueError(f"accel: bases must be one of {BASE_ORDERS} (which end of the easiness ranking is edited), "
-                             f"got {self.bases!r}")
+            raise ValueError(
+                f"accel: bases must be one of {BASE_ORDERS} (which end of the easiness ranking is edited), "
+                f"got {self.bases!r}"
+            )
 
 
 @dataclass
@@ -338,7 +340,10 @@ class ACCEL(RobustPLR):
             if not isinstance(value, list) or len(value) != 2:
                 raise _bad(f"accel.children[{i}]", f"must be [task, level_seed], got {value!r}")
             children.append(
-                [_task(self.space, value[0], f"accel.children[{i}].task"), _level_seed(value[1], f"accel.children[{i}].seed")]
+                [
+                    _task(self.space, value[0], f"accel.children[{i}].task"),
+                    _level_seed(value[1], f"accel.children[{i}].seed"),
+                ]
             )
         parsed["accel"] = AccelState(
             batch=batch,

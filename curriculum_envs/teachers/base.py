@@ -282,8 +282,10 @@ class Teacher(ABC):
         if not self.space.holds(task):
             task, clean = self._episode_task(task), False
         level_seed = episode.level_seed
-        if level_seed is not None and type(level_seed) is not int or (
-            type(level_seed) is int and not 0 <= level_seed < LEVEL_SEED_LIMIT
+        if (
+            level_seed is not None
+            and type(level_seed) is not int
+            or (type(level_seed) is int and not 0 <= level_seed < LEVEL_SEED_LIMIT)
         ):
             level_seed, clean = _level_seed(self.name, level_seed), False
         if clean:
@@ -389,7 +391,9 @@ class Teacher(ABC):
             raise CheckpointError(f"{self.name}: corrupt teacher state ({exc!r})") from None
         for key, value in (("episodes_observed", episodes), ("frames_observed", frames)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-                raise CheckpointError(f"{self.name}: corrupt teacher state: {key} must be a whole number ≥ 0, got {value!r}")
+                raise CheckpointError(
+                    f"{self.name}: corrupt teacher state: {key} must be a whole number ≥ 0, got {value!r}"
+                )
         self.rng, self.episodes_observed, self.frames_observed = rng, int(episodes), int(frames)
 
 
@@ -414,8 +418,10 @@ def _level_seed(teacher: str, value: Any) -> int | None:
     buffered seed outside it would crash the reset that replays it)."""
     if value is None:
         return None
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not (
-        0 <= int(value) < LEVEL_SEED_LIMIT
+    if (
+        isinstance(value, (bool, np.bool_))
+        or not isinstance(value, (int, np.integer))
+        or not (0 <= int(value) < LEVEL_SEED_LIMIT)
     ):
         raise ValueError(f"{teacher}: an episode's level_seed must be None or an integer in [0, 2**63), got {value!r}")
     return int(value)
@@ -439,7 +445,9 @@ def _space_difference(saved: Any, mine: Mapping[str, Any], first: str = "saved",
         if key == "axes" and _axes_summary(saved) != _axes_summary(mine):
             parts.append(f"{first} axes {_axes_summary(saved)}, {second} {_axes_summary(mine)}")
         elif key == "axes":  # the same bounds and kinds: what differs is said in the descriptions
-            parts.append(f"{first} axis descriptions {_axes_field(saved, 'description')}, {second} {_axes_field(mine, 'description')}")
+            parts.append(
+                f"{first} axis descriptions {_axes_field(saved, 'description')}, {second} {_axes_field(mine, 'description')}"
+            )
         else:
             parts.append(f"{first} {key} {saved.get(key)!r}, {second} {mine.get(key)!r}")
     return "; ".join(parts)
@@ -457,7 +465,9 @@ def _axes_summary(declaration: Mapping[str, Any]) -> Any:
     if not isinstance(axes, list):
         return axes
     return [
-        f"{a.get('name')} {a.get('kind')} [{a.get('low')}, {a.get('high')}] step {a.get('step')}" if isinstance(a, Mapping) else a
+        f"{a.get('name')} {a.get('kind')} [{a.get('low')}, {a.get('high')}] step {a.get('step')}"
+        if isinstance(a, Mapping)
+        else a
         for a in axes
     ]
 
@@ -546,7 +556,10 @@ def _check_same_tasks(teacher: Teacher, space: TaskSpace) -> None:
         return
     keep = ("name", "axes", "target")
     difference = _space_difference(
-        {k: theirs[k] for k in keep if k in theirs}, {k: mine[k] for k in keep if k in mine}, "the teacher's", "the env's"
+        {k: theirs[k] for k in keep if k in theirs},
+        {k: mine[k] for k in keep if k in mine},
+        "the teacher's",
+        "the env's",
     )
     raise ValueError(
         f"teacher {teacher.name!r} was built for another task space than this env's ({difference}); "
@@ -561,8 +574,10 @@ def _check_settings(cls: type[Teacher], options: Mapping[str, Any]) -> None:
     if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters):
         return  # the teacher takes any keyword: it checks them itself
     known = sorted(
-        p.name for p in parameters
-        if p.name not in ("self", "space") and p.kind in (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+        p.name
+        for p in parameters
+        if p.name not in ("self", "space")
+        and p.kind in (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
     )
     unknown = sorted(set(options) - set(known))
     if unknown:

@@ -11,8 +11,7 @@ order of the algorithm boxes.
 
 from __future__ import annotations
 
-import itertools
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
@@ -46,8 +45,9 @@ def _check_int(value: Any, what: str, minimum: int) -> int:
 def _check_float(
     value: Any, what: str, *, minimum: float = 0.0, strict: bool = False, maximum: float | None = None
 ) -> float:
-    return _SETTINGS.number(value, what, minimum=minimum, strict=strict,
-                            maximum=float("inf") if maximum is None else maximum)
+    return _SETTINGS.number(
+        value, what, minimum=minimum, strict=strict, maximum=float("inf") if maximum is None else maximum
+    )
 
 
 @dataclass(frozen=True)
@@ -152,7 +152,9 @@ class CurriculumUpdate:
     tasks: np.ndarray
     handed_out: int = 0
     returns: list[float | None] | None = None
-    episode_ids: list[int | None] | None = field(default=None, compare=False)  # not saved: a resumed run starts new episodes
+    episode_ids: list[int | None] | None = field(
+        default=None, compare=False
+    )  # not saved: a resumed run starts new episodes
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as plain JSON values."""
@@ -713,7 +715,11 @@ class Curate(Teacher):
             return
         handed = range(update.handed_out)
         returned = [j for j in handed if update.returns[j] is not None]
-        order = returned + [j for j in handed if update.returns[j] is None] + list(range(update.handed_out, len(update.returns)))
+        order = (
+            returned
+            + [j for j in handed if update.returns[j] is None]
+            + list(range(update.handed_out, len(update.returns)))
+        )
         update.thetas, update.tasks = update.thetas[order], update.tasks[order]
         update.returns = [update.returns[j] for j in order]
         update.handed_out = len(returned)

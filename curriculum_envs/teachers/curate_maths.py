@@ -49,9 +49,7 @@ def _scalar_or_array(values: np.ndarray) -> float | np.ndarray:
     return float(values) if values.ndim == 0 else values
 
 
-def competence_reward(
-    returns: float | Sequence[float] | np.ndarray, solved_threshold: float
-) -> float | np.ndarray:
+def competence_reward(returns: float | Sequence[float] | np.ndarray, solved_threshold: float) -> float | np.ndarray:
     """Eq. 5: R_comp = (R_j / R_S)·1[R_j < R_S].
 
     Rewards competence on tasks not yet solved: the highest-return unsolved tasks score highest,

@@ -174,7 +174,9 @@ def _increment(space: TaskSpace, increment: float | Sequence[float]) -> np.ndarr
             raise TypeError(increment)
         delta = np.broadcast_to(values.astype(np.float64), (space.dim,)).copy()
     except (TypeError, ValueError):
-        expected = "a number" if space.dim == 1 else f"a number or {space.dim} numbers (one per axis {list(space.names)})"
+        expected = (
+            "a number" if space.dim == 1 else f"a number or {space.dim} numbers (one per axis {list(space.names)})"
+        )
         raise ValueError(f"increment Δ_θ must be {expected}, got {increment!r}") from None
     if not (np.isfinite(delta).all() and (delta > 0).all()):
         raise ValueError(f"increment Δ_θ must be positive and finite on every axis, got {increment!r}")
@@ -268,7 +270,9 @@ class IncrementalCurriculum(Teacher):
         discretization (clip, round integer axes) and the removal of consecutive duplicates it
         could create are a safety net for any other declaration.
         """
-        raw = generate_incremental_curriculum(space.theta_e, space.target_task, space.steps if increment is None else increment)
+        raw = generate_incremental_curriculum(
+            space.theta_e, space.target_task, space.steps if increment is None else increment
+        )
         points = space.discretize(raw)
         keep = np.ones(len(points), dtype=bool)
         keep[1:] = np.any(points[1:] != points[:-1], axis=1)

@@ -91,7 +91,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from curriculum_envs.errors import CheckpointError
-from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND, LEVEL_SEED_LIMIT
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND
 from curriculum_envs.spaces import TaskSpace
 from curriculum_envs.teachers.base import RETURN_LIMIT, Episode, Teacher, register_teacher
 from curriculum_envs.teachers.plr_weights import (
@@ -251,8 +251,10 @@ class RobustPLRConfig:
                 f"rollout, or per episode), got {self.replay_decision!r}"
             )
         beta = self.temperature
-        if isinstance(beta, bool) or not isinstance(beta, (int, float, np.integer, np.floating)) or not (
-            math.isfinite(beta) and beta > 0
+        if (
+            isinstance(beta, bool)
+            or not isinstance(beta, (int, float, np.integer, np.floating))
+            or not (math.isfinite(beta) and beta > 0)
         ):
             raise ValueError(f"{owner}: temperature β must be a positive number, got {beta!r}")
         if self.score_function not in SCORE_FUNCTIONS:
@@ -565,7 +567,9 @@ class RobustPLR(Teacher):
         if not math.isfinite(value):
             raise ValueError(f"{self.name}: a learner score must be a finite number, got {score!r}")
         if abs(value) > RETURN_LIMIT:  # the saved state's reader would refuse it, and the checkpoint with it
-            raise ValueError(f"{self.name}: a learner score must have a magnitude of at most {RETURN_LIMIT:g}, got {score!r}")
+            raise ValueError(
+                f"{self.name}: a learner score must have a magnitude of at most {RETURN_LIMIT:g}, got {score!r}"
+            )
         score = value
         episode = self.check_episode(episode)  # the same task key observe() used
         self.state.learner_scores += 1

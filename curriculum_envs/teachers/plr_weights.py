@@ -173,9 +173,7 @@ def maxmc_score(max_return: float, value_estimate: float) -> float:
     return float(max_return) - float(value_estimate)
 
 
-def neighbour_baseline(
-    tasks: np.ndarray, returns: np.ndarray, task: np.ndarray, neighbours: int
-) -> float | None:
+def neighbour_baseline(tasks: np.ndarray, returns: np.ndarray, task: np.ndarray, neighbours: int) -> float | None:
     """V̂(θ): the mean return of the ``neighbours`` recent episodes nearest to θ (all ties included).
 
     ``tasks`` (n, dim) should be normalized (the teacher passes ``space.normalize``); every episode

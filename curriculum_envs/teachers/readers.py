@@ -74,15 +74,19 @@ class SettingReader:
         whole = isinstance(value, (int, np.integer)) or (
             isinstance(value, (float, np.floating)) and math.isfinite(value) and float(value).is_integer()
         )
-        if isinstance(value, (bool, np.bool_)) or not whole or int(value) < minimum or (
-            maximum is not None and int(value) > maximum
+        if (
+            isinstance(value, (bool, np.bool_))
+            or not whole
+            or int(value) < minimum
+            or (maximum is not None and int(value) > maximum)
         ):
             bound = f"≥ {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
             raise self.bad(what, f"an integer {bound}", value)
         return int(value)
 
-    def number(self, value: Any, what: str, *, minimum: float = -math.inf, maximum: float = math.inf,
-               strict: bool = False) -> float:
+    def number(
+        self, value: Any, what: str, *, minimum: float = -math.inf, maximum: float = math.inf, strict: bool = False
+    ) -> float:
         """A finite number ≥ ``minimum`` (> with ``strict``) and ≤ ``maximum``."""
         number = _as_float(value)
         low_ok = number > minimum if strict else number >= minimum

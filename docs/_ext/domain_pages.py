@@ -60,7 +60,10 @@ def _task(space, values) -> str:
 def declaration_hash(domain: Domain) -> str:
     """Hash of what the picture depends on: the axes and target of each mode, and the picture's settings."""
     payload = {
-        "spaces": {mode: {"axes": space.to_dict()["axes"], "target": space.target_task.tolist()} for mode, space in domain.spaces.items()},
+        "spaces": {
+            mode: {"axes": space.to_dict()["axes"], "target": space.target_task.tolist()}
+            for mode, space in domain.spaces.items()
+        },
         "picture": domain.picture_key,
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:16]
@@ -86,7 +89,10 @@ def draw_multiroom(path: Path) -> None:
         for ax, count in zip(axes, rooms):
             env.reset(options={"task": [count], "level_seed": 0})
             ax.imshow(env.render())
-            ax.set_title(f"rooms = {count}" + (" (θ_e)" if count == rooms[0] else " (θ_t)" if count == rooms[-1] else ""), fontsize=10)
+            ax.set_title(
+                f"rooms = {count}" + (" (θ_e)" if count == rooms[0] else " (θ_t)" if count == rooms[-1] else ""),
+                fontsize=10,
+            )
             ax.axis("off")
     finally:
         env.close()
@@ -208,7 +214,7 @@ def domains() -> list[Domain]:
                 slug=name.lower(),
                 spaces=dict(spec.task_spaces),
                 summary=f"Procgen's {spec.game}: {spec.description} ({spec.max_episode_steps} steps per episode).",
-                intervention=f"do(θ) is realized {realized}; θ is read back from the level and reported as `info[\"measured_task\"]`.",
+                intervention=f'do(θ) is realized {realized}; θ is read back from the level and reported as `info["measured_task"]`.',
                 api=spec.intervene.__module__ if spec.intervene is not None else spec.seed_candidates.__module__,
                 ids_pattern=rf"(Parametric|Curriculum){name}(Terminal)?-v\d+",
                 picture=f"docs/procgen/{name.lower()}.png",
@@ -276,19 +282,32 @@ def task_space_section(domain: Domain) -> list[str]:
         some = next(iter(axes.values()))
         bounds = [f"[{_fmt(axes[m].low)}, {_fmt(axes[m].high)}]" if m in axes else "—" for m in modes]
         steps = sorted({_fmt(axis.step) for axis in axes.values()})
-        lines.append(f"| `{name}` | {some.kind} | " + " | ".join(bounds) + f" | {' / '.join(steps)} | {some.description} |")
+        lines.append(
+            f"| `{name}` | {some.kind} | " + " | ".join(bounds) + f" | {' / '.join(steps)} | {some.description} |"
+        )
     lines += ["", "| mode | θ_e | θ_t | R_S |", "|---|---|---|---|"]
     for mode, space in domain.spaces.items():
         solved = _fmt(space.solved_threshold) if space.solved_threshold is not None else "—"
         if space.train_solved_threshold is not None and space.train_solved_threshold != space.solved_threshold:
             solved += f" (training tasks: {_fmt(space.train_solved_threshold)})"
-        lines.append(f"| {mode or '—'} | {_task(space, space.easiest)} | {_task(space, space.target_task)} | {solved} |")
-    lines += ["", "Axes are ordered by difficulty (larger = harder): θ_e is every axis's low, θ_t the declared target, R_S the "
-        "return at which a task counts as solved (training stops when θ_t's evaluation return reaches it).", ""]
+        lines.append(
+            f"| {mode or '—'} | {_task(space, space.easiest)} | {_task(space, space.target_task)} | {solved} |"
+        )
+    lines += [
+        "",
+        "Axes are ordered by difficulty (larger = harder): θ_e is every axis's low, θ_t the declared target, R_S the "
+        "return at which a task counts as solved (training stops when θ_t's evaluation return reaches it).",
+        "",
+    ]
     defaults = first.teacher_defaults
     if defaults:
         where = f"the {modes[0]} task space" if modes[0] else "this task space"
-        lines += [f"Teacher settings declared on {where} (keyword arguments override them):", "", "| teacher | settings |", "|---|---|"]
+        lines += [
+            f"Teacher settings declared on {where} (keyword arguments override them):",
+            "",
+            "| teacher | settings |",
+            "|---|---|",
+        ]
         for teacher, settings in defaults.items():
             shown = ", ".join(f"`{key}={value!r}`" for key, value in settings.items())
             lines.append(f"| `{teacher}` | {shown} |")
@@ -308,7 +327,9 @@ def picture_section(domain: Domain, mode: str, manifest: dict) -> list[str]:
         manifest[domain.picture] = wanted
         stale = False
     if stale:
-        logger.warning(f"{domain.picture} was not drawn from {domain.name}'s current task-space declaration: run `make docs` to redraw it")
+        logger.warning(
+            f"{domain.picture} was not drawn from {domain.name}'s current task-space declaration: run `make docs` to redraw it"
+        )
     if not path.exists():
         return []
     return ["## Levels", "", f"![{domain.name} levels](/{domain.picture})", "", domain.picture_caption, ""]
@@ -348,8 +369,8 @@ def domain_page(domain: Domain, pictures: str, manifest: dict) -> str:
         "",
         *(f"- `{env_id}`" for env_id in ids),
         "",
-        "`Parametric…` ids take the task at reset (`options={\"task\": θ, \"level_seed\": s}`); `Curriculum…` ids embed a teacher "
-        "(`teacher=\"curate\"`, any name of the [teachers page](../teachers.md)).",
+        '`Parametric…` ids take the task at reset (`options={"task": θ, "level_seed": s}`); `Curriculum…` ids embed a teacher '
+        '(`teacher="curate"`, any name of the [teachers page](../teachers.md)).',
         "",
         *domain.extra,
         *picture_section(domain, pictures, manifest),
@@ -369,7 +390,9 @@ def write_domain_pages(out: Path, pictures: str) -> None:
         write_if_changed(out / f"{domain.slug}.md", domain_page(domain, pictures, manifest))
         modes = list(domain.spaces)
         space = domain.spaces[modes[0]]
-        rows.append(f"| [{domain.name}]({domain.slug}.md) | {', '.join(f'`{n}`' for n in space.names)} | {_fmt(space.solved_threshold)} | {', '.join(m for m in modes if m) or '—'} |")
+        rows.append(
+            f"| [{domain.name}]({domain.slug}.md) | {', '.join(f'`{n}`' for n in space.names)} | {_fmt(space.solved_threshold)} | {', '.join(m for m in modes if m) or '—'} |"
+        )
     if pictures == "draw":
         write_if_changed(MANIFEST, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
     toc = "\n".join(domain.slug for domain in all_domains)

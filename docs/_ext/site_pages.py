@@ -192,7 +192,9 @@ def readme_section(pattern: str) -> tuple[str, str | None] | None:
 def include_readme(heading: str, until: str | None) -> list[str]:
     """A MyST include of the README between two headings, its links kept relative to the README."""
     # Quoted: an unquoted option value starting with "#" would be read as a comment (no value).
-    options = [f":start-after: {json.dumps(heading, ensure_ascii=False)}"] + ([f":end-before: {json.dumps(until, ensure_ascii=False)}"] if until else [])
+    options = [f":start-after: {json.dumps(heading, ensure_ascii=False)}"] + (
+        [f":end-before: {json.dumps(until, ensure_ascii=False)}"] if until else []
+    )
     return ["```{include} ../../README.md", *options, ":relative-docs: .", ":relative-images:", "```", ""]
 
 
@@ -259,7 +261,9 @@ def generate(app: Sphinx) -> None:
     write_guarantees_page()
     write_experiments_page()
     domain_pages.write_domain_pages(GENERATED / "domains", pictures=app.config.site_pictures)
-    teacher_pages.write_teachers_page(GENERATED / "teachers.md", results=app.config.site_results, cache=ROOT / "build" / "docs-cache")
+    teacher_pages.write_teachers_page(
+        GENERATED / "teachers.md", results=app.config.site_results, cache=ROOT / "build" / "docs-cache"
+    )
 
 
 def is_public(name: str) -> bool:
@@ -277,14 +281,18 @@ def check_docstring(app: Sphinx, what: str, name: str, obj: object, skip: bool, 
         obj = obj.__func__
     elif inspect.ismethod(obj):  # a classmethod, as the class hands it out
         obj = obj.__func__
-    if not is_public(name) or not (inspect.isfunction(obj) or inspect.isclass(obj) or isinstance(obj, property) or inspect.ismethoddescriptor(obj)):
+    if not is_public(name) or not (
+        inspect.isfunction(obj) or inspect.isclass(obj) or isinstance(obj, property) or inspect.ismethoddescriptor(obj)
+    ):
         return None
     if skip and getattr(obj, "__doc__", None):
         return None  # skipped for another reason (not in __all__, imported, ...)
     if not (inspect.getdoc(obj) if not isinstance(obj, property) else obj.__doc__):
         if skip and not _defined_in_documented_module(app, obj):
             return None
-        logger.warning(f"public {what} member {name!r} ({_where(obj)}) has no docstring: add one line saying what it is for")
+        logger.warning(
+            f"public {what} member {name!r} ({_where(obj)}) has no docstring: add one line saying what it is for"
+        )
     return None
 
 

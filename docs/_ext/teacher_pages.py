@@ -133,7 +133,13 @@ def code_of(path: Path) -> str:
     tree = ast.parse(path.read_text())
     for node in ast.walk(tree):
         body = getattr(node, "body", None)
-        if isinstance(body, list) and body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str):
+        if (
+            isinstance(body, list)
+            and body
+            and isinstance(body[0], ast.Expr)
+            and isinstance(body[0].value, ast.Constant)
+            and isinstance(body[0].value.value, str)
+        ):
             node.body = body[1:] or [ast.Pass()]
     return ast.dump(tree)
 
@@ -141,7 +147,15 @@ def code_of(path: Path) -> str:
 def sources_hash() -> str:
     """Hash of the code (not the docs) of every module the comparison's numbers depend on."""
     package = ROOT / "curriculum_envs"
-    files = sorted([*(package / "teachers").glob("*.py"), package / "student.py", package / "spaces.py", package / "multiroom.py", BENCHMARK])
+    files = sorted(
+        [
+            *(package / "teachers").glob("*.py"),
+            package / "student.py",
+            package / "spaces.py",
+            package / "multiroom.py",
+            BENCHMARK,
+        ]
+    )
     digest = hashlib.sha256()
     for path in files:
         digest.update(code_of(path).encode())
@@ -161,7 +175,11 @@ def run_comparison(cache: Path) -> dict:
 
     results = {}
     for name in tqdm(benchmark.TEACHERS, desc="teachers on the simulated student", unit="teacher"):
-        results.update(compare_teachers(benchmark.SPACES["multiroom"], [name], range(SEEDS), max_updates=MAX_UPDATES, **benchmark.SIZES))
+        results.update(
+            compare_teachers(
+                benchmark.SPACES["multiroom"], [name], range(SEEDS), max_updates=MAX_UPDATES, **benchmark.SIZES
+            )
+        )
     data = {"results": results, "sizes": benchmark.SIZES, "seeds": SEEDS, "max_updates": MAX_UPDATES}
     cache.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(data, default=float))
@@ -180,13 +198,20 @@ def plot_comparison(data: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 3.2))
     for index, name in enumerate(names):
         runs = [budget if u is None else u for u in results[name]["updates_to_solve"]]
-        ax.bar(index, results[name]["mean"], color="#9ecae1" if all(u is not None for u in results[name]["updates_to_solve"]) else "#fdae6b")
+        ax.bar(
+            index,
+            results[name]["mean"],
+            color="#9ecae1" if all(u is not None for u in results[name]["updates_to_solve"]) else "#fdae6b",
+        )
         ax.scatter([index] * len(runs), runs, color="black", s=12, zorder=3)
     ax.axhline(budget, color="grey", linestyle=":", linewidth=1)
     ax.text(len(names) - 0.5, budget, f"budget {budget}", ha="right", va="bottom", fontsize=8, color="grey")
     ax.set_xticks(range(len(names)), names)
     ax.set_ylabel("PPO updates to solve θ_t")
-    ax.set_title(f"Simulated student on MultiRoom, {data['seeds']} seeds (lower is better; orange: not always solved)", fontsize=9)
+    ax.set_title(
+        f"Simulated student on MultiRoom, {data['seeds']} seeds (lower is better; orange: not always solved)",
+        fontsize=9,
+    )
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
@@ -221,7 +246,9 @@ def comparison_section(results: str, cache: Path, picture: Path) -> list[str]:
         solved = sum(u is not None for u in runs)
         per_seed = " ".join("—" if u is None else str(u) for u in runs)
         if solved:
-            lines.append(f"| `{name}` | {solved}/{len(runs)} | {stats['mean']:.1f} ± {stats['std']:.1f} | {stats['median']:g} | {stats['min']:g} | {stats['max']:g} | {per_seed} |")
+            lines.append(
+                f"| `{name}` | {solved}/{len(runs)} | {stats['mean']:.1f} ± {stats['std']:.1f} | {stats['median']:g} | {stats['min']:g} | {stats['max']:g} | {per_seed} |"
+            )
         else:
             lines.append(f"| `{name}` | 0/{len(runs)} | ({data['max_updates']}) | — | — | — | {per_seed} |")
     return lines + ["", f"![updates to solve per teacher](/{picture.relative_to(ROOT).as_posix()})", ""]

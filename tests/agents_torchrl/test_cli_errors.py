@@ -104,8 +104,20 @@ def test_check_env_id_accepts_registered_ids_and_lists_curriculum_ids():
 
 def test_console_script_prints_no_traceback_for_a_misspelt_env(tmp_path):
     done = subprocess.run(
-        [sys.executable, "-m", "agents_torchrl.cli", "--env", "CurriculumMultiRom-v0", "--out", str(tmp_path / "r"), *SAFE],
-        capture_output=True, text=True, timeout=120, cwd=ROOT,
+        [
+            sys.executable,
+            "-m",
+            "agents_torchrl.cli",
+            "--env",
+            "CurriculumMultiRom-v0",
+            "--out",
+            str(tmp_path / "r"),
+            *SAFE,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=ROOT,
     )
     assert done.returncode == 2, done.stderr
     lines = done.stderr.strip().splitlines()
@@ -148,7 +160,9 @@ def dr_run(tmp_path: Path) -> tuple[Path, dict]:
     resolved = TrainConfig(env="CurriculumMultiRoom-v0", teacher="dr", out=str(run)).resolve()
     run.mkdir()
     (run / "config.json").write_text(json.dumps(resolved))
-    save_checkpoint(run, model={"agent": {}}, teacher=None, trainer={"config_hash": config_hash(resolved), "config": resolved})
+    save_checkpoint(
+        run, model={"agent": {}}, teacher=None, trainer={"config_hash": config_hash(resolved), "config": resolved}
+    )
     return run, resolved
 
 
@@ -159,14 +173,26 @@ def test_resume_with_another_teacher_names_the_differing_keys(dr_run, capsys):
     assert "teacher: 'dr' in the checkpoint, 'curate' now" in err
     assert "ppo.lr: 0.0001 in the checkpoint, 0.001 now" in err
     assert "frames" not in err.split("(only")[0]  # frames may change: not listed as a difference
-    assert ("only frames, max_updates, time_limit, device, workers, threads, logger, progress and "
-            "checkpoint_every may change") in err
+    assert (
+        "only frames, max_updates, time_limit, device, workers, threads, logger, progress and "
+        "checkpoint_every may change"
+    ) in err
 
 
 def test_resume_check_allows_exactly_the_resumable_settings(dr_run):
     run, resolved = dr_run
-    changed = dict(resolved, frames=5, max_updates=3, time_limit=60.0, device="cuda", workers=16, threads=1,
-                   logger="none", progress=False, checkpoint_every=2)
+    changed = dict(
+        resolved,
+        frames=5,
+        max_updates=3,
+        time_limit=60.0,
+        device="cuda",
+        workers=16,
+        threads=1,
+        logger="none",
+        progress=False,
+        checkpoint_every=2,
+    )
     assert set(RESUMABLE_SETTINGS) <= set(changed) and all(changed[k] != resolved[k] for k in RESUMABLE_SETTINGS)
     check_resume_config(run, changed)  # no error
     for key, value in (("seed", 1), ("eval_episodes", 7), ("teacher_kwargs", {"seed": 3})):
@@ -178,13 +204,21 @@ def test_load_checkpoint_names_differences_when_given_the_config(dr_run):
     run, resolved = dr_run
     with pytest.raises(CheckpointError, match=r"seed: 0 in the checkpoint, 4 now"):
         load_checkpoint(run, expected_config=dict(resolved, seed=4))
-    with pytest.raises(CheckpointError, match=r"config hash .* may change\)$"):  # hash only: still lists what may change
+    with pytest.raises(
+        CheckpointError, match=r"config hash .* may change\)$"
+    ):  # hash only: still lists what may change
         load_checkpoint(run, expected_config_hash="0" * 64)
 
 
 def test_config_differences_golden():
     saved = {"teacher": "dr", "ppo": {"lr": 1e-4, "epochs": 4}, "teacher_kwargs": {}, "frames": 5, "out": "a"}
-    now = {"teacher": "curate", "ppo": {"lr": 1e-4, "epochs": 3}, "teacher_kwargs": {"rounds": 2}, "frames": 9, "out": "b"}
+    now = {
+        "teacher": "curate",
+        "ppo": {"lr": 1e-4, "epochs": 3},
+        "teacher_kwargs": {"rounds": 2},
+        "frames": 9,
+        "out": "b",
+    }
     assert config_differences(saved, now) == [
         "ppo.epochs: 4 in the checkpoint, 3 now",
         "teacher: 'dr' in the checkpoint, 'curate' now",
@@ -218,7 +252,17 @@ def test_demo_trace_shows_its_last_entry_once():
 
     trace = [(u, [u / 10]) for u in range(1, 14)]
     assert [u for u, _ in thin_trace(trace)] == [1, 3, 5, 7, 9, 11, 13]
-    assert [u for u, _ in thin_trace(trace[:16 - 3] + [(14, [0]), (15, [0]), (16, [0])])] == [1, 3, 5, 7, 9, 11, 13, 15, 16]
+    assert [u for u, _ in thin_trace(trace[: 16 - 3] + [(14, [0]), (15, [0]), (16, [0])])] == [
+        1,
+        3,
+        5,
+        7,
+        9,
+        11,
+        13,
+        15,
+        16,
+    ]
     assert thin_trace(trace[:8]) == trace[:8]
     for n in range(1, 60):
         units = [u for u, _ in thin_trace([(u, None) for u in range(n)])]
@@ -250,8 +294,10 @@ def test_curate_demo_help_says_what_make_demo_runs(capsys, repo_root):
         (["--device", "bogus"], "device 'bogus' is not a torch device: expected e.g. 'cpu', 'cuda', 'cuda:1' or 'mps'"),
         (["--set", "device=bogus"], "device 'bogus' is not a torch device"),
         (["--set", "env_kwargs.bogus=1"], "BatchedMultiRoom got unknown arguments ['bogus']; it takes MiniGrid's"),
-        (["--set", "env_kwargs.bogus=1", "--set", "env_kwargs.backend=minigrid"],
-         "ParametricMultiRoom-v0 takes no setting 'bogus'; it accepts ['agent_pov', "),
+        (
+            ["--set", "env_kwargs.bogus=1", "--set", "env_kwargs.backend=minigrid"],
+            "ParametricMultiRoom-v0 takes no setting 'bogus'; it accepts ['agent_pov', ",
+        ),
     ],
 )
 def test_bad_values_name_the_key_and_what_it_takes(tmp_path, capsys, argv, expected):
@@ -271,8 +317,16 @@ def test_bad_values_name_the_key_and_what_it_takes(tmp_path, capsys, argv, expec
         ("updates", 10**30, "state entry 'updates' must be below 2**63, got " + str(10**30)),
         ("frames", 1.5, "state entry 'frames' must be an integer ≥ 0, got 1.5"),
         ("solved", "no", "state entry 'solved' must be true or false, got 'no'"),
-        ("target_return", "high", "state entry 'target_return' must be a finite number of magnitude ≤ 1e+110, got 'high'"),
-        ("target_return", 1e300, "state entry 'target_return' must be a finite number of magnitude ≤ 1e+110, got 1e+300"),
+        (
+            "target_return",
+            "high",
+            "state entry 'target_return' must be a finite number of magnitude ≤ 1e+110, got 'high'",
+        ),
+        (
+            "target_return",
+            1e300,
+            "state entry 'target_return' must be a finite number of magnitude ≤ 1e+110, got 1e+300",
+        ),
         ("frames_to_solve", -1, "state entry 'frames_to_solve' must be an integer ≥ 0, got -1"),
     ],
 )

@@ -20,9 +20,7 @@ from curriculum_envs.errors import InvalidTaskError
 from curriculum_envs.spaces import Axis, TaskSpace
 
 ROOMS = TaskSpace([Axis("rooms", 1, 4, kind="int")], solved_threshold=0.7, name="MultiRoom")
-PLANE = TaskSpace(
-    [Axis("x", 0, 3, kind="int"), Axis("y", 0, 3, kind="int")], solved_threshold=0.5, name="plane"
-)
+PLANE = TaskSpace([Axis("x", 0, 3, kind="int"), Axis("y", 0, 3, kind="int")], solved_threshold=0.5, name="plane")
 MIXED = TaskSpace([Axis("size", 1, 3, kind="int"), Axis("speed", 0.0, 1.0), Axis("fixed", 2.0, 2.0)])
 CUBE = TaskSpace([Axis(name, 0.0, 1.0) for name in "abc"])
 
@@ -152,9 +150,7 @@ def test_main_reports_missing_run_dir(tmp_path: Path, capsys: pytest.CaptureFixt
     assert "curate-eval: error:" in err and "missing" in err and "config.json" in err
 
 
-def test_main_reports_bad_tasks_before_loading_a_model(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_main_reports_bad_tasks_before_loading_a_model(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     run = tmp_path / "run"
     run.mkdir()
     (run / "config.json").write_text(json.dumps({"env": "Toy-v0", "teacher": "curate", "task_space": ROOMS.to_dict()}))
@@ -162,8 +158,13 @@ def test_main_reports_bad_tasks_before_loading_a_model(
     assert "outside its bounds" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("device, message", [("bogus", "device 'bogus' is not a torch device: expected e.g. 'cpu'"),
-                                             ("cpu:x", "device 'cpu:x' is not a torch device")])
+@pytest.mark.parametrize(
+    "device, message",
+    [
+        ("bogus", "device 'bogus' is not a torch device: expected e.g. 'cpu'"),
+        ("cpu:x", "device 'cpu:x' is not a torch device"),
+    ],
+)
 def test_main_reports_a_bad_device_before_loading_a_model(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], device: str, message: str
 ) -> None:
@@ -184,16 +185,28 @@ def trained_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     Tiny on purpose (2 envs, 32-step rollouts, 12-step episodes): the test checks that a
     checkpoint is reloaded and played, not that the agent learned anything.
     """
-    trainer = pytest.importorskip("agents_torchrl.trainer", reason="the reference learner (torch/torchrl) is not installed")
+    trainer = pytest.importorskip(
+        "agents_torchrl.trainer", reason="the reference learner (torch/torchrl) is not installed"
+    )
     from agents_torchrl.config import TrainConfig
 
     out = tmp_path_factory.mktemp("runs") / "tiny"
-    config = TrainConfig.from_dict({
-        "env": "CurriculumMultiRoom-v0", "teacher": "domain_randomization", "seed": 0, "frames": 64,
-        "out": str(out), "max_updates": 1, "eval_episodes": 2, "eval_envs": 2, "progress": False,
-        "logger": "none", "env_kwargs": {"max_steps": 12},
-        "ppo": {"num_envs": 2, "rollout_length": 32, "minibatches": 1, "epochs": 1},
-    })
+    config = TrainConfig.from_dict(
+        {
+            "env": "CurriculumMultiRoom-v0",
+            "teacher": "domain_randomization",
+            "seed": 0,
+            "frames": 64,
+            "out": str(out),
+            "max_updates": 1,
+            "eval_episodes": 2,
+            "eval_envs": 2,
+            "progress": False,
+            "logger": "none",
+            "env_kwargs": {"max_steps": 12},
+            "ppo": {"num_envs": 2, "rollout_length": 32, "minibatches": 1, "epochs": 1},
+        }
+    )
     trainer.train(config)
     assert (out / "checkpoint" / "model.pt").is_file()
     return out
@@ -221,7 +234,9 @@ def test_evaluate_run_is_reproducible_and_validates(trained_run: Path) -> None:
         evaluate.evaluate_run(trained_run, np.array([[7.0]]), episodes=1)
 
 
-def test_main_reports_a_corrupt_checkpoint(trained_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_main_reports_a_corrupt_checkpoint(
+    trained_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     import shutil
 
     broken = tmp_path / "broken"
@@ -244,18 +259,27 @@ def test_curate_plot_reads_the_trainers_run_directory(trained_run: Path, tmp_pat
     assert plots.run_label(run) == "domain_randomization"
 
 
-def test_main_says_what_it_will_play_and_shows_progress(trained_run: Path, tmp_path: Path,
-                                                         capsys: pytest.CaptureFixture[str]) -> None:
+def test_main_says_what_it_will_play_and_shows_progress(
+    trained_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """The workload is said before playing starts, and a bar counts the episodes played (a
     BipedalWalker grid printed nothing for minutes)."""
-    assert evaluate.main([str(trained_run), "--tasks", "1;2;3", "--episodes", "2", "--envs", "2",
-                          "--out", str(tmp_path / "ev")]) == 0
+    assert (
+        evaluate.main(
+            [str(trained_run), "--tasks", "1;2;3", "--episodes", "2", "--envs", "2", "--out", str(tmp_path / "ev")]
+        )
+        == 0
+    )
     err = capsys.readouterr().err
     first = err.strip().splitlines()[0]
     assert first == f"curate-eval: {trained_run}: 3 tasks × 2 episodes = 6 episodes", err
     assert "6/6" in err and "episode" in err.split(first, 1)[1]  # the bar reached every episode
-    assert evaluate.main([str(trained_run), "--tasks", "1", "--episodes", "1", "--no-progress",
-                          "--out", str(tmp_path / "ev2")]) == 0
+    assert (
+        evaluate.main(
+            [str(trained_run), "--tasks", "1", "--episodes", "1", "--no-progress", "--out", str(tmp_path / "ev2")]
+        )
+        == 0
+    )
     err = capsys.readouterr().err
     assert err.strip() == f"curate-eval: {trained_run}: 1 task × 1 episode = 1 episodes"
 
@@ -263,15 +287,17 @@ def test_main_says_what_it_will_play_and_shows_progress(trained_run: Path, tmp_p
 def test_workload_line_names_the_step_limit() -> None:
     line = evaluate.workload_line(Path("runs/bip"), {"env": "CurriculumBipedalWalker-v0"}, 1152, 1)
     assert line == "curate-eval: runs/bip: 1152 tasks × 1 episode = 1152 episodes of up to 2000 steps each"
-    capped = evaluate.workload_line(Path("r"), {"env": "CurriculumBipedalWalker-v0",
-                                                "env_kwargs": {"max_episode_steps": 50}}, 2, 3)
+    capped = evaluate.workload_line(
+        Path("r"), {"env": "CurriculumBipedalWalker-v0", "env_kwargs": {"max_episode_steps": 50}}, 2, 3
+    )
     assert capped.endswith("2 tasks × 3 episodes = 6 episodes of up to 50 steps each")
 
 
 @pytest.mark.parametrize("option", ["--points", "--episodes", "--envs"])
 @pytest.mark.parametrize("value", ["0", "-2"])
-def test_counts_below_one_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str], option: str,
-                                      value: str) -> None:
+def test_counts_below_one_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], option: str, value: str
+) -> None:
     with pytest.raises(SystemExit) as exit_info:
         evaluate.main([str(tmp_path / "run"), option, value])
     assert exit_info.value.code == 2
@@ -284,12 +310,18 @@ def test_play_reports_every_finished_episode(trained_run: Path) -> None:
 
     state = checkpoint.load_checkpoint(trained_run)
     config = state["config"]
-    spec_env = envs.to_torchrl(envs.make_vector_env("ParametricMultiRoom-v0", 1, teacher=None,
-                                                    env_kwargs=config["env_kwargs"]))
+    spec_env = envs.to_torchrl(
+        envs.make_vector_env("ParametricMultiRoom-v0", 1, teacher=None, env_kwargs=config["env_kwargs"])
+    )
     try:
         agent = models.build_policy("multiroom", spec_env.observation_spec, spec_env.action_spec)
-        evaluator = envs.PolicyEvaluator("ParametricMultiRoom-v0", 2, envs.unbatched_observation_spec(spec_env),
-                                         seed=0, env_kwargs=config["env_kwargs"]).bind(agent)
+        evaluator = envs.PolicyEvaluator(
+            "ParametricMultiRoom-v0",
+            2,
+            envs.unbatched_observation_spec(spec_env),
+            seed=0,
+            env_kwargs=config["env_kwargs"],
+        ).bind(agent)
     finally:
         spec_env.close()
     finished: list[int] = []

@@ -63,8 +63,13 @@ def test_table1_stats_rejects_bad_input():
 def test_run_outcome_uses_updates_to_solve_or_the_updates_run():
     solved = {"solved": True, "updates_to_solve": 1530, "frames_to_solve": 12_533_760, "updates": 1530, "frames": 1}
     assert run_outcome(solved) == Outcome(True, 1530, 12_533_760)
-    unsolved = {"solved": False, "updates_to_solve": None, "frames_to_solve": None, "updates": 12208,
-                "frames": 100_007_936}
+    unsolved = {
+        "solved": False,
+        "updates_to_solve": None,
+        "frames_to_solve": None,
+        "updates": 12208,
+        "frames": 100_007_936,
+    }
     assert run_outcome(unsolved) == Outcome(False, 12208, 100_007_936)
     with pytest.raises(ValueError, match="lacks updates"):
         run_outcome({"solved": True, "updates_to_solve": None, "frames_to_solve": None})
@@ -110,6 +115,7 @@ def test_plan_runs_and_train_commands(tmp_path):
     assert runs[1].out == tmp_path / "curate-0.3" / "seed1"
     command = train_command(runs[0], resume=False, python="python")
     assert command[:3] == ["python", "-m", "agents_torchrl.cli"]
+
     def flag(name: str) -> str:
         return command[command.index(name) + 1]
 
@@ -117,7 +123,15 @@ def test_plan_runs_and_train_commands(tmp_path):
     assert flag("--seed") == "0" and flag("--frames") == "512" and flag("--set") == "eval_episodes=8"
     assert "--no-progress" in command
     assert train_command(runs[0], resume=True, python="python") == [
-        "python", "-m", "agents_torchrl.cli", "--resume", str(runs[0].out), "--frames", "512", "--no-progress"]
+        "python",
+        "-m",
+        "agents_torchrl.cli",
+        "--resume",
+        str(runs[0].out),
+        "--frames",
+        "512",
+        "--no-progress",
+    ]
     with pytest.raises(ValueError, match=r"methods \['nc'\] repeated"):
         plan_runs(MULTIROOM, ["nc", "dr", "nc"], [0], tmp_path, 512, {})
     with pytest.raises(ValueError, match=r"seeds \[1\] repeated"):
@@ -197,9 +211,22 @@ def test_last_update_tasks_reads_the_last_line(tmp_path):
 # -------------------------------------------------------------------------- end to end
 def _experiment(out: Path, *args: str) -> subprocess.CompletedProcess:
     command = [
-        sys.executable, "-m", "agents_torchrl.experiment", "--domain", "multiroom", "--budget", "tiny",
-        "--out", str(out), "--set", "eval_episodes=2", "--set", "eval_envs=2",
-        "--set", 'env_kwargs={"max_steps": 16}', *args,
+        sys.executable,
+        "-m",
+        "agents_torchrl.experiment",
+        "--domain",
+        "multiroom",
+        "--budget",
+        "tiny",
+        "--out",
+        str(out),
+        "--set",
+        "eval_episodes=2",
+        "--set",
+        "eval_envs=2",
+        "--set",
+        'env_kwargs={"max_steps": 16}',
+        *args,
     ]
     return subprocess.run(command, capture_output=True, text=True, timeout=600, check=False)
 
@@ -254,8 +281,14 @@ def test_a_signal_stops_the_queue_and_reaches_the_running_trainer(tmp_path):
 
     from agents_torchrl.experiment import _Runs, _child_environment, run_all
 
-    settings = {"ppo.num_envs": 4, "ppo.rollout_length": 32, "eval_episodes": 2, "eval_envs": 2,
-                "env_kwargs": {"max_steps": 16}, "checkpoint_every": 1}
+    settings = {
+        "ppo.num_envs": 4,
+        "ppo.rollout_length": 32,
+        "eval_episodes": 2,
+        "eval_envs": 2,
+        "env_kwargs": {"max_steps": 16},
+        "checkpoint_every": 1,
+    }
     first, second = plan_runs(MULTIROOM, ["dr", "nc"], [0], tmp_path, 128 * 10_000, settings)
     messages: list[str] = []
     runner = _Runs(_child_environment(1), messages.append)
@@ -294,6 +327,9 @@ def test_each_method_runs_with_the_papers_settings_for_its_domain_and_the_output
     assert len(ic.stages) < len(make_teacher("ic", space).stages)
 
     out = tmp_path / "plan"
-    assert main(["--domain", "leaper", "--budget", "tiny", "--methods", "ic", "--no-run", "--no-plots", "--out", str(out)]) == 0
+    assert (
+        main(["--domain", "leaper", "--budget", "tiny", "--methods", "ic", "--no-run", "--no-plots", "--out", str(out)])
+        == 0
+    )
     printed = capsys.readouterr().out
     assert "ic (incremental): window_frames=32768, off_curriculum=0.25, increment=1.0" in printed

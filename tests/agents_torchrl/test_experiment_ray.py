@@ -29,10 +29,28 @@ from agents_torchrl.experiment import BUDGETS, DOMAINS, main, plan_runs  # noqa:
 from agents_torchrl.experiment_ray import RayOptions, experiment_name, run_on_ray, train_trial  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-SETTINGS = {**BUDGETS["tiny"].settings, "eval_episodes": 2, "eval_envs": 2, "env_kwargs": {"max_steps": 16},
-            "threads": 1}
-FLAGS = ["--domain", "multiroom", "--budget", "tiny", "--set", "eval_episodes=2", "--set", "eval_envs=2",
-         "--set", 'env_kwargs={"max_steps": 16}', "--set", "threads=1", "--no-plots"]
+SETTINGS = {
+    **BUDGETS["tiny"].settings,
+    "eval_episodes": 2,
+    "eval_envs": 2,
+    "env_kwargs": {"max_steps": 16},
+    "threads": 1,
+}
+FLAGS = [
+    "--domain",
+    "multiroom",
+    "--budget",
+    "tiny",
+    "--set",
+    "eval_episodes=2",
+    "--set",
+    "eval_envs=2",
+    "--set",
+    'env_kwargs={"max_steps": 16}',
+    "--set",
+    "threads=1",
+    "--no-plots",
+]
 
 pytestmark = pytest.mark.timeout(600)
 
@@ -49,8 +67,14 @@ def cluster():
     if ray.is_initialized():
         ray.shutdown()
     path = os.pathsep.join(p for p in (str(Path(__file__).parent), str(ROOT), os.environ.get("PYTHONPATH")) if p)
-    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False,
-             object_store_memory=100 * 1024**2, runtime_env={"env_vars": {"PYTHONPATH": path}})
+    ray.init(
+        address="local",
+        num_cpus=2,
+        include_dashboard=False,
+        log_to_driver=False,
+        object_store_memory=100 * 1024**2,
+        runtime_env={"env_vars": {"PYTHONPATH": path}},
+    )
     try:
         yield ray.get_runtime_context().gcs_address
     finally:
@@ -82,8 +106,9 @@ def test_experiment_on_ray_matches_the_local_backend(cluster, tmp_path, capsys):
     printed = capsys.readouterr().out
     assert printed.count("start  ") == 2 and printed.count("finish ") == 2
     assert "| dr | 0.000 (1) | 0.001 ± 0.000 |" in printed
-    tune_dir = on_ray / "tune" / experiment_name(plan_runs(DOMAINS["multiroom"], ["dr", "nc"], [0], on_ray, 128,
-                                                            SETTINGS))
+    tune_dir = (
+        on_ray / "tune" / experiment_name(plan_runs(DOMAINS["multiroom"], ["dr", "nc"], [0], on_ray, 128, SETTINGS))
+    )
     assert (tune_dir / "tuner.pkl").is_file()
     for method in ("dr", "nc"):  # Tune's own trial folders beside the run directories, one checkpoint each
         trial = tune_dir / f"{method}-seed0"
@@ -102,8 +127,9 @@ def test_experiment_on_ray_matches_the_local_backend(cluster, tmp_path, capsys):
         a, b = on_ray / method / "seed0", local / method / "seed0"
         assert _tasks(a) == _tasks(b)
         keys = ("updates", "frames", "target_return", "best_target_return", "solved")
-        assert {k: json.loads((a / "result.json").read_text())[k] for k in keys} == \
-               {k: json.loads((b / "result.json").read_text())[k] for k in keys}
+        assert {k: json.loads((a / "result.json").read_text())[k] for k in keys} == {
+            k: json.loads((b / "result.json").read_text())[k] for k in keys
+        }
 
     # everything finished: a second call starts no trial (and no Ray work at all)
     capsys.readouterr()  # drop the local backend's output
@@ -196,12 +222,16 @@ def test_an_interrupted_experiment_is_restored_and_no_trial_runs_twice(cluster, 
     script = tmp_path / "driver.py"
     script.write_text(textwrap.dedent(_INTERRUPTED_DRIVER.format(settings=SETTINGS)))
     with (tmp_path / "driver.log").open("w") as log:
-        driver = subprocess.Popen([sys.executable, str(script), cluster, str(out)], stdout=log, stderr=subprocess.STDOUT)
+        driver = subprocess.Popen(
+            [sys.executable, str(script), cluster, str(out)], stdout=log, stderr=subprocess.STDOUT
+        )
     try:
         # nc hangs after its first update; the driver dies once dr has finished
         done = out / "dr" / "seed0" / "result.json"
-        _wait_for(lambda: (out / "hung").is_file() and done.is_file() or driver.poll() is not None,
-                  "the first trial to finish and the second to hang")
+        _wait_for(
+            lambda: (out / "hung").is_file() and done.is_file() or driver.poll() is not None,
+            "the first trial to finish and the second to hang",
+        )
         assert driver.poll() is None, (tmp_path / "driver.log").read_text()
     finally:
         driver.send_signal(signal.SIGKILL)
@@ -220,8 +250,10 @@ def test_an_interrupted_experiment_is_restored_and_no_trial_runs_twice(cluster, 
     assert _rows(out / "nc" / "seed0") == [1, 2]  # continued from update 1's checkpoint
     assert (out / "nc" / "seed0.log").read_text().count("--resume") == 1
     summary = json.loads((out / "summary.json").read_text())
-    assert {m: [(r["updates"], r["frames"]) for r in rs] for m, rs in summary["runs"].items()} == \
-           {"dr": [(2, 256)], "nc": [(2, 256)]}
+    assert {m: [(r["updates"], r["frames"]) for r in rs] for m, rs in summary["runs"].items()} == {
+        "dr": [(2, 256)],
+        "nc": [(2, 256)],
+    }
 
 
 _STOPPED_DRIVER = """
@@ -252,7 +284,9 @@ def test_sigterm_stops_a_ray_experiment_with_its_checkpoints_and_the_restore_hin
     script = tmp_path / "driver.py"
     script.write_text(textwrap.dedent(_STOPPED_DRIVER.format(flags=FLAGS)))
     with (tmp_path / "driver.log").open("w") as log:
-        driver = subprocess.Popen([sys.executable, str(script), cluster, str(out)], stdout=log, stderr=subprocess.STDOUT)
+        driver = subprocess.Popen(
+            [sys.executable, str(script), cluster, str(out)], stdout=log, stderr=subprocess.STDOUT
+        )
     try:
         _wait_for(lambda: (out / "hung").is_file() or driver.poll() is not None, "the trial's first update")
         driver.send_signal(signal.SIGTERM)
@@ -263,8 +297,10 @@ def test_sigterm_stops_a_ray_experiment_with_its_checkpoints_and_the_restore_hin
             driver.wait()
     said = (tmp_path / "driver.log").read_text()
     assert code == 130, said
-    assert "curate-experiment: interrupted; checkpoints kept: nc/seed0 (update 1); rerun the same command to " \
-           "restore the Tune experiment" in said
+    assert (
+        "curate-experiment: interrupted; checkpoints kept: nc/seed0 (update 1); rerun the same command to "
+        "restore the Tune experiment" in said
+    )
     assert _rows(out / "nc" / "seed0") == [1] and not (out / "nc" / "seed0" / "result.json").exists()
     _wait_for(lambda: not _alive(int((out / "hung").read_text())), "Tune to end the stopped trial's process", 60)
 
@@ -301,8 +337,12 @@ def _checkpoint(run_dir: Path, updates: int) -> None:
 
     from agents_torchrl.checkpoint import save_checkpoint
 
-    save_checkpoint(run_dir, model={"agent": {"weight": torch.full((2,), float(updates))}}, teacher=None,
-                    trainer={"updates": updates})
+    save_checkpoint(
+        run_dir,
+        model={"agent": {"weight": torch.full((2,), float(updates))}},
+        teacher=None,
+        trainer={"updates": updates},
+    )
 
 
 def test_a_retry_continues_from_the_newest_complete_checkpoint(tmp_path):
@@ -332,8 +372,9 @@ def test_a_retry_continues_from_the_newest_complete_checkpoint(tmp_path):
 
 def _lock(run_dir: Path, pid: int, host: str) -> None:
     run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / ".lock").write_text(json.dumps({"pid": pid, "host": host, "command": "default_worker.py",
-                                               "started": "2026-01-01T00:00:00+0000"}))
+    (run_dir / ".lock").write_text(
+        json.dumps({"pid": pid, "host": host, "command": "default_worker.py", "started": "2026-01-01T00:00:00+0000"})
+    )
 
 
 def test_a_lock_left_on_another_node_is_removed_only_when_its_holder_is_gone(cluster, tmp_path, monkeypatch):
@@ -352,8 +393,9 @@ def test_a_lock_left_on_another_node_is_removed_only_when_its_holder_is_gone(clu
     experiment_ray._release_lock_of_lost_attempt(run_dir, log)
     assert json.loads((run_dir / ".lock").read_text())["pid"] == os.getpid()
 
-    ended = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True,
-                           check=True)
+    ended = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True, check=True
+    )
     _lock(run_dir, int(ended.stdout), this_node)  # its holder has ended: removed
     experiment_ray._release_lock_of_lost_attempt(run_dir, log)
     assert not (run_dir / ".lock").exists()
@@ -372,4 +414,3 @@ def test_sigterm_stops_the_experiment_as_ctrl_c_does():
         os.kill(os.getpid(), signal.SIGTERM)
         time.sleep(5)  # the handler runs before this ends
     assert {sig: signal.getsignal(sig) for sig in before} == before
-

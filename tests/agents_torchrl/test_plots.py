@@ -71,21 +71,38 @@ def write_run(
         )
         for u in range(1, n + 1):
             writer.writerow(
-                [u, u * frames_per_update, train[u - 1], target[u - 1], 1000.0,
-                 json.dumps(means(u)), json.dumps([0.5] * space.dim)]
+                [
+                    u,
+                    u * frames_per_update,
+                    train[u - 1],
+                    target[u - 1],
+                    1000.0,
+                    json.dumps(means(u)),
+                    json.dumps([0.5] * space.dim),
+                ]
             )
     with (run / "curriculum.jsonl").open("w") as handle:
         for u in range(1, n + 1):
-            record = {"update": u, "frames": u * frames_per_update, "tasks": tasks(u),
-                      "mean": means(u), "std": [0.5] * space.dim}
+            record = {
+                "update": u,
+                "frames": u * frames_per_update,
+                "tasks": tasks(u),
+                "mean": means(u),
+                "std": [0.5] * space.dim,
+            }
             handle.write(json.dumps(record) + "\n")
     if with_result:
         solved = bool(max(target) >= (space.solved_threshold or 1.0))
         result = {
-            "solved": solved, "updates_to_solve": n if solved else None,
-            "frames_to_solve": n * frames_per_update if solved else None, "updates": n,
-            "frames": n * frames_per_update, "target_return": float(target[-1]), "env": "Toy-v0",
-            "teacher": teacher, "seed": seed,
+            "solved": solved,
+            "updates_to_solve": n if solved else None,
+            "frames_to_solve": n * frames_per_update if solved else None,
+            "updates": n,
+            "frames": n * frames_per_update,
+            "target_return": float(target[-1]),
+            "env": "Toy-v0",
+            "teacher": teacher,
+            "seed": seed,
         }
         (run / "result.json").write_text(json.dumps(result))
     (run / "checkpoint").mkdir()
@@ -103,16 +120,48 @@ def runs_1d(tmp_path: Path) -> list[Path]:
     """2 teachers × 2 seeds on the 1-D space; curate seed 1 solves early (8 updates, not 12)."""
     u = np.arange(1, 13)
     return [
-        write_run(tmp_path / "runs", "curate-s0", teacher="curate", seed=0, space=SPACE_1D,
-                  train=list(0.05 * u), target=list(0.05 * u), tasks=rooms_tasks),
-        write_run(tmp_path / "runs", "curate-s1", teacher="curate", seed=1, space=SPACE_1D,
-                  train=list(0.05 * u[:8] + 0.1), target=list(0.1 * u[:8]), tasks=rooms_tasks),
-        write_run(tmp_path / "runs", "dr-s0", teacher="domain_randomization", seed=0, space=SPACE_1D,
-                  train=[0.2] * 12, target=[0.0] * 12, frames_per_update=200,
-                  tasks=lambda u: [[1], [2], [3], [4]]),
-        write_run(tmp_path / "runs", "dr-s1", teacher="domain_randomization", seed=1, space=SPACE_1D,
-                  train=[0.4] * 12, target=[0.1] * 12, frames_per_update=200,
-                  tasks=lambda u: [[1], [2], [3], [4]]),
+        write_run(
+            tmp_path / "runs",
+            "curate-s0",
+            teacher="curate",
+            seed=0,
+            space=SPACE_1D,
+            train=list(0.05 * u),
+            target=list(0.05 * u),
+            tasks=rooms_tasks,
+        ),
+        write_run(
+            tmp_path / "runs",
+            "curate-s1",
+            teacher="curate",
+            seed=1,
+            space=SPACE_1D,
+            train=list(0.05 * u[:8] + 0.1),
+            target=list(0.1 * u[:8]),
+            tasks=rooms_tasks,
+        ),
+        write_run(
+            tmp_path / "runs",
+            "dr-s0",
+            teacher="domain_randomization",
+            seed=0,
+            space=SPACE_1D,
+            train=[0.2] * 12,
+            target=[0.0] * 12,
+            frames_per_update=200,
+            tasks=lambda u: [[1], [2], [3], [4]],
+        ),
+        write_run(
+            tmp_path / "runs",
+            "dr-s1",
+            teacher="domain_randomization",
+            seed=1,
+            space=SPACE_1D,
+            train=[0.4] * 12,
+            target=[0.1] * 12,
+            frames_per_update=200,
+            tasks=lambda u: [[1], [2], [3], [4]],
+        ),
     ]
 
 
@@ -175,12 +224,16 @@ def test_main_reports_a_binary_run_file_by_name(tmp_path: Path, capsys: pytest.C
     (run / name).write_bytes(b"\xfe\x00\xff\x00binary")
     assert plots.main([str(run)]) == 1
     err = capsys.readouterr().err.strip()
-    assert err == f"curate-plot: error: {run / name}: not valid UTF-8 text (byte offset 0); is it a file the trainer wrote?"
+    assert (
+        err
+        == f"curate-plot: error: {run / name}: not valid UTF-8 text (byte offset 0); is it a file the trainer wrote?"
+    )
 
 
 def test_teacher_falls_back_to_config_without_result(tmp_path: Path) -> None:
-    run = write_run(tmp_path, "r", teacher="incremental", seed=3, space=SPACE_1D, train=[0.1], target=[0.1],
-                    with_result=False)
+    run = write_run(
+        tmp_path, "r", teacher="incremental", seed=3, space=SPACE_1D, train=[0.1], target=[0.1], with_result=False
+    )
     loaded = plots.load_run(run)
     assert loaded.result is None and plots.run_label(loaded) == "incremental"
     assert plots.run_label(loaded, ("teacher", "seed")) == "teacher=incremental, seed=3"
@@ -253,10 +306,19 @@ def test_curriculum_history_fractions_and_block_average(runs_1d: list[Path]) -> 
 
 
 def test_mean_path_starts_at_theta_i(tmp_path: Path) -> None:
-    run = plots.load_run(write_run(
-        tmp_path, "r2", teacher="curate", seed=0, space=SPACE_2D, train=[0.1] * 4, target=[0.1] * 4,
-        tasks=lambda u: [[u, 0.2 * u], [u, 0.2 * u]], means=lambda u: [u + 0.5, 0.1 * u],
-    ))
+    run = plots.load_run(
+        write_run(
+            tmp_path,
+            "r2",
+            teacher="curate",
+            seed=0,
+            space=SPACE_2D,
+            train=[0.1] * 4,
+            target=[0.1] * 4,
+            tasks=lambda u: [[u, 0.2 * u], [u, 0.2 * u]],
+            means=lambda u: [u + 0.5, 0.1 * u],
+        )
+    )
     track = plots.mean_path(run, window=2)
     np.testing.assert_allclose(track.theta_i, [1.5, 0.1])
     np.testing.assert_allclose(track.theta_t, [5, 1.0])
@@ -304,8 +366,18 @@ def test_main_2d_runs_write_heat_map_and_axis_histories(tmp_path: Path, capsys: 
     for teacher in ("curate", "domain_randomization"):
         for seed in (0, 1):
             target = list(np.linspace(0, 0.6 if teacher == "curate" else 0.2, 30) + 0.01 * seed)
-            roots.append(write_run(tmp_path / "runs", f"{teacher}-{seed}", teacher=teacher, seed=seed,
-                                   space=SPACE_2D, train=target, target=target, tasks=drifting))
+            roots.append(
+                write_run(
+                    tmp_path / "runs",
+                    f"{teacher}-{seed}",
+                    teacher=teacher,
+                    seed=seed,
+                    space=SPACE_2D,
+                    train=target,
+                    target=target,
+                    tasks=drifting,
+                )
+            )
     out = tmp_path / "figs"
     assert plots.main([str(p) for p in roots] + ["--out", str(out)]) == 0
     printed = [Path(line) for line in capsys.readouterr().out.split()]
@@ -319,9 +391,7 @@ def test_main_2d_runs_write_heat_map_and_axis_histories(tmp_path: Path, capsys: 
     np.testing.assert_allclose(series["curate"].mean[-1], 0.605)
 
 
-def test_run_without_curriculum_still_gets_learning_curves(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_run_without_curriculum_still_gets_learning_curves(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     run = write_run(tmp_path, "r", teacher="target", seed=0, space=SPACE_1D, train=[0.0, 0.1], target=[0.0, 0.1])
     (run / "curriculum.jsonl").unlink()
     assert plots.main([str(run)]) == 0
@@ -331,9 +401,10 @@ def test_run_without_curriculum_still_gets_learning_curves(
 
 
 # ------------------------------------------------------------------------- bad input
-def test_text_in_a_numeric_column_names_row_column_and_value(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    run = write_run(tmp_path, "p", teacher="dr", seed=0, space=SPACE_1D, train=[0.1, 0.2, 0.3, 0.4],
-                    target=[0.1] * 4)
+def test_text_in_a_numeric_column_names_row_column_and_value(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run = write_run(tmp_path, "p", teacher="dr", seed=0, space=SPACE_1D, train=[0.1, 0.2, 0.3, 0.4], target=[0.1] * 4)
     metrics = run / "metrics.csv"
     rows = list(csv.reader(metrics.open(newline="")))
     rows[3][rows[0].index("train_return")] = "abc"  # data row 3
@@ -351,12 +422,17 @@ def test_text_in_a_numeric_column_names_row_column_and_value(tmp_path: Path, cap
     assert "note" not in plots.read_metrics(metrics)
 
 
-def test_unknown_group_by_key_is_refused_with_the_choices(runs_1d: list[Path], tmp_path: Path,
-                                                          capsys: pytest.CaptureFixture[str]) -> None:
+def test_unknown_group_by_key_is_refused_with_the_choices(
+    runs_1d: list[Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     assert plots.main([*map(str, runs_1d), "--group-by", "teacher,bogus", "--out", str(tmp_path / "plots")]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("curate-plot: error: --group-by 'bogus': no run's config.json or result.json has that key; "
-                          "choices: ") and "\n" not in err
+    assert (
+        err.startswith(
+            "curate-plot: error: --group-by 'bogus': no run's config.json or result.json has that key; choices: "
+        )
+        and "\n" not in err
+    )
     choices = err.split("choices: ", 1)[1].split(", ")
     assert {"teacher", "seed", "env", "solved"} <= set(choices) and "bogus" not in choices
     assert not (tmp_path / "plots").exists()  # refused before drawing anything

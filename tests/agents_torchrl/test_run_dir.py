@@ -62,8 +62,12 @@ def _copy(run: Path, tmp_path: Path) -> Path:
 
 
 def _tiny_save(folder: Path, updates: int) -> None:
-    ckpt.save_checkpoint(folder, model={"agent": {"w": torch.full((3,), float(updates))}},
-                         teacher={"step": updates}, trainer={"updates": updates})
+    ckpt.save_checkpoint(
+        folder,
+        model={"agent": {"w": torch.full((3,), float(updates))}},
+        teacher={"step": updates},
+        trainer={"updates": updates},
+    )
 
 
 # ------------------------------------------------------------------ checkpoints (whole)
@@ -127,8 +131,9 @@ def test_a_second_writer_is_refused_naming_the_running_process(tmp_path):
     holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
     try:
         lock = tmp_path / ".lock"
-        lock.write_text(json.dumps({"pid": holder.pid, "host": os.uname().nodename, "command": "curate-train x",
-                                    "started": "now"}))
+        lock.write_text(
+            json.dumps({"pid": holder.pid, "host": os.uname().nodename, "command": "curate-train x", "started": "now"})
+        )
         with pytest.raises(RunLockedError, match=f"in use by process {holder.pid} .'curate-train x'"):
             RunLock.acquire(tmp_path)
         assert json.loads(lock.read_text())["pid"] == holder.pid  # the holder's lock is untouched
@@ -173,10 +178,32 @@ def _interrupt_once(monkeypatch, owner, name, signals=1):
 
 
 def _cli_run(out: Path, *extra: str) -> list[str]:
-    return ["--env", "CurriculumMultiRoom-v0", "--teacher", "curate", "--out", str(out), "--no-progress",
-            "--threads", "1", "--checkpoint-every", "1", "--set", "ppo.num_envs=4", "--set", "ppo.rollout_length=32",
-            "--set", "ppo.epochs=1", "--set", "eval_episodes=2", "--set", "eval_envs=2",
-            "--set", "env_kwargs.max_steps=16", *extra]
+    return [
+        "--env",
+        "CurriculumMultiRoom-v0",
+        "--teacher",
+        "curate",
+        "--out",
+        str(out),
+        "--no-progress",
+        "--threads",
+        "1",
+        "--checkpoint-every",
+        "1",
+        "--set",
+        "ppo.num_envs=4",
+        "--set",
+        "ppo.rollout_length=32",
+        "--set",
+        "ppo.epochs=1",
+        "--set",
+        "eval_episodes=2",
+        "--set",
+        "eval_envs=2",
+        "--set",
+        "env_kwargs.max_steps=16",
+        *extra,
+    ]
 
 
 @pytest.mark.parametrize("where", ["target evaluation", "PPO loss"])
@@ -271,20 +298,24 @@ def test_an_unwritable_run_directory_fails_before_any_env_is_built(tmp_path, mon
     monkeypatch.setattr(run_files.tempfile, "mkstemp", disk_full)
     assert train_main(_cli_run(tmp_path / "run", "--max-updates", "1")) == 2
     err = capsys.readouterr().err.strip()
-    assert err == (f"curate-train: error: cannot write the run's checkpoints and logs in {tmp_path / 'run'}: "
-                   "No space left on device")
+    assert err == (
+        f"curate-train: error: cannot write the run's checkpoints and logs in {tmp_path / 'run'}: "
+        "No space left on device"
+    )
 
 
 def test_a_full_disk_during_a_save_says_which_checkpoint_is_kept(finished_run, tmp_path, monkeypatch):
     out = _copy(finished_run, tmp_path)
     trainer = Trainer(tiny_config(out, max_updates=3), resume=True)
     try:
+
         def disk_full(path, data):
             raise OSError(28, "No space left on device")
 
         monkeypatch.setattr(ckpt, "_write_synced", disk_full)
-        with pytest.raises(RunWriteError, match="checkpoint of update 3 .*No space left on device; the checkpoint "
-                                                "of update 2 is kept"):
+        with pytest.raises(
+            RunWriteError, match="checkpoint of update 3 .*No space left on device; the checkpoint of update 2 is kept"
+        ):
             trainer.run()
     finally:
         trainer.close()
@@ -303,4 +334,6 @@ def test_curate_eval_checks_its_output_folder_before_evaluating(finished_run, tm
     blocker.write_text("")
     assert evaluate.main([str(finished_run), "--tasks", "1", "--out", str(blocker / "eval")]) == 1
     err = capsys.readouterr().err
-    assert f"cannot write curate-eval's table and figure in {blocker / 'eval'}" in err and "nothing was evaluated" in err
+    assert (
+        f"cannot write curate-eval's table and figure in {blocker / 'eval'}" in err and "nothing was evaluated" in err
+    )

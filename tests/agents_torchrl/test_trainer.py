@@ -60,15 +60,35 @@ def test_presets_follow_table_2():
     mr = preset_for_env("CurriculumMultiRoom-v0").ppo
     assert (mr.gamma, mr.gae_lambda, mr.rollout_length, mr.epochs, mr.minibatches) == (0.995, 0.95, 256, 5, 1)
     assert (mr.num_envs, mr.lr, mr.adam_eps, mr.entropy_coef, mr.value_coef, mr.max_grad_norm) == (
-        32, 1e-4, 1e-5, 0.0, 0.5, 0.5)
+        32,
+        1e-4,
+        1e-5,
+        0.0,
+        0.5,
+        0.5,
+    )
     assert mr.recurrent and mr.clip_value_loss and mr.normalize_advantage and not mr.normalize_returns
     pg = get_preset("procgen").ppo
     assert (pg.gamma, pg.rollout_length, pg.epochs, pg.minibatches, pg.num_envs, pg.lr, pg.entropy_coef) == (
-        0.999, 512, 3, 16, 64, 5e-4, 0.01)
+        0.999,
+        512,
+        3,
+        16,
+        64,
+        5e-4,
+        0.01,
+    )
     assert pg.minibatch_size == 2048 and pg.normalize_returns
     bp = get_preset("bipedal").ppo
     assert (bp.num_envs, bp.rollout_length, bp.epochs, bp.minibatches, bp.lr, bp.gamma, bp.gae_lambda) == (
-        16, 2048, 5, 32, 3e-4, 0.99, 0.9)
+        16,
+        2048,
+        5,
+        32,
+        3e-4,
+        0.99,
+        0.9,
+    )
     assert bp.value_loss == "smooth_l1" and bp.entropy_coef == 1e-3 and bp.normalize_returns
 
 
@@ -98,8 +118,13 @@ def test_multiroom_network_shapes_and_init():
     # actor output initialised with gain 0.01: near-uniform initial policy over 7 actions
     assert agent.modules["actor_head"][-1].weight.abs().max() < 0.05
     td = TensorDict(
-        {"image": torch.randint(0, 10, (5, 7, 7, 3), dtype=torch.uint8), "direction": torch.randint(0, 4, (5,)),
-         "is_init": torch.ones(5, 1, dtype=torch.bool)}, batch_size=[5])
+        {
+            "image": torch.randint(0, 10, (5, 7, 7, 3), dtype=torch.uint8),
+            "direction": torch.randint(0, 4, (5,)),
+            "is_init": torch.ones(5, 1, dtype=torch.bool),
+        },
+        batch_size=[5],
+    )
     out = agent.policy(td)
     assert out["logits"].shape == (5, 7) and out["action"].shape == (5,)
     assert out["next", "recurrent_state_h"].shape == (5, 1, 256)
@@ -182,9 +207,14 @@ def _random_procgen_batch(envs: int, steps: int) -> TensorDict:
 
     done = torch.rand(envs, steps, 1) < 0.05
     return TensorDict(
-        {**frame(), "action": torch.randint(0, 15, (envs, steps)), "action_log_prob": torch.full((envs, steps), -2.7),
-         "next": {**frame(), "reward": torch.rand(envs, steps, 1), "done": done, "terminated": done}},
-        batch_size=[envs, steps])
+        {
+            **frame(),
+            "action": torch.randint(0, 15, (envs, steps)),
+            "action_log_prob": torch.full((envs, steps), -2.7),
+            "next": {**frame(), "reward": torch.rand(envs, steps, 1), "done": done, "terminated": done},
+        },
+        batch_size=[envs, steps],
+    )
 
 
 def test_procgen_impala_forward_backward_and_one_ppo_update():
@@ -226,13 +256,20 @@ def test_curriculum_info_reader_writes_what_torchrls_default_reader_writes():
     rows = np.empty(3, dtype=object)  # what a vector env makes of per-env arrays it cannot stack
     rows[:] = [np.array([1.0, 2.0]), np.array([3.0, 4.0]), np.array([5.0, 6.0])]
     keys = ["task", "episode_id", "replay"]
-    specs = [Unbounded((3, 2), dtype=torch.float64), Unbounded((3,), dtype=torch.int64), Unbounded((3,), dtype=torch.bool)]
+    specs = [
+        Unbounded((3, 2), dtype=torch.float64),
+        Unbounded((3,), dtype=torch.int64),
+        Unbounded((3,), dtype=torch.bool),
+    ]
     infos = [
-        {"task": np.array([[0.5, 1.0], [2.0, 3.0], [4.0, 5.5]]), "_task": np.ones(3, dtype=bool),
-         "episode_id": np.array([7, 8, 9]), "replay": np.array([True, False, True])},
+        {
+            "task": np.array([[0.5, 1.0], [2.0, 3.0], [4.0, 5.5]]),
+            "_task": np.ones(3, dtype=bool),
+            "episode_id": np.array([7, 8, 9]),
+            "replay": np.array([True, False, True]),
+        },
         {"task": np.array([[1.0, 2.0]] * 3), "episode_id": np.array([1, 2, 3])},  # "replay" missing: spec zeros
-        {"task": rows, "episode_id": np.arange(3),
-         "replay": np.zeros(3, dtype=bool)},  # object array: stacked
+        {"task": rows, "episode_id": np.arange(3), "replay": np.zeros(3, dtype=bool)},  # object array: stacked
     ]
     for info in infos:
         lean = CurriculumInfoReader(keys, spec=specs)(info, TensorDict({}, batch_size=[3]))
@@ -292,8 +329,9 @@ def test_shared_trunk_critic_gives_the_full_critics_losses_and_gradients(tmp_pat
             updater.optimizer.zero_grad(set_to_none=True)
             losses = updater.minibatch_losses(items.clone())
             losses[key].backward()
-            return losses, [torch.zeros_like(p) if p.grad is None else p.grad.clone()
-                            for p in trainer.agent.modules.parameters()]
+            return losses, [
+                torch.zeros_like(p) if p.grad is None else p.grad.clone() for p in trainer.agent.modules.parameters()
+            ]
 
         for key in ("loss_total", "loss_critic"):
             (la, ga), (lb, gb) = run(full, key), run(shared, key)
@@ -316,8 +354,17 @@ def test_tiny_curate_run_writes_the_run_directory(tmp_path):
     finally:
         trainer.close()
     assert result["updates"] == 2 and result["frames"] == 2 * 4 * 32
-    assert set(result) >= {"solved", "updates_to_solve", "frames_to_solve", "updates", "frames", "target_return",
-                           "env", "teacher", "seed"}
+    assert set(result) >= {
+        "solved",
+        "updates_to_solve",
+        "frames_to_solve",
+        "updates",
+        "frames",
+        "target_return",
+        "env",
+        "teacher",
+        "seed",
+    }
     assert json.loads((out / "result.json").read_text()) == json.loads(json.dumps(result))
     config = json.loads((out / "config.json").read_text())
     assert config["preset"] == "multiroom" and config["ppo"]["gamma"] == 0.995 and config["ppo"]["num_envs"] == 4
@@ -512,18 +559,30 @@ def test_corrupt_or_mismatched_checkpoints_raise_checkpoint_error(tmp_path):
 
 
 def test_non_weight_objects_in_model_file_are_rejected(tmp_path):
-    ckpt.save_checkpoint(tmp_path, model={"agent": {"w": torch.zeros(1)}, "evil": Path("x")}, teacher=None,
-                         trainer={"updates": 0})
+    ckpt.save_checkpoint(
+        tmp_path, model={"agent": {"w": torch.zeros(1)}, "evil": Path("x")}, teacher=None, trainer={"updates": 0}
+    )
     with pytest.raises(CheckpointError, match="cannot be loaded as weights"):
         ckpt.load_checkpoint(tmp_path)
 
 
 # ---------------------------------------------------------------------- bipedal preset
 def test_bipedal_preset_trains_on_a_continuous_gymnasium_env(tmp_path):
-    config = TrainConfig.from_dict(dict(
-        env="Pendulum-v1", preset="bipedal", teacher="none", seed=0, frames=256, out=str(tmp_path / "pend"),
-        ppo={"num_envs": 2, "rollout_length": 64, "minibatches": 4, "epochs": 2}, eval_episodes=2, eval_envs=2,
-        progress=False, logger="none"))
+    config = TrainConfig.from_dict(
+        dict(
+            env="Pendulum-v1",
+            preset="bipedal",
+            teacher="none",
+            seed=0,
+            frames=256,
+            out=str(tmp_path / "pend"),
+            ppo={"num_envs": 2, "rollout_length": 64, "minibatches": 4, "epochs": 2},
+            eval_episodes=2,
+            eval_envs=2,
+            progress=False,
+            logger="none",
+        )
+    )
     trainer = Trainer(config)
     try:
         assert trainer.teacher is None and trainer.updater.normalizer is not None
@@ -539,7 +598,8 @@ def test_cli_config_file_with_overrides(tmp_path):
     config_file = tmp_path / "run.toml"
     config_file.write_text('env = "CurriculumMultiRoom-v0"\nteacher = "dr"\nseed = 4\n[ppo]\nlr = 0.001\nepochs = 3\n')
     args = build_parser().parse_args(
-        ["--config", str(config_file), "--seed", "7", "--frames", "1e6", "--set", "ppo.lr=3e-4", "--out", "x"])
+        ["--config", str(config_file), "--seed", "7", "--frames", "1e6", "--set", "ppo.lr=3e-4", "--out", "x"]
+    )
     cfg = config_from_args(args)
     assert (cfg.teacher, cfg.seed, cfg.frames, cfg.out) == ("dr", 7, 1_000_000, "x")
     assert cfg.ppo_config().lr == 3e-4 and cfg.ppo_config().epochs == 3 and cfg.ppo_config().gamma == 0.995
@@ -555,8 +615,25 @@ def test_cli_reports_errors_in_one_line(tmp_path, capsys):
         import tensorboard  # noqa: F401
     except ImportError:  # the optional logger is missing: one line naming the fix, no traceback
         threads = torch.get_num_threads()
-        assert main(["--env", "CurriculumMultiRoom-v0", "--logger", "tensorboard", "--out", str(tmp_path / "tb"),
-                     "--set", "ppo.num_envs=2", "--set", "ppo.rollout_length=32", "--threads", "1"]) == 2
+        assert (
+            main(
+                [
+                    "--env",
+                    "CurriculumMultiRoom-v0",
+                    "--logger",
+                    "tensorboard",
+                    "--out",
+                    str(tmp_path / "tb"),
+                    "--set",
+                    "ppo.num_envs=2",
+                    "--set",
+                    "ppo.rollout_length=32",
+                    "--threads",
+                    "1",
+                ]
+            )
+            == 2
+        )
         err = capsys.readouterr().err
         assert "pip install tensorboard" in err and "curriculum-envs[tensorboard]" in err
         assert torch.get_num_threads() == threads  # the failed trainer gave its thread setting back
@@ -564,10 +641,37 @@ def test_cli_reports_errors_in_one_line(tmp_path, capsys):
 
 def test_cli_trains_and_resumes(tmp_path, capsys):
     out = tmp_path / "cli"
-    common = ["--set", "ppo.num_envs=4", "--set", "ppo.rollout_length=32", "--set", "ppo.epochs=1",
-              "--set", "eval_episodes=2", "--set", "eval_envs=2", "--set", "env_kwargs.max_steps=16"]
-    assert main(["--env", "CurriculumMultiRoom-v0", "--teacher", "dr", "--out", str(out), "--max-updates", "1",
-                 "--no-progress", *common]) == 0
+    common = [
+        "--set",
+        "ppo.num_envs=4",
+        "--set",
+        "ppo.rollout_length=32",
+        "--set",
+        "ppo.epochs=1",
+        "--set",
+        "eval_episodes=2",
+        "--set",
+        "eval_envs=2",
+        "--set",
+        "env_kwargs.max_steps=16",
+    ]
+    assert (
+        main(
+            [
+                "--env",
+                "CurriculumMultiRoom-v0",
+                "--teacher",
+                "dr",
+                "--out",
+                str(out),
+                "--max-updates",
+                "1",
+                "--no-progress",
+                *common,
+            ]
+        )
+        == 0
+    )
     assert main(["--resume", str(out), "--max-updates", "2", "--no-progress"]) == 0
     assert json.loads((out / "result.json").read_text())["updates"] == 2
     assert "2 updates" in capsys.readouterr().out
@@ -578,7 +682,12 @@ def test_demo_config_is_a_short_curate_multiroom_run():
 
     cfg = demo_config("x", minutes=3.0)
     resolved = cfg.resolve()
-    assert (cfg.env, cfg.teacher, resolved["preset"], cfg.threads) == ("CurriculumMultiRoom-v0", "curate", "multiroom", 1)
+    assert (cfg.env, cfg.teacher, resolved["preset"], cfg.threads) == (
+        "CurriculumMultiRoom-v0",
+        "curate",
+        "multiroom",
+        1,
+    )
     assert cfg.time_limit == 180.0 and resolved["ppo"]["num_envs"] * resolved["ppo"]["rollout_length"] == 2048
     # CURATE updates every 4 PPO updates, so a few-minute run moves the curriculum several times
     assert cfg.teacher_kwargs["sync_frames"] == 4 * 2048 and cfg.frames >= 16 * 2048
@@ -623,7 +732,9 @@ def test_frame_budget_is_rounded_up_to_whole_updates_and_the_bar_counts_real_fra
         resumed.close()
     err = capsys.readouterr().err
     assert (result["updates"], result["frames"]) == (3, 384)
-    assert "the remaining 172 are rounded up to 2 more PPO updates of 128 frames (4 envs × 32 steps), ending at 384" in err
+    assert (
+        "the remaining 172 are rounded up to 2 more PPO updates of 128 frames (4 envs × 32 steps), ending at 384" in err
+    )
     assert "384/384" in err and "/300 " not in err
 
 
@@ -659,4 +770,3 @@ def test_ppo_update_silences_torchrls_storage_info_line_but_not_its_warnings():
         assert not torchrl_logger.filters  # nothing left behind
     finally:
         torchrl_logger.removeHandler(handler)
-

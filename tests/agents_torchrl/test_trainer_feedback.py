@@ -31,9 +31,19 @@ from agents_torchrl.trainer import Trainer, teacher_wants_replay_mask  # noqa: E
 
 def tiny(out: Path, **changes) -> TrainConfig:
     base = dict(
-        env="CurriculumMultiRoom-v0", teacher="dr", seed=0, frames=10**9, max_updates=2, out=str(out),
-        ppo={"num_envs": 4, "rollout_length": 32, "epochs": 1}, eval_episodes=2, eval_envs=2,
-        checkpoint_every=100, progress=False, logger="none", env_kwargs={"max_steps": 16},
+        env="CurriculumMultiRoom-v0",
+        teacher="dr",
+        seed=0,
+        frames=10**9,
+        max_updates=2,
+        out=str(out),
+        ppo={"num_envs": 4, "rollout_length": 32, "epochs": 1},
+        eval_episodes=2,
+        eval_envs=2,
+        checkpoint_every=100,
+        progress=False,
+        logger="none",
+        env_kwargs={"max_steps": 16},
         threads=1,
     )
     base.update(changes)
@@ -78,10 +88,14 @@ def test_step_scores_and_episode_scores_across_batches():
     # env 0 plays episode 5 across both batches; env 1 finishes episode 6 in the first batch, then plays 7
     ids1 = np.array([[5, 5], [6, 6]])
     assert scores.add(ids1, np.array([[1.0, -1.0], [4.0, 2.0]]), np.array([[False, False], [False, True]])) == (
-        [6], [3.0])
+        [6],
+        [3.0],
+    )
     ids2 = np.array([[5, 5], [7, 7]])
     assert scores.add(ids2, np.array([[-2.0, 4.0], [1.0, 1.0]]), np.array([[False, True], [False, False]])) == (
-        [5], [2.0])  # (1 + 1 + 2 + 4) / 4
+        [5],
+        [2.0],
+    )  # (1 + 1 + 2 + 4) / 4
     assert scores.open_episodes == [7]
     assert scores.add(np.array([[-1]]), np.array([[9.0]]), np.array([[True]])) == ([], [])
 
@@ -140,8 +154,10 @@ def test_robust_plr_masks_non_replayed_steps_and_receives_scores(tmp_path):
         def policy_grads(td):
             updater.optimizer.zero_grad(set_to_none=True)
             updater.minibatch_losses(td)["loss_objective"].backward()
-            return [p.grad.clone() if p.grad is not None else torch.zeros_like(p)
-                    for p in updater.loss.actor_network_params.values(True, True)]
+            return [
+                p.grad.clone() if p.grad is not None else torch.zeros_like(p)
+                for p in updater.loss.actor_network_params.values(True, True)
+            ]
 
         base = policy_grads(items)
         flat_mask = items[GRADIENT_MASK_KEY]
@@ -218,8 +234,14 @@ def test_a_batch_without_replay_steps_changes_no_parameter_and_no_optimizer_stat
 
 def test_robust_plr_rollouts_are_all_replay_or_all_exploration(tmp_path):
     """DCD's PLR⊥: one replay decision per rollout; an exploration rollout makes no gradient update."""
-    trainer = Trainer(tiny(tmp_path / "cycles", teacher="robust_plr", max_updates=6,
-                           teacher_kwargs={"buffer_size": 8, "min_fill": 0.125, "replay_prob": 0.5}))
+    trainer = Trainer(
+        tiny(
+            tmp_path / "cycles",
+            teacher="robust_plr",
+            max_updates=6,
+            teacher_kwargs={"buffer_size": 8, "min_fill": 0.125, "replay_prob": 0.5},
+        )
+    )
     records = []
     update = trainer.updater.update
 
@@ -286,8 +308,14 @@ class RecordingTeacher(DomainRandomization):
 
 
 def test_two_workers_every_finished_episode_reaches_the_teacher_once_with_its_task(tmp_path):
-    trainer = Trainer(tiny(tmp_path / "workers", teacher="recording_test_teacher", workers=2,
-                           ppo={"num_envs": 2, "rollout_length": 32, "epochs": 1}))
+    trainer = Trainer(
+        tiny(
+            tmp_path / "workers",
+            teacher="recording_test_teacher",
+            workers=2,
+            ppo={"num_envs": 2, "rollout_length": 32, "epochs": 1},
+        )
+    )
     try:
         from gymnasium.vector import AsyncVectorEnv
 

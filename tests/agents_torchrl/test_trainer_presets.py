@@ -27,9 +27,19 @@ from agents_torchrl.trainer import Trainer  # noqa: E402
 
 def run_preset(tmp_path, env: str, **changes):
     config = dict(
-        env=env, teacher="dr", seed=0, frames=10**9, max_updates=2, out=str(tmp_path / env),
+        env=env,
+        teacher="dr",
+        seed=0,
+        frames=10**9,
+        max_updates=2,
+        out=str(tmp_path / env),
         ppo={"num_envs": 2, "rollout_length": 32, "minibatches": 2, "epochs": 1},
-        eval_episodes=1, eval_envs=1, progress=False, logger="csv", checkpoint_every=100, threads=1,
+        eval_episodes=1,
+        eval_envs=1,
+        progress=False,
+        logger="csv",
+        checkpoint_every=100,
+        threads=1,
     )
     config.update(changes)
     trainer = Trainer(TrainConfig.from_dict(config))
@@ -37,8 +47,10 @@ def run_preset(tmp_path, env: str, **changes):
         space = trainer.task_space
         before = [p.detach().clone() for p in trainer.agent.modules.parameters()]
         result = trainer.run()
-        moved = any(not np.array_equal(a.numpy(), b.detach().numpy())
-                    for a, b in zip(before, trainer.agent.modules.parameters()))
+        moved = any(
+            not np.array_equal(a.numpy(), b.detach().numpy())
+            for a, b in zip(before, trainer.agent.modules.parameters())
+        )
     finally:
         trainer.close()
     out = tmp_path / env
@@ -89,20 +101,35 @@ def _register_cartpole() -> str:
     return register_domain("TrainerCartPole", make)[1]
 
 
-@pytest.mark.parametrize("preset, needs", [
-    ("bipedal", "continuous Box actions"),
-    ("multiroom", "'image' (H×W×C Box) and 'direction'"),
-    ("procgen", "one image observation"),
-])
+@pytest.mark.parametrize(
+    "preset, needs",
+    [
+        ("bipedal", "continuous Box actions"),
+        ("multiroom", "'image' (H×W×C Box) and 'direction'"),
+        ("procgen", "one image observation"),
+    ],
+)
 def test_a_preset_that_does_not_fit_the_env_is_refused_up_front(tmp_path, preset, needs):
     env = _register_cartpole()
-    config = TrainConfig.from_dict(dict(env=env, preset=preset, teacher="dr", out=str(tmp_path / preset), frames=256,
-                                        ppo={"num_envs": 2, "rollout_length": 64}, progress=False, logger="none"))
+    config = TrainConfig.from_dict(
+        dict(
+            env=env,
+            preset=preset,
+            teacher="dr",
+            out=str(tmp_path / preset),
+            frames=256,
+            ppo={"num_envs": 2, "rollout_length": 64},
+            progress=False,
+            logger="none",
+        )
+    )
     with pytest.raises(ValueError) as raised:
         Trainer(config)
     message = str(raised.value)
-    assert message.startswith(f"preset {preset!r} does not fit env {env!r}: the env has observations "
-                              "Box((4,), float32) and actions Discrete(2)")
+    assert message.startswith(
+        f"preset {preset!r} does not fit env {env!r}: the env has observations "
+        "Box((4,), float32) and actions Discrete(2)"
+    )
     assert needs in message and "preset(s) that fit: mlp (--preset)" in message
     assert not (tmp_path / preset).exists()  # refused before any run file
 
@@ -111,8 +138,24 @@ def test_cli_names_the_fitting_preset_in_one_line(tmp_path, capsys):
     from agents_torchrl import cli
 
     env = _register_cartpole()
-    assert cli.main(["--env", env, "--preset", "bipedal", "--out", str(tmp_path / "r"), "--no-progress",
-                     "--logger", "none", "--max-updates", "0"]) == 2
+    assert (
+        cli.main(
+            [
+                "--env",
+                env,
+                "--preset",
+                "bipedal",
+                "--out",
+                str(tmp_path / "r"),
+                "--no-progress",
+                "--logger",
+                "none",
+                "--max-updates",
+                "0",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"curate-train: error: preset 'bipedal' does not fit env {env!r}") and "\n" not in err
 
@@ -120,8 +163,9 @@ def test_cli_names_the_fitting_preset_in_one_line(tmp_path, capsys):
 def test_mlp_preset_trains_on_your_own_discrete_env(tmp_path):
     """A real short run (2 updates of 2 envs × 64 steps) of the mlp preset on the CartPole curriculum."""
     env = _register_cartpole()
-    result, config, rows, space, moved = run_preset(tmp_path, env, preset="mlp",
-                                                    ppo={"num_envs": 2, "rollout_length": 64, "minibatches": 2})
+    result, config, rows, space, moved = run_preset(
+        tmp_path, env, preset="mlp", ppo={"num_envs": 2, "rollout_length": 64, "minibatches": 2}
+    )
     assert config["preset"] == "mlp" and config["ppo"]["entropy_coef"] == 0.01
     assert space.names == ("pole_length",) and (result["updates"], result["frames"]) == (2, 256) and moved
     assert all(float(r["entropy"]) > 0.5 for r in rows)  # a categorical policy over 2 actions, near uniform

@@ -76,8 +76,10 @@ def test_ppo_settings_that_cannot_train_are_refused(override, message):
 
 @pytest.mark.parametrize(
     "changes, message",
-    [({"max_updates": -1}, "max_updates must be a non-negative integer"),
-     ({"solved_threshold": float("nan")}, "solved_threshold must be a finite number")],
+    [
+        ({"max_updates": -1}, "max_updates must be a non-negative integer"),
+        ({"solved_threshold": float("nan")}, "solved_threshold must be a finite number"),
+    ],
 )
 def test_run_settings_that_cannot_be_meant_are_refused(changes, message):
     pytest.importorskip("torch")
@@ -135,7 +137,9 @@ def test_a_score_of_absurd_size_reported_through_the_env_applies_none():
         if "finished_episode_id" in infos:
             ids += infos["finished_episode_id"][infos["_finished_episode_id"]].tolist()
     before = json.dumps(envs.teacher.state_dict(), sort_keys=True)
-    with pytest.raises(ValueError, match=r"score of episode \d+ must have a magnitude of at most 1e\+100, got 1e\+200; no score"):
+    with pytest.raises(
+        ValueError, match=r"score of episode \d+ must have a magnitude of at most 1e\+100, got 1e\+200; no score"
+    ):
         envs.report_scores(ids[:2], [0.5, 1e200])
     assert json.dumps(envs.teacher.state_dict(), sort_keys=True) == before
     assert envs.report_scores(ids[:2], [0.5, 0.25]) == 2

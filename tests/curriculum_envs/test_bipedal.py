@@ -48,6 +48,7 @@ def near(expected):
     """pytest.approx at Box2D's float32 precision."""
     return pytest.approx(expected, abs=BOX2D_TOL)
 
+
 NAMES = BIPEDAL_TASK_SPACE.names
 THETA_E = BIPEDAL_TASK_SPACE.easiest
 
@@ -521,7 +522,6 @@ def test_mutation_clips_to_bounds_and_keeps_integers() -> None:
         mutate([0] * 8, rng)  # stair_steps 0 is outside Θ
 
 
-
 @pytest.mark.parametrize("rng", [0, np.random.RandomState(0), None])
 def test_mutate_and_sample_easy_need_a_generator(rng) -> None:
     """An int seed (or a legacy RandomState) is refused up front, saying what to pass."""
@@ -588,7 +588,9 @@ def test_evaluate_zero_shot() -> None:
         evaluate_zero_shot(lambda obs: np.zeros(4), names=["Stump"], episodes=2, max_episode_steps=2)
     # the unbatched path checks each action's shape too (a (3,) action was an IndexError)
     for action in (np.zeros(3), np.zeros(5), np.zeros((1, 4))):
-        with pytest.raises(ValueError, match=r"unbatched policy_fn must return shape \(4,\), got " + re.escape(str(action.shape))):
+        with pytest.raises(
+            ValueError, match=r"unbatched policy_fn must return shape \(4,\), got " + re.escape(str(action.shape))
+        ):
             evaluate_zero_shot(lambda obs, a=action: a, batched=False, names="Stump", episodes=1, max_episode_steps=2)
 
 

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-import curriculum_envs
 from curriculum_envs import CurriculumEnv, CurriculumVectorEnv, InvalidTaskError
 from curriculum_envs.episodes import RefusedEpisodeWarning, resolve_teacher
 from curriculum_envs.multiroom import MULTIROOM_TASK_SPACE
@@ -126,7 +125,7 @@ def test_agent_ignorant_curate_uses_the_return_of_the_episode_started_for_each_s
     assert len(teacher.rounds) >= 2
     n = 4
     for k, round_returns in enumerate(teacher.rounds):
-        ids = teacher.sample_episodes[k * n:(k + 1) * n]
+        ids = teacher.sample_episodes[k * n : (k + 1) * n]
         assert sorted(round_returns) == sorted(returns[i] for i in ids)
     sampled = [r for round_returns in teacher.rounds for r in round_returns]
     assert 0.0 in sampled  # failed samples count: the R_j are not the quick successes' alone
@@ -239,4 +238,7 @@ def test_the_registration_data_names_every_game_and_zero_shot_env():
 
     assert env_ids.PROCGEN_GAMES == tuple(GAME_SPECS) and env_ids.PROCGEN_TERMINAL_GAMES == TERMINAL_GAMES
     assert env_ids.BIPEDAL_ZERO_SHOT_IDS == {k: v.env_id for k, v in ZERO_SHOT_SUITE.items() if v.task is not None}
-    assert (env_ids.BIPEDAL_MAX_EPISODE_STEPS, env_ids.BIPEDAL_SOLVED_RETURN) == (MAX_EPISODE_STEPS, BIPEDAL_SOLVED_RETURN)
+    assert (env_ids.BIPEDAL_MAX_EPISODE_STEPS, env_ids.BIPEDAL_SOLVED_RETURN) == (
+        MAX_EPISODE_STEPS,
+        BIPEDAL_SOLVED_RETURN,
+    )

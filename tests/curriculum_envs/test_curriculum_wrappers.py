@@ -59,9 +59,7 @@ def drive(envs, steps: int, seed: int = 0):
 @pytest.mark.parametrize("mode", MODES)
 def test_every_episode_is_attributed_to_the_task_it_played(mode, asynchronous):
     teacher = RecordingTeacher(ECHO_SPACE)
-    envs = CurriculumVectorEnv(
-        [TaskEchoEnv] * 4, teacher, asynchronous=asynchronous, autoreset_mode=mode
-    )
+    envs = CurriculumVectorEnv([TaskEchoEnv] * 4, teacher, asynchronous=asynchronous, autoreset_mode=mode)
     envs.reset(seed=3)
     reported = []
     for infos, done in drive(envs, 60):
@@ -86,7 +84,9 @@ def test_async_multiroom_attribution_matches_rooms_placed(mode):
     """Real MiniGrid in worker processes: the teacher hears each episode with the room count the
     sub-env actually built for it."""
     teacher = RecordingTeacher(MULTIROOM_TASK_SPACE)
-    envs = gym.make_vec("CurriculumMultiRoom-v0", num_envs=3, teacher=teacher, asynchronous=True, autoreset_mode=mode, max_steps=12)
+    envs = gym.make_vec(
+        "CurriculumMultiRoom-v0", num_envs=3, teacher=teacher, asynchronous=True, autoreset_mode=mode, max_steps=12
+    )
     obs, infos = envs.reset(seed=0)
     rooms = infos["rooms"].astype(float).copy()
     rng = np.random.default_rng(0)
@@ -111,15 +111,26 @@ def test_async_multiroom_attribution_matches_rooms_placed(mode):
 
 def _sequence(asynchronous: bool, mode: AutoresetMode, backend: str = "minigrid"):
     envs = gym.make_vec(
-        "CurriculumMultiRoom-v0", num_envs=3, teacher="dr", asynchronous=asynchronous, autoreset_mode=mode,
-        max_steps=10, **({} if asynchronous else {"backend": backend}),
+        "CurriculumMultiRoom-v0",
+        num_envs=3,
+        teacher="dr",
+        asynchronous=asynchronous,
+        autoreset_mode=mode,
+        max_steps=10,
+        **({} if asynchronous else {"backend": backend}),
     )
     envs.reset(seed=11)
     seq = []
     for infos, done in drive(envs, 40, seed=5):
         for i in np.flatnonzero(done):
-            seq.append((i, float(infos["episode_task"][i][0]), float(infos["episode_return"][i]),
-                        int(infos["level_seed"][i]) if mode != AutoresetMode.SAME_STEP else None))
+            seq.append(
+                (
+                    i,
+                    float(infos["episode_task"][i][0]),
+                    float(infos["episode_return"][i]),
+                    int(infos["level_seed"][i]) if mode != AutoresetMode.SAME_STEP else None,
+                )
+            )
     grids = envs.call("grid")
     envs.close()
     return seq, [g.encode().tobytes() for g in grids]
@@ -337,8 +348,11 @@ def test_reset_with_a_seed_repeats_a_fresh_curate_teachers_tasks(mode):
 
 def test_episode_replay_is_the_finished_episodes_flag_in_same_step_mode():
     envs = CurriculumVectorEnv(
-        [TaskEchoEnv] * 4, teacher="robust_plr",
-        teacher_kwargs={"buffer_size": 8, "replay_prob": 0.5}, autoreset_mode=AutoresetMode.SAME_STEP, seed=0,
+        [TaskEchoEnv] * 4,
+        teacher="robust_plr",
+        teacher_kwargs={"buffer_size": 8, "replay_prob": 0.5},
+        autoreset_mode=AutoresetMode.SAME_STEP,
+        seed=0,
     )
     _, infos = envs.reset(seed=0)
     started = infos["replay"].copy()
@@ -383,6 +397,8 @@ def test_a_bad_action_is_refused_before_any_sub_env_moves(asynchronous):
         np.testing.assert_array_equal(obs["image"], expected[0]["image"])
         np.testing.assert_array_equal(infos["task"], expected[4]["task"])
         np.testing.assert_array_equal(infos["level_seed"], expected[4]["level_seed"])
+        np.testing.assert_array_equal(rewards, expected[1])
+        np.testing.assert_array_equal(terminated, expected[2])
         np.testing.assert_array_equal(truncated, expected[3])
     assert envs.episodes_finished == clean.episodes_finished >= 6
     envs.close()

@@ -249,14 +249,25 @@ def test_setting_arguments_cannot_be_overridden() -> None:
 
 @pytest.mark.parametrize(
     "action, shown",
-    [(7, "7"), (-1, "-1"), ([2, 1], r"\[2, 1\]"), (np.array([2, 1]), r"array\(\[2, 1\]\)"), (2.5, "2.5"),
-     ("left", "'left'"), (True, "True"), (None, "None")],
+    [
+        (7, "7"),
+        (-1, "-1"),
+        ([2, 1], r"\[2, 1\]"),
+        (np.array([2, 1]), r"array\(\[2, 1\]\)"),
+        (2.5, "2.5"),
+        ("left", "'left'"),
+        (True, "True"),
+        (None, "None"),
+    ],
 )
 def test_a_bad_action_is_refused_by_name_and_uses_no_step(env: ParametricMultiRoom, action, shown: str) -> None:
     env.reset(options={"task": [2], "level_seed": 3})
     before = layout(env), env.unwrapped.step_count
-    with pytest.raises(InvalidActionError, match=rf"action {shown} is not an action of Discrete\(7\): expected one "
-                                                 r"integer in 0\.\.6 \(0 left, 1 right, 2 forward, .*6 done\)"):
+    with pytest.raises(
+        InvalidActionError,
+        match=rf"action {shown} is not an action of Discrete\(7\): expected one "
+        r"integer in 0\.\.6 \(0 left, 1 right, 2 forward, .*6 done\)",
+    ):
         env.step(action)
     assert (layout(env), env.unwrapped.step_count) == before  # minigrid counts a step before it reads the action
 

@@ -88,12 +88,22 @@ def test_views_match_minigrid_for_every_direction_and_door_state():
     for seed in range(12):
         env.reset(options={"task": [int(rng.integers(1, 5))], "level_seed": seed})
         batched.start_slots([0], [[env.rooms_target]], [seed])
-        doors = [(x, y) for x in range(13) for y in range(13) if (cell := env.grid.get(x, y)) is not None and cell.type == "door"]
+        doors = [
+            (x, y)
+            for x in range(13)
+            for y in range(13)
+            if (cell := env.grid.get(x, y)) is not None and cell.type == "door"
+        ]
         grid = batched._cells[0].reshape(_SIDE, _SIDE)
         for x, y in doors[: len(doors) // 2 + 1]:  # open some doors in both
             env.grid.get(x, y).is_open = True
             grid[y + _PAD, x + _PAD] ^= 1
-        free = [(x, y) for x in range(13) for y in range(13) if env.grid.get(x, y) is None or env.grid.get(x, y).can_overlap()]
+        free = [
+            (x, y)
+            for x in range(13)
+            for y in range(13)
+            if env.grid.get(x, y) is None or env.grid.get(x, y).can_overlap()
+        ]
         for _ in range(10):
             x, y = free[int(rng.integers(len(free)))]
             for direction in range(4):
@@ -212,7 +222,9 @@ def test_autoreset_modes_follow_syncvectorenv(mode):
         np.testing.assert_array_equal(rew_b, rew_s)
         np.testing.assert_array_equal(term_b, term_s)
         np.testing.assert_array_equal(trunc_b, trunc_s)
-        assert set(info_b) == set(info_s) | ({"level_seed", "_level_seed", "task", "_task"} if "rooms" in info_s else set())
+        assert set(info_b) == set(info_s) | (
+            {"level_seed", "_level_seed", "task", "_task"} if "rooms" in info_s else set()
+        )
         last = step == horizon - 1  # every slot's episode ends on this step
         if step < horizon - 1 or (last and mode != AutoresetMode.SAME_STEP) or mode == AutoresetMode.DISABLED:
             np.testing.assert_array_equal(obs_b["image"], obs_s["image"])  # autoresets: θ_t, other levels
@@ -258,15 +270,29 @@ def test_render_get_attr_call_and_set_attr_speak_minigrid():
 def test_bad_actions_and_options_raise_clear_errors_and_change_nothing():
     envs = BatchedMultiRoom(3)
     envs.reset(seed=0, options={"task": [2]})
-    state = (envs._observation()["image"].copy(), envs._at.copy(), envs._dir.copy(), envs._steps.copy(), envs._cells.copy())
+    state = (
+        envs._observation()["image"].copy(),
+        envs._at.copy(),
+        envs._dir.copy(),
+        envs._steps.copy(),
+        envs._cells.copy(),
+    )
     bad_calls = [
-        (lambda: envs.step(np.array([0, 7, 1])), ValueError, r"action 7 of slot 1 is not a MiniGrid action; expected 0 to 6"),
+        (
+            lambda: envs.step(np.array([0, 7, 1])),
+            ValueError,
+            r"action 7 of slot 1 is not a MiniGrid action; expected 0 to 6",
+        ),
         (lambda: envs.step(np.array([0, -1, 1])), ValueError, r"action -1 of slot 1 .* expected 0 to 6"),
         (lambda: envs.step(np.array([0, 1])), ValueError, r"actions must have shape \(3,\).*got shape \(2,\)"),
         (lambda: envs.step(np.zeros((3, 1), dtype=int)), ValueError, r"must have shape \(3,\)"),
         (lambda: envs.step(np.array([0.5, 1, 1])), ValueError, "whole numbers 0 to 6"),
         (lambda: envs.step(np.array(["a", "b", "c"])), ValueError, "whole numbers 0 to 6"),
-        (lambda: envs.step_slots(np.zeros(3, dtype=int), active=np.array([1, 0, 1])), ValueError, "boolean array of shape"),
+        (
+            lambda: envs.step_slots(np.zeros(3, dtype=int), active=np.array([1, 0, 1])),
+            ValueError,
+            "boolean array of shape",
+        ),
         (lambda: envs.reset(options={"task": [5]}), InvalidTaskError, "rooms"),
         (lambda: envs.reset(options={"task": [[1], [2]]}), InvalidTaskError, "2 tasks for 3 slots"),
         (lambda: envs.reset(options={"level_seed": -3}), InvalidTaskError, "level_seed must be a non-negative integer"),
@@ -298,10 +324,15 @@ def test_bad_actions_and_options_raise_clear_errors_and_change_nothing():
 
 def test_cell_codes_are_minigrids_encoding():
     assert decode_cells(np.array([[EMPTY, WALL, door_code("blue", True), door_code("blue", False)]])).tolist() == [
-        [[1, 0, 0]], [[2, 5, 0]], [[4, 2, 0]], [[4, 2, 1]]
+        [[1, 0, 0]],
+        [[2, 5, 0]],
+        [[4, 2, 0]],
+        [[4, 2, 1]],
     ]
     assert CELL_TRANSPARENT[door_code("red", True)] and not CELL_TRANSPARENT[door_code("red", False)]
-    assert gym.spaces.Dict(BatchedMultiRoom(1).single_observation_space.spaces) == ParametricMultiRoom().observation_space
+    assert (
+        gym.spaces.Dict(BatchedMultiRoom(1).single_observation_space.spaces) == ParametricMultiRoom().observation_space
+    )
 
 
 def test_make_vec_of_the_parametric_id_builds_the_batched_env_and_backend_minigrid_keeps_sync():
@@ -314,8 +345,11 @@ def test_make_vec_of_the_parametric_id_builds_the_batched_env_and_backend_minigr
     actions = np.array([2, 1, 5])
     for _ in range(5):
         np.testing.assert_array_equal(envs.step(actions)[0]["image"], minigrid.step(actions)[0]["image"])
-    for bad, message in (({"backend": "procgen"}, "backend must be one of"), ({"asynchronous": True}, "no worker processes"),
-                         ({"max_episode_steps": 9}, "takes the horizon as max_steps")):
+    for bad, message in (
+        ({"backend": "procgen"}, "backend must be one of"),
+        ({"asynchronous": True}, "no worker processes"),
+        ({"max_episode_steps": 9}, "takes the horizon as max_steps"),
+    ):
         with pytest.raises(ValueError, match=message):
             gym.make_vec("ParametricMultiRoom-v0", num_envs=2, **bad)
     envs.close()

@@ -42,9 +42,7 @@ def test_only_the_notice_is_dropped(tmp_path: Path):
     # a stand-in gym that prints the real notice and one more line, as a noisy import would
     (tmp_path / "gym").mkdir()
     (tmp_path / "gym" / "__init__.py").write_text(
-        "import sys\n"
-        f"print({NOTICE!r}, file=sys.stderr)\n"
-        "print('another warning', file=sys.stderr)\n"
+        f"import sys\nprint({NOTICE!r}, file=sys.stderr)\nprint('another warning', file=sys.stderr)\n"
     )
     stderr = _stderr_of(
         "from curriculum_envs.quiet_imports import silence_gym_notice\nsilence_gym_notice()\nimport gym\n",
@@ -55,7 +53,9 @@ def test_only_the_notice_is_dropped(tmp_path: Path):
 
 def test_a_gym_that_fails_to_import_does_not_break_ours(tmp_path: Path):
     (tmp_path / "gym").mkdir()
-    (tmp_path / "gym" / "__init__.py").write_text("import sys\nprint('half a notice', file=sys.stderr)\nraise ImportError('broken gym')\n")
+    (tmp_path / "gym" / "__init__.py").write_text(
+        "import sys\nprint('half a notice', file=sys.stderr)\nraise ImportError('broken gym')\n"
+    )
     stderr = _stderr_of(
         "import sys\nfrom curriculum_envs.quiet_imports import silence_gym_notice\nsilence_gym_notice()\n"
         "assert 'gym' not in sys.modules\n",

@@ -115,7 +115,9 @@ def test_malformed_space_declarations():
         TaskSpace.from_dict({"axes": [{"name": "a", "low": 0, "high": 1, "description": 5}]})
     with pytest.raises(TaskSpaceError, match=r"axis 'a' declares another name, 'b'"):
         TaskSpace.from_dict({"axes": {"a": {"name": "b", "low": 0, "high": 1}}})
-    with pytest.raises(TaskSpaceError, match=r"teacher_defaults\['curate'\] must be a mapping of that teacher's settings, got 3"):
+    with pytest.raises(
+        TaskSpaceError, match=r"teacher_defaults\['curate'\] must be a mapping of that teacher's settings, got 3"
+    ):
         TaskSpace.from_dict({"axes": [{"name": "a", "low": 0, "high": 1}], "teacher_defaults": {"curate": 3}})
     with pytest.raises(InvalidTaskError, match=r"unknown axes \['b'\]"):  # was dropped
         TaskSpace.from_dict({"axes": [{"name": "a", "low": 0, "high": 3}], "target": {"a": 1, "b": 2}})
@@ -270,8 +272,15 @@ def test_default_steps_are_one_on_integer_axes_and_a_tenth_of_a_float_axis():
 def test_holds_is_true_only_for_what_validate_returns(mixed):
     clean = mixed.validate([1, 1.0])
     assert mixed.holds(clean) and mixed.holds(mixed.target_task) and mixed.holds(mixed.easiest)
-    for task in ([1, 1.0], clean.astype(np.float32), np.array([4.0, 1.0]), np.array([1.5, 1.0]),
-                 np.array([np.nan, 1.0]), np.array([1.0, 1.0, 1.0]), np.array([[1.0, 1.0]])):
+    for task in (
+        [1, 1.0],
+        clean.astype(np.float32),
+        np.array([4.0, 1.0]),
+        np.array([1.5, 1.0]),
+        np.array([np.nan, 1.0]),
+        np.array([1.0, 1.0, 1.0]),
+        np.array([[1.0, 1.0]]),
+    ):
         assert not mixed.holds(task), task
 
 

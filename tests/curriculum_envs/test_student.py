@@ -30,9 +30,7 @@ from curriculum_envs.teachers import Teacher, make_teacher
 MULTIROOM = TaskSpace(
     [Axis("rooms", 1, 4, kind="int", description="number of rooms")], solved_threshold=0.7, name="MultiRoom"
 )
-SQUARE = TaskSpace(
-    [Axis("size", 0.0, 10.0), Axis("speed", 0.0, 5.0, step=0.5)], solved_threshold=0.7, name="square"
-)
+SQUARE = TaskSpace([Axis("size", 0.0, 10.0), Axis("speed", 0.0, 5.0, step=0.5)], solved_threshold=0.7, name="square")
 SPACES = {"multiroom": MULTIROOM, "square": SQUARE}
 SIZES = {"episodes_per_update": 32, "episode_length": 256}
 SEEDS = (0, 1, 2)

@@ -89,12 +89,17 @@ def teacher_defaults(max_episode_steps: int, num_envs: int = 64) -> dict[str, di
     }  # fmt: skip
 
 
-def int_space(game: str, mode: str, axes: Sequence[tuple[str, int, int, str]], max_episode_steps: int = 1000) -> TaskSpace:
+def int_space(
+    game: str, mode: str, axes: Sequence[tuple[str, int, int, str]], max_episode_steps: int = 1000
+) -> TaskSpace:
     """A TaskSpace of integer axes ``(name, low, high, description)`` named ``<game>-<mode>``,
     each with :func:`axis_step` as its step, R_S = :data:`SOLVED_THRESHOLD` and
     :func:`teacher_defaults` for the game's episode length."""
     return TaskSpace(
-        [Axis(name, low, high, kind="int", step=axis_step(low, high), description=text) for name, low, high, text in axes],
+        [
+            Axis(name, low, high, kind="int", step=axis_step(low, high), description=text)
+            for name, low, high, text in axes
+        ],
         solved_threshold=SOLVED_THRESHOLD,
         name=f"{game}-{mode}",
         teacher_defaults=teacher_defaults(max_episode_steps),

@@ -36,11 +36,18 @@ def _axes(mode: str) -> list[tuple[str, int, int, str]]:
     return [
         ("boss_health", 1, 9, "health points of the boss per round"),
         ("rounds", 1, 5, "number of rounds of the fight"),
-        ("invulnerability", 2, 2 + _EXTRA_INVULNERABLE[mode], "steps the boss stays shielded at the start of each round"),
+        (
+            "invulnerability",
+            2,
+            2 + _EXTRA_INVULNERABLE[mode],
+            "steps the boss stays shielded at the start of each round",
+        ),
     ]
 
 
-BOSSFIGHT_TASK_SPACES = {mode: int_space("BossFight", mode, _axes(mode), max_episode_steps=4000) for mode in ("easy", "hard")}
+BOSSFIGHT_TASK_SPACES = {
+    mode: int_space("BossFight", mode, _axes(mode), max_episode_steps=4000) for mode in ("easy", "hard")
+}
 """Θ of BossFight per mode (Table 7); θ_t = (9, 5, 3) easy, (9, 5, 5) hard."""
 
 
@@ -58,7 +65,9 @@ def predict_bossfight(procgen_seeds: np.ndarray, mode: str) -> np.ndarray:
 
 def _candidates(theta: np.ndarray, level_seed: int, mode: str) -> Iterator[int]:
     want = np.asarray(theta, dtype=np.int64)
-    return filtered_candidates(level_seed, "bossfight", lambda seeds: (predict_bossfight(seeds, mode) == want).all(axis=1), batch=512)
+    return filtered_candidates(
+        level_seed, "bossfight", lambda seeds: (predict_bossfight(seeds, mode) == want).all(axis=1), batch=512
+    )
 
 
 BOSSFIGHT = GameSpec(

@@ -40,7 +40,16 @@ from curriculum_envs.procgen_suite.codec import SPACE, Entity, ProcgenState
 from curriculum_envs.procgen_suite.games._common import int_space, record_task, recorded_task
 from curriculum_envs.procgen_suite.levels import GameSpec
 
-__all__ = ["CLIMBER", "CLIMBER_TASK_SPACES", "measure_climber", "intervene_climber", "platform_rows", "COIN", "ENEMY", "WALL_TOP"]
+__all__ = [
+    "CLIMBER",
+    "CLIMBER_TASK_SPACES",
+    "measure_climber",
+    "intervene_climber",
+    "platform_rows",
+    "COIN",
+    "ENEMY",
+    "WALL_TOP",
+]
 
 COIN, ENEMY, ENEMY1, WALL_TOP = 1, 5, 6, 16
 _MAX_PLATFORMS = 10
@@ -80,7 +89,11 @@ class _Draws:
 def platform_rows(state: ProcgenState) -> list[tuple[int, list[int]]]:
     """The platforms bottom-up: (row, x cells) of each row above the floor with platform tops."""
     rows = state.grid.as_array()
-    return [(y, np.flatnonzero(rows[y] == WALL_TOP).tolist()) for y in range(1, rows.shape[0]) if (rows[y] == WALL_TOP).any()]
+    return [
+        (y, np.flatnonzero(rows[y] == WALL_TOP).tolist())
+        for y in range(1, rows.shape[0])
+        if (rows[y] == WALL_TOP).any()
+    ]
 
 
 def _enemy_platform(entity: Entity, rows: list[int]) -> int:

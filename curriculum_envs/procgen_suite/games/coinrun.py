@@ -34,10 +34,24 @@ from curriculum_envs.procgen_suite.levels import GameSpec
 
 __all__ = ["COINRUN", "COINRUN_TASK_SPACES", "measure_coinrun", "intervene_coinrun", "build_course"]
 
-GOAL, SAW, ENEMY, ENEMY1, WALL_MID, WALL_TOP, LAVA_MID, LAVA_TOP, ENEMY_BARRIER, CRATE = 1, 2, 5, 6, 15, 16, 17, 18, 19, 20
+GOAL, SAW, ENEMY, ENEMY1, WALL_MID, WALL_TOP, LAVA_MID, LAVA_TOP, ENEMY_BARRIER, CRATE = (
+    1,
+    2,
+    5,
+    6,
+    15,
+    16,
+    17,
+    18,
+    19,
+    20,
+)
 _START_X, _ENEMY_THEMES, _CRATE_THEMES = 5, 9, 4
 _BOUNDS = [(1, 3), (1, 5)]
-_AXES = [("difficulty", 1, 3, "level difficulty (section size, pits, saws, enemies)"), ("sections", 1, 5, "number of sections")]
+_AXES = [
+    ("difficulty", 1, 3, "level difficulty (section size, pits, saws, enemies)"),
+    ("sections", 1, 5, "number of sections"),
+]
 COINRUN_TASK_SPACES = {mode: int_space("CoinRun", mode, _AXES) for mode in ("easy", "hard")}
 """Θ of CoinRun per mode (Table 6, the same in both); θ_t = (3, 5)."""
 
@@ -69,8 +83,16 @@ class _Course:
 
 
 def build_course(
-    rng: np.random.Generator, dif: int, sections: int, *, width: int, height: int, hard: bool,
-    max_jump: float, gravity: float, maxspeed: float,
+    rng: np.random.Generator,
+    dif: int,
+    sections: int,
+    *,
+    width: int,
+    height: int,
+    hard: bool,
+    max_jump: float,
+    gravity: float,
+    maxspeed: float,
 ) -> _Course:
     """Vanilla's ``generate_coin_to_the_right`` for a given difficulty and section count."""
     course = _Course(width, height)
@@ -121,12 +143,16 @@ def build_course(
             if randn(10) < dif and dx > 3 and max_dx >= 4 and hard:
                 ob2 = curr_x + randn(dx - 2) + 1
                 vx = 0.15 * (randn(2) * 2 - 1)
-                course.entities.append(_entity(ob2 + 0.5, curr_y + 0.5, vx, ENEMY, ENEMY1, randn(_ENEMY_THEMES), smart=1, z=1))
+                course.entities.append(
+                    _entity(ob2 + 0.5, curr_y + 0.5, vx, ENEMY, ENEMY1, randn(_ENEMY_THEMES), smart=1, z=1)
+                )
             for _ in range(2):
                 crate_x = curr_x + randn(dx - 2) + 1
                 if randn(2) == 1 and crate_x not in (ob1, ob2):
                     for j in range(randn(3) + 1):
-                        course.entities.append(_entity(crate_x + 0.5, curr_y + j + 0.5, 0.0, CRATE, CRATE, randn(_CRATE_THEMES)))
+                        course.entities.append(
+                            _entity(crate_x + 0.5, curr_y + j + 0.5, 0.0, CRATE, CRATE, randn(_CRATE_THEMES))
+                        )
         if course.grid[curr_y, curr_x - 1] not in (WALL_MID, WALL_TOP):
             course.grid[curr_y, curr_x - 1] = ENEMY_BARRIER
         curr_x += dx

@@ -51,7 +51,15 @@ from curriculum_envs.procgen_suite.codec import Entity, ProcgenState
 from curriculum_envs.procgen_suite.games._common import int_space, record_task, recorded_task
 from curriculum_envs.procgen_suite.levels import GameSpec
 
-__all__ = ["FRUITBOT", "FRUITBOT_TASK_SPACES", "measure_fruitbot", "intervene_fruitbot", "BARRIER", "BAD_OBJ", "GOOD_OBJ"]
+__all__ = [
+    "FRUITBOT",
+    "FRUITBOT_TASK_SPACES",
+    "measure_fruitbot",
+    "intervene_fruitbot",
+    "BARRIER",
+    "BAD_OBJ",
+    "GOOD_OBJ",
+]
 
 BARRIER, BAD_OBJ, GOOD_OBJ, LOCKED_DOOR, LOCK, PRESENT = 1, 4, 7, 10, 11, 12
 _MIN_SEP, _BUF_H, _WALL_RY, _LOCK_RX, _LOCK_RY, _DOOR_AR = 4, 4, 0.3, 0.25, 0.45, 3.25
@@ -171,7 +179,11 @@ def intervene_fruitbot(state: ProcgenState, theta: np.ndarray, level_seed: int, 
                 left = piece.x < width / 2
                 piece.rx = _MIN_PIECE / 2
                 piece.x = piece.rx if left else width - piece.rx
-    others = [e for e in state.entities if e.type not in (BARRIER, LOCKED_DOOR, LOCK, BAD_OBJ, GOOD_OBJ, PRESENT) and e is not agent]
+    others = [
+        e
+        for e in state.entities
+        if e.type not in (BARRIER, LOCKED_DOOR, LOCK, BAD_OBJ, GOOD_OBJ, PRESENT) and e is not agent
+    ]
     state.entities = [agent, *walls_list, *by_type.get(PRESENT, []), *goods, *bads, *others]
     record_task(state, values, _bounds(mode))
 

@@ -44,7 +44,15 @@ from curriculum_envs.procgen_suite.games.fruitbot import FRUITBOT
 from curriculum_envs.procgen_suite.hooks import StepHook, StepOutcome
 from curriculum_envs.procgen_suite.terminal import COMPLETION_BONUS, TerminalReward
 
-__all__ = ["MAX_HEALTH", "split_fruitbot_reward", "next_health", "paint_health", "FruitBotHealth", "FRUITBOT_TERMINAL", "make_fruitbot_terminal"]
+__all__ = [
+    "MAX_HEALTH",
+    "split_fruitbot_reward",
+    "next_health",
+    "paint_health",
+    "FruitBotHealth",
+    "FRUITBOT_TERMINAL",
+    "make_fruitbot_terminal",
+]
 
 MAX_HEALTH = 3
 _FRUIT, _BAD, _PRESENT = 1, -4, 10
@@ -57,7 +65,7 @@ def split_fruitbot_reward(reward: float, complete: bool) -> tuple[int, int]:
     if abs(float(reward) - r) > 1e-4:
         raise ValueError(f"FruitBot pays whole numbers, got {reward}")
     best = None
-    for presents in ((1, 2) if complete else (0,)):
+    for presents in (1, 2) if complete else (0,):
         rest = r - _PRESENT * presents
         fruit = rest % 4
         bad = (fruit - rest) // 4

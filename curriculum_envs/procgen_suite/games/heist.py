@@ -43,7 +43,10 @@ _MAX_D = {"easy": 2, "hard": 4}
 
 
 def _axes(mode: str) -> list[tuple[str, int, int, str]]:
-    return [("difficulty", 0, _MAX_D[mode], "maze side = 2·θ_1 + 5"), ("locks", 0, 3, "number of locked doors (and keys)")]
+    return [
+        ("difficulty", 0, _MAX_D[mode], "maze side = 2·θ_1 + 5"),
+        ("locks", 0, 3, "number of locked doors (and keys)"),
+    ]
 
 
 HEIST_TASK_SPACES = {mode: int_space("Heist", mode, _axes(mode)) for mode in ("easy", "hard")}

@@ -56,7 +56,6 @@ _MAX_EPISODE_STEPS = 500  # Procgen's Leaper timeout (Table 4)
 _SPEEDS = {"easy": (0.03, 0.12, 0.025, 0.075), "hard": (0.05, 0.2, 0.05, 0.1)}
 
 
-
 def _space(mode: str, high: int) -> TaskSpace:
     return TaskSpace(
         [
@@ -120,7 +119,9 @@ def _new_entity(x: float, y: float, vx: float, rx: float, ry: float, kind: int, 
     )  # fmt: skip
 
 
-def _prewarm_lanes(draws: np.ndarray, lanes: list[tuple[int, float, float]], *, width: int, iterations: int) -> list[Entity]:
+def _prewarm_lanes(
+    draws: np.ndarray, lanes: list[tuple[int, float, float]], *, width: int, iterations: int
+) -> list[Entity]:
     """Vanilla's pre-warm for new lanes ``(kind, y, speed)``: each of ``iterations`` rounds
     spawns at the lane's edge with prob. |v|/6 (cars) or |v|/2 (logs) unless the newcomer
     overlaps the previous one, then moves every entity by v. Row i of ``draws`` holds lane i's

@@ -28,12 +28,22 @@ from curriculum_envs.procgen_suite.codec import SPACE, ProcgenState
 from curriculum_envs.procgen_suite.games._common import int_space, record_task, recorded_task
 from curriculum_envs.procgen_suite.levels import GameSpec
 
-__all__ = ["NINJA", "NINJA_TASK_SPACES", "measure_ninja", "intervene_ninja", "build_ninja_course", "course_length_bounds"]
+__all__ = [
+    "NINJA",
+    "NINJA_TASK_SPACES",
+    "measure_ninja",
+    "intervene_ninja",
+    "build_ninja_course",
+    "course_length_bounds",
+]
 
 GOAL, BOMB, FIRE, WALL_MID = 1, 6, 14, 20
 _START_X, _GOAL_THEMES = 5, 6
 _BOUNDS = [(1, 3), (1, 5)]
-_AXES = [("difficulty", 1, 3, "level difficulty (gaps, height changes, bombs)"), ("sections", 1, 5, "number of sections")]
+_AXES = [
+    ("difficulty", 1, 3, "level difficulty (gaps, height changes, bombs)"),
+    ("sections", 1, 5, "number of sections"),
+]
 NINJA_TASK_SPACES = {mode: int_space("Ninja", mode, _AXES) for mode in ("easy", "hard")}
 """Θ of Ninja per mode (Table 6, the same in both); θ_t = (3, 5)."""
 
@@ -53,7 +63,15 @@ def course_length_bounds(dif: int, sections: int, hard: bool) -> tuple[int, int]
 
 
 def build_ninja_course(
-    rng: np.random.Generator, dif: int, sections: int, *, width: int, height: int, hard: bool, max_jump: float, gravity: float
+    rng: np.random.Generator,
+    dif: int,
+    sections: int,
+    *,
+    width: int,
+    height: int,
+    hard: bool,
+    max_jump: float,
+    gravity: float,
 ) -> tuple[np.ndarray, tuple[int, int]]:
     """Vanilla's ``generate_coin_to_the_right(difficulty)`` with a given section count.
 

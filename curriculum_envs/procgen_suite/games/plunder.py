@@ -44,7 +44,17 @@ from curriculum_envs.procgen_suite.games._common import int_space, record_task, 
 from curriculum_envs.procgen_suite.hooks import ScratchStepper, StepHook, StepOutcome
 from curriculum_envs.procgen_suite.levels import GameSpec
 
-__all__ = ["PLUNDER", "PLUNDER_TASK_SPACES", "measure_plunder", "intervene_plunder", "friendly_kills", "with_juice", "juice_left", "juice_bar_runs", "PlunderJuicePenalty"]
+__all__ = [
+    "PLUNDER",
+    "PLUNDER_TASK_SPACES",
+    "measure_plunder",
+    "intervene_plunder",
+    "friendly_kills",
+    "with_juice",
+    "juice_left",
+    "juice_bar_runs",
+    "PlunderJuicePenalty",
+]
 
 PANEL, SHIP = 6, 7
 _PANEL_RX, _PANEL_RY = 1.2, 0.5
@@ -65,13 +75,18 @@ end (below 0.45) the episode may end on a kill at any step, so the kept state is
 
 
 def _axes(mode: str) -> list[tuple[str, int, int, str]]:
-    axes = [("ships", 1, 20, "number of target ships to destroy"), ("juice_penalty", 1, 10, "juice lost per friendly ship, in 0.01")]
+    axes = [
+        ("ships", 1, 20, "number of target ships to destroy"),
+        ("juice_penalty", 1, 10, "juice lost per friendly ship, in 0.01"),
+    ]
     if mode == "hard":
         axes.append(("panels", 0, 3, "number of panels blocking the line of fire"))
     return axes
 
 
-PLUNDER_TASK_SPACES = {mode: int_space("Plunder", mode, _axes(mode), max_episode_steps=4000) for mode in ("easy", "hard")}
+PLUNDER_TASK_SPACES = {
+    mode: int_space("Plunder", mode, _axes(mode), max_episode_steps=4000) for mode in ("easy", "hard")
+}
 """Θ of Plunder per mode (Tables 6-7); θ_t = (20, 10) easy, (20, 10, 3) hard."""
 
 
@@ -152,7 +167,9 @@ def friendly_kills(before: bytes, after: bytes) -> int | None:
 def _bar_bounds(runs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The juice interval [low, high] a juice bar of ``runs`` pixels shows (``runs`` = 63: full)."""
     low = np.clip((runs - _BAR_OFFSET) / _BAR_PIXELS_PER_JUICE - _BAR_SLACK, 0.0, 1.0)
-    high = np.where(runs >= _BAR_MAX_RUN, 1.0, np.clip((runs + 1 - _BAR_OFFSET) / _BAR_PIXELS_PER_JUICE + _BAR_SLACK, 0.0, 1.0))
+    high = np.where(
+        runs >= _BAR_MAX_RUN, 1.0, np.clip((runs + 1 - _BAR_OFFSET) / _BAR_PIXELS_PER_JUICE + _BAR_SLACK, 0.0, 1.0)
+    )
     return low, high
 
 

@@ -40,7 +40,14 @@ from curriculum_envs.procgen_suite.codec import Entity, ProcgenState
 from curriculum_envs.procgen_suite.games._common import int_space, record_task, recorded_task
 from curriculum_envs.procgen_suite.levels import GameSpec
 
-__all__ = ["STARPILOT", "STARPILOT_TASK_SPACES", "measure_starpilot", "intervene_starpilot", "spawner_groups", "WIN_TIME"]
+__all__ = [
+    "STARPILOT",
+    "STARPILOT_TASK_SPACES",
+    "measure_starpilot",
+    "intervene_starpilot",
+    "spawner_groups",
+    "WIN_TIME",
+]
 
 FLYER, FAST_FLYER = 4, 8
 WIN_TIME = 500  # starpilot.cpp SHOOTER_WIN_TIME

@@ -58,6 +58,7 @@ def terminal_spec(game: str):
         return {"FruitBot": FRUITBOT_TERMINAL}[game]
     return GAME_SPECS[game]
 
+
 TERMINAL_SUFFIX = "Terminal"
 
 
@@ -85,7 +86,9 @@ def make_terminal_curriculum_vector_env(
     "-T" spec (:func:`terminal_spec`) with ``terminal_reward=True``."""
     from curriculum_envs.procgen_suite.vector import ProcgenCurriculumVectorEnv
 
-    plain = base_id.removesuffix("-v0").removesuffix(TERMINAL_SUFFIX).removeprefix("Parametric").removeprefix("Curriculum")
+    plain = (
+        base_id.removesuffix("-v0").removesuffix(TERMINAL_SUFFIX).removeprefix("Parametric").removeprefix("Curriculum")
+    )
     kwargs.setdefault("terminal_reward", True)
     return ProcgenCurriculumVectorEnv(terminal_spec(plain), num_envs, teacher, teacher_kwargs=teacher_kwargs, **kwargs)
 

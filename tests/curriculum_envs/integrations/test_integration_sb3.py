@@ -177,8 +177,11 @@ def test_other_autoreset_modes_are_refused_with_the_fix():
 
 def test_finished_infos_carry_the_finished_episodes_replay_flag():
     venv = CurriculumVectorEnv(
-        [TaskEchoEnv] * 3, teacher="robust_plr", teacher_kwargs={"buffer_size": 8, "replay_prob": 0.5},
-        autoreset_mode=AutoresetMode.SAME_STEP, seed=0,
+        [TaskEchoEnv] * 3,
+        teacher="robust_plr",
+        teacher_kwargs={"buffer_size": 8, "replay_prob": 0.5},
+        autoreset_mode=AutoresetMode.SAME_STEP,
+        seed=0,
     )
     env = CurriculumSB3VecEnv(venv)
     env.seed(2)
@@ -238,10 +241,15 @@ def test_sb3_vectorizers_over_single_curriculum_envs_warn_once_at_the_callers_li
     def single():
         return gym.make("CurriculumMultiRoom-v0", teacher="dr")
 
-    for build in (lambda: DummyVecEnv([single] * 3),
-                  lambda: make_vec_env("CurriculumMultiRoom-v0", n_envs=3, env_kwargs={"teacher": "dr"})):
+    for build in (
+        lambda: DummyVecEnv([single] * 3),
+        lambda: make_vec_env("CurriculumMultiRoom-v0", n_envs=3, env_kwargs={"teacher": "dr"}),
+    ):
         (warning,) = _independent_curricula_warnings(build)
         assert warning.filename == __file__, "the warning should point at the DummyVecEnv / make_vec_env call"
         assert "own independent teacher" in str(warning.message) and "make_sb3_vec_env" in str(warning.message)
     assert _independent_curricula_warnings(lambda: DummyVecEnv([single])) == []
-    assert _independent_curricula_warnings(lambda: make_sb3_vec_env("CurriculumMultiRoom-v0", num_envs=3, teacher="dr")) == []
+    assert (
+        _independent_curricula_warnings(lambda: make_sb3_vec_env("CurriculumMultiRoom-v0", num_envs=3, teacher="dr"))
+        == []
+    )

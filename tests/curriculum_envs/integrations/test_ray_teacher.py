@@ -195,14 +195,20 @@ def test_named_actor_single_env_and_replay_flags(cluster):
     assert again.name == "recording" and again.handle == first.handle
     assert host_teacher("recording", ECHO_SPACE, name="echo-teacher", timeout=WAIT).handle == first.handle
     # ...other ones are refused, naming what differs, instead of silently reusing it
-    with pytest.raises(ray_teacher.TeacherMismatchError, match=r"teacher 'recording' \(asked for 'domain_randomization'\)"):
+    with pytest.raises(
+        ray_teacher.TeacherMismatchError, match=r"teacher 'recording' \(asked for 'domain_randomization'\)"
+    ):
         host_teacher("dr", ECHO_SPACE, name="echo-teacher", timeout=WAIT)
     other_space = curriculum_envs.multiroom.MULTIROOM_TASK_SPACE
-    with pytest.raises(ray_teacher.TeacherMismatchError, match=r"task space .*asked for 'MultiRoom' with axes \['rooms'\]"):
+    with pytest.raises(
+        ray_teacher.TeacherMismatchError, match=r"task space .*asked for 'MultiRoom' with axes \['rooms'\]"
+    ):
         host_teacher(RecordingTeacher, other_space, name="echo-teacher", timeout=WAIT)
     with pytest.raises(ray_teacher.TeacherMismatchError, match=r"seed None \(asked for 5\)"):
         host_teacher(RecordingTeacher, ECHO_SPACE, seed=5, name="echo-teacher", timeout=WAIT)
-    with pytest.raises(ray_teacher.TeacherMismatchError, match=r"teacher_kwargs \{'replay_every': 2\} \(asked for \{\}\)"):
+    with pytest.raises(
+        ray_teacher.TeacherMismatchError, match=r"teacher_kwargs \{'replay_every': 2\} \(asked for \{\}\)"
+    ):
         host_teacher(RecordingTeacher, ECHO_SPACE, teacher_kwargs={}, name="echo-teacher", timeout=WAIT)
     env = CurriculumEnv(TaskEchoEnv(), teacher=RemoteTeacher.from_name("echo-teacher", timeout=WAIT))
     replays = []
@@ -240,8 +246,11 @@ def test_actor_body_runs_without_ray():
     assert host.call("episodes_observed") == 1
     # what host_teacher compares a running named actor against: the registered name, not "dr"
     assert host.created_with() == {
-        "creation_id": None, "teacher": "domain_randomization", "space": ECHO_SPACE.to_dict(),
-        "teacher_kwargs": {}, "seed": 0,
+        "creation_id": None,
+        "teacher": "domain_randomization",
+        "space": ECHO_SPACE.to_dict(),
+        "teacher_kwargs": {},
+        "seed": 0,
     }
 
 
@@ -261,9 +270,24 @@ def test_an_offered_fresh_seed_reaches_the_hosted_teacher(cluster):
 def test_example_connects_to_the_running_cluster(cluster):
     """examples/ray_shared_teacher.py pointed at this cluster by address, as at a remote one."""
     result = subprocess.run(
-        [sys.executable, str(ROOT / "examples" / "ray_shared_teacher.py"), "--address", cluster,
-         "--workers", "2", "--num-envs", "2", "--steps", "100", "--rounds", "1"],
-        capture_output=True, text=True, timeout=120, cwd=ROOT,
+        [
+            sys.executable,
+            str(ROOT / "examples" / "ray_shared_teacher.py"),
+            "--address",
+            cluster,
+            "--workers",
+            "2",
+            "--num-envs",
+            "2",
+            "--steps",
+            "100",
+            "--rounds",
+            "1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=ROOT,
     )
     assert result.returncode == 0, result.stderr[-3000:]
     lines = result.stdout.splitlines()

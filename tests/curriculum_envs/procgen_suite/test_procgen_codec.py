@@ -137,7 +137,10 @@ def test_validated_generator_texts_are_remembered_but_every_other_check_still_ru
     [
         (lambda s: setattr(s.entities[0], "vx", 1e6), r"entities\[0\]\.vx"),
         (lambda s: setattr(s.entities[0], "image_theme", 5), "image_theme"),
-        (lambda s: setattr((getattr(s.tail, "spawners", None) or s.entities)[0], "x", float("nan")), r"(spawners|entities)\[0\]\.x"),
+        (
+            lambda s: setattr((getattr(s.tail, "spawners", None) or s.entities)[0], "x", float("nan")),
+            r"(spawners|entities)\[0\]\.x",
+        ),
     ],
 )
 def test_checked_bytes_range_check_the_entities_encode_packed(states, edit, message):
@@ -178,9 +181,13 @@ def test_structural_errors_name_the_field(states):
 
 
 # ------------------------------------------------------------------------------ fuzzing
-_POOL_KEYS = [(g, "easy") for g in codec.GAMES] + [(g, "hard") for g in ("leaper", "maze", "bossfight", "heist", "starpilot")]
+_POOL_KEYS = [(g, "easy") for g in codec.GAMES] + [
+    (g, "hard") for g in ("leaper", "maze", "bossfight", "heist", "starpilot")
+]
 _INTS = st.one_of(
-    st.sampled_from([-(2**31), -100, -2, -1, 0, 1, 2, 3, 4, 5, 9, 10, 11, 50, 51, 99, 100, 101, 624, 625, 1002, 2**31 - 1]),
+    st.sampled_from(
+        [-(2**31), -100, -2, -1, 0, 1, 2, 3, 4, 5, 9, 10, 11, 50, 51, 99, 100, 101, 624, 625, 1002, 2**31 - 1]
+    ),
     st.integers(-(2**31), 2**31 - 1),
 )
 _FLOATS = st.one_of(
@@ -293,7 +300,9 @@ def test_accepted_mutations_do_not_kill_procgen(tmp_path):
         """
     )
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=240)
-    assert result.returncode == 0, f"Procgen died on an accepted state (rc {result.returncode}):\n{result.stderr[-3000:]}"
+    assert result.returncode == 0, (
+        f"Procgen died on an accepted state (rc {result.returncode}):\n{result.stderr[-3000:]}"
+    )
     assert "survived" in result.stdout
     print(result.stdout.strip())
 

@@ -173,7 +173,9 @@ def test_bad_arguments_raise_clear_errors():
             step()
     with pytest.raises(TypeError, match=r"Procgen options are True or False, got \{'use_backgrounds': 'yes'\}"):
         ProcgenCurriculumVectorEnv("Maze", 2, "dr", use_backgrounds="yes")
-    with pytest.raises(ValueError, match=r"CurriculumMaze-v0: asynchronous=True does not apply.*Procgen's own C\+\+ threads"):
+    with pytest.raises(
+        ValueError, match=r"CurriculumMaze-v0: asynchronous=True does not apply.*Procgen's own C\+\+ threads"
+    ):
         gym.make_vec("CurriculumMaze-v0", num_envs=2, teacher="dr", asynchronous=True)
 
     single = gym.make("ParametricMaze-v0")
@@ -399,7 +401,9 @@ def test_robust_plrs_new_levels_take_the_resets_seeds_and_need_no_seed_jump():
         for i in np.flatnonzero(term | trunc):
             finished += 1
             if checked < 4:
-                first, _ = single.reset(options={"task": infos["task"][i].tolist(), "level_seed": int(infos["level_seed"][i])})
+                first, _ = single.reset(
+                    options={"task": infos["task"][i].tolist(), "level_seed": int(infos["level_seed"][i])}
+                )
                 assert np.array_equal(first, obs[i]), "a PLR level built from a reset differs from the generator's"
                 checked += 1
     assert finished >= 20 and checked == 4
@@ -429,7 +433,9 @@ def test_fresh_levels_are_edited_while_procgen_steps():
         assert len(envs._spare_resets) <= envs.prefetch
         for i in ended[:1]:
             if checked < 5:
-                first, _ = single.reset(options={"task": infos["task"][i].tolist(), "level_seed": int(infos["level_seed"][i])})
+                first, _ = single.reset(
+                    options={"task": infos["task"][i].tolist(), "level_seed": int(infos["level_seed"][i])}
+                )
                 assert np.array_equal(first, obs[i]), "a level edited from a spare reset differs from the generator's"
                 checked += 1
     fresh, built_ahead = envs.levels_loaded - loaded, envs.levels_built_ahead - ahead
@@ -460,7 +466,9 @@ def test_discarded_resets_of_seed_conditioned_slots_go_to_the_easiest_level():
             assert (state.header.level_seed_low, state.header.level_seed_high) == (cheap, cheap + 1)
             assert MAZE.measure(state).tolist() == infos["task"][i].tolist(), "the slot kept the discarded reset"
             if checked < 4:
-                first, _ = single.reset(options={"task": infos["task"][i].tolist(), "level_seed": int(infos["level_seed"][i])})
+                first, _ = single.reset(
+                    options={"task": infos["task"][i].tolist(), "level_seed": int(infos["level_seed"][i])}
+                )
                 assert np.array_equal(first, obs[i])
                 checked += 1
     assert ends >= 4 and checked == 4
@@ -482,7 +490,9 @@ def test_disabled_autoreset_holds_finished_slots_until_masked_reset():
         envs.step(np.zeros(4, dtype=np.int64))
     before = infos["episode_id"].copy()
     _, infos = envs.reset(options={"reset_mask": done})
-    assert np.all(infos["episode_id"][done] > before.max()) and np.array_equal(infos["episode_id"][~done], before[~done])
+    assert np.all(infos["episode_id"][done] > before.max()) and np.array_equal(
+        infos["episode_id"][~done], before[~done]
+    )
     envs.step(np.zeros(4, dtype=np.int64))
     envs.close()
 
@@ -554,7 +564,9 @@ class RawProcgen(gym.Env):
     def __init__(self, game: str) -> None:
         from procgen import ProcgenGym3Env
 
-        self.env = ProcgenGym3Env(num=1, env_name=game, distribution_mode="easy", start_level=0, num_levels=1, num_threads=0)
+        self.env = ProcgenGym3Env(
+            num=1, env_name=game, distribution_mode="easy", start_level=0, num_levels=1, num_threads=0
+        )
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
@@ -696,7 +708,9 @@ def test_render_levels_max_is_the_largest_value_drawn_not_a_count_above_low():
 
 
 # --------------------------------------------------------------------------- doctests
-@pytest.mark.parametrize("module", ["levels", "vector", "single", "terminal", "registry", "hooks", "games.fruitbot_terminal"])
+@pytest.mark.parametrize(
+    "module", ["levels", "vector", "single", "terminal", "registry", "hooks", "games.fruitbot_terminal"]
+)
 def test_docstring_examples_run(module):
     mod = importlib.import_module(f"curriculum_envs.procgen_suite.{module}")
     result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)

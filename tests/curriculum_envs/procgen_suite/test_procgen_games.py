@@ -221,7 +221,9 @@ def test_target_task_is_the_vanilla_level(generators, name, mode):
         vanilla = gen.jumper.vanilla(level_seed)
         vanilla.header.done = 1
         level.agent().climber_spawn_x = vanilla.agent().climber_spawn_x
-        assert codec.encode(level) == codec.encode(vanilla), f"{name}/{mode}: θ_t differs from vanilla seed {level_seed}"
+        assert codec.encode(level) == codec.encode(vanilla), (
+            f"{name}/{mode}: θ_t differs from vanilla seed {level_seed}"
+        )
 
 
 def _spike_cells(state) -> set[tuple[float, float]]:
@@ -321,7 +323,10 @@ def test_ninja_rules_bound_every_vanilla_course(generators, mode):
         low, high = course_length_bounds(dif, sections, mode == "hard")
         assert low <= int(goal.x) - 5 <= high, f"vanilla seed {seed}: (dif, sections) = {(dif, sections)}"
         lengths.setdefault((dif, sections), []).append(int(goal.x) - 5)
-    ours = [int(next(e for e in codec.decode(gen.make([2, 3], s).state).entities if e.type == GOAL).x) - 5 for s in range(30)]
+    ours = [
+        int(next(e for e in codec.decode(gen.make([2, 3], s).state).entities if e.type == GOAL).x) - 5
+        for s in range(30)
+    ]
     assert abs(np.mean(ours) - np.mean(lengths[(2, 3)])) < 3
 
 
@@ -338,7 +343,9 @@ def test_heist_measure_reads_vanilla_levels_right(generators, mode):
         difficulty = int(draws[seed, 4] % (top + 1))
         locks = min(difficulty + int(draws[seed, 5] % 2), 3)
         measured = gen.spec.measure(gen.jumper.vanilla(seed))
-        assert measured[0] == difficulty and measured[1] <= locks, f"vanilla seed {seed}: {measured} vs ({difficulty}, ≤{locks})"
+        assert measured[0] == difficulty and measured[1] <= locks, (
+            f"vanilla seed {seed}: {measured} vs ({difficulty}, ≤{locks})"
+        )
 
 
 def test_terminal_ids_docstring_example_runs():
@@ -609,7 +616,10 @@ def test_plunder_hook_plays_exactly_like_the_full_state_rule(mode):
 
     reference = dataclasses.replace(PLUNDER, step_hook=_FullStateJuicePenalty)
     num, steps = 4, 800
-    envs = [ProcgenCurriculumVectorEnv(spec, num, "dr", distribution_mode=mode, seed=5, num_threads=0) for spec in (PLUNDER, reference)]
+    envs = [
+        ProcgenCurriculumVectorEnv(spec, num, "dr", distribution_mode=mode, seed=5, num_threads=0)
+        for spec in (PLUNDER, reference)
+    ]
     try:
         first = [env.reset(seed=5) for env in envs]
         assert np.array_equal(first[0][0], first[1][0])
@@ -618,7 +628,9 @@ def test_plunder_hook_plays_exactly_like_the_full_state_rule(mode):
         for step in range(steps):
             actions = rng.integers(0, 15, size=num)
             (obs, rew, term, trunc, _), (ref_obs, ref_rew, ref_term, ref_trunc, _) = (env.step(actions) for env in envs)
-            assert np.array_equal(rew, ref_rew) and np.array_equal(term, ref_term) and np.array_equal(trunc, ref_trunc), f"step {step}"
+            assert (
+                np.array_equal(rew, ref_rew) and np.array_equal(term, ref_term) and np.array_equal(trunc, ref_trunc)
+            ), f"step {step}"
             assert np.array_equal(obs, ref_obs), f"frames of step {step}"
             ends += int((term | trunc).sum())
         juice = [[juice_left(state) for state in env.env.get_state()] for env in envs]

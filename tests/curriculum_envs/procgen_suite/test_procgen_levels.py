@@ -21,7 +21,11 @@ from curriculum_envs.procgen_suite.levels import GameSpec, LevelGenerator, SeedJ
 
 @pytest.fixture(scope="module")
 def generators():
-    gens = {(spec.name, mode): LevelGenerator(spec, mode, cache_size=0) for spec in (LEAPER, MAZE) for mode in ("easy", "hard")}
+    gens = {
+        (spec.name, mode): LevelGenerator(spec, mode, cache_size=0)
+        for spec in (LEAPER, MAZE)
+        for mode in ("easy", "hard")
+    }
     yield gens
     for gen in gens.values():
         gen.close()
@@ -41,7 +45,9 @@ def test_seed_jump_replays_a_fresh_env_of_that_seed(game):
         play = ProcgenGym3Env(num=1, env_name=game, distribution_mode=mode, num_threads=0)
         for seed in (777, 2**31 - 2):
             load_state(play, 0, jumper.vanilla(seed), game=game)
-            fresh = ProcgenGym3Env(num=1, env_name=game, distribution_mode=mode, start_level=seed, num_levels=1, num_threads=0)
+            fresh = ProcgenGym3Env(
+                num=1, env_name=game, distribution_mode=mode, start_level=seed, num_levels=1, num_threads=0
+            )
             assert np.array_equal(play.observe()[1]["rgb"], fresh.observe()[1]["rgb"])
             rng = np.random.default_rng(seed)
             for step in range(40):
@@ -58,7 +64,9 @@ def test_seed_jump_replays_a_fresh_env_of_that_seed(game):
         jumper.close()
 
 
-@pytest.mark.parametrize("name, mode, seeds", [("Leaper", "easy", 4), ("Leaper", "hard", 2), ("Maze", "easy", 4), ("Maze", "hard", 2)])
+@pytest.mark.parametrize(
+    "name, mode, seeds", [("Leaper", "easy", 4), ("Leaper", "hard", 2), ("Maze", "easy", 4), ("Maze", "hard", 2)]
+)
 def test_measured_task_equals_the_request(generators, name, mode, seeds):
     gen = generators[(name, mode)]
     for theta in _all_tasks(gen.task_space):

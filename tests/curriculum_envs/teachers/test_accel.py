@@ -244,7 +244,9 @@ def test_children_keep_their_own_seeds_when_the_env_offers_one():
     """An offered fresh seed only names a brand-new level: ACCEL's children were given their
     seeds when they were made, and keep them."""
     space = TaskSpace([Axis("x", 0, 5, kind="int")], solved_threshold=1.0)
-    accel = ACCEL(space, seed=0, replay_batch=2, edit_prob=1.0, num_bases=1, buffer_size=4, min_fill=0.5, replay_prob=1.0)
+    accel = ACCEL(
+        space, seed=0, replay_batch=2, edit_prob=1.0, num_bases=1, buffer_size=4, min_fill=0.5, replay_prob=1.0
+    )
     for k in range(2):
         task, seed = accel.sample_level()
         accel.observe(Episode(task, 0.0, 10, seed, k))
@@ -272,7 +274,9 @@ def test_an_operator_for_another_space_is_refused_when_the_teacher_is_made():
     with pytest.raises(ValueError, match=r"accel: new_levels bipedal does not work"):
         ACCEL(small, new_levels="bipedal")
     # a misspelt built-in name lists the names there are
-    with pytest.raises(ValueError, match=r"new_levels must be one of 'easiest', 'uniform', 'bipedal' or a Python callable"):
+    with pytest.raises(
+        ValueError, match=r"new_levels must be one of 'easiest', 'uniform', 'bipedal' or a Python callable"
+    ):
         ACCEL(small, new_levels="uniforms")
     with pytest.raises(ValueError, match=r"mutation must be one of 'step', 'bipedal' or a Python callable"):
         ACCEL(small, mutation="steps")
@@ -286,15 +290,17 @@ def test_data_never_names_code_for_accel_to_run(tmp_path, monkeypatch, path):
 
     from curriculum_envs.teachers import make_teacher
 
-    (tmp_path / "evilmod.py").write_text("import pathlib\npathlib.Path('ran').write_text('yes')\n"
-                                         "def mutate(theta, rng, n):\n    return theta\n")
+    (tmp_path / "evilmod.py").write_text(
+        "import pathlib\npathlib.Path('ran').write_text('yes')\ndef mutate(theta, rng, n):\n    return theta\n"
+    )
     monkeypatch.chdir(tmp_path)
     monkeypatch.syspath_prepend(str(tmp_path))
     data = LINE.to_dict()
     data["teacher_defaults"] = {"accel": {"mutation": path}}
     space = TaskSpace.from_dict(json.loads(json.dumps(data)))
-    with pytest.raises(ValueError, match=f"mutation '{path}' looks like an import path: task spaces and config files "
-                                         "never import code"):
+    with pytest.raises(
+        ValueError, match=f"mutation '{path}' looks like an import path: task spaces and config files never import code"
+    ):
         make_teacher("accel", space)
     with pytest.raises(ValueError, match="looks like an import path"):
         ACCEL(LINE, new_levels=path)

@@ -81,7 +81,9 @@ def test_orthogonal_distance_golden_2d():
     theta_i, theta_t = np.zeros(2), np.array([2.0, 0.0])
     assert orthogonal_distance(np.array([1.0, 1.0]), theta_i, theta_t) == pytest.approx(1.0)
     assert orthogonal_distance(np.array([3.0, -4.0]), theta_i, theta_t) == pytest.approx(4.0)
-    assert orthogonal_distance(np.array([1.0, 0.0]), np.zeros(2), np.array([1.0, 1.0])) == pytest.approx(1 / math.sqrt(2))
+    assert orthogonal_distance(np.array([1.0, 0.0]), np.zeros(2), np.array([1.0, 1.0])) == pytest.approx(
+        1 / math.sqrt(2)
+    )
     batch = orthogonal_distance(np.array([[5.0, 0.0], [1.0, 2.0]]), theta_i, theta_t)
     np.testing.assert_allclose(batch, [0.0, 2.0])
     # away from the origin: θ_i = (1, 1), θ_t = (3, 3), θ_j = (3, 1) is √2 off the diagonal
@@ -216,7 +218,9 @@ def test_constructor_validates_arguments():
         with pytest.raises(ValueError):
             Curate(rooms_space(), **bad)
     # a negative R_S (an env with negative returns): the error says why and where the fix is
-    with pytest.raises(ValueError, match=r"R_S must be > 0, got -200.0: the competence reward R_j / R_S.*shift its rewards"):
+    with pytest.raises(
+        ValueError, match=r"R_S must be > 0, got -200.0: the competence reward R_j / R_S.*shift its rewards"
+    ):
         Curate(TaskSpace([Axis("g", 2.0, 15.0)], solved_threshold=-200.0))
 
 

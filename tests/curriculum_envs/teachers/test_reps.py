@@ -93,16 +93,19 @@ def test_dual_gradient_matches_finite_differences():
 
 @pytest.mark.parametrize(
     "args",
-    [([], EPSILON, ETA_MIN), ([0.0, np.nan], EPSILON, ETA_MIN), ([0.0, 1.0], 0.0, ETA_MIN), ([0.0, 1.0], EPSILON, -1.0)],
+    [
+        ([], EPSILON, ETA_MIN),
+        ([0.0, np.nan], EPSILON, ETA_MIN),
+        ([0.0, 1.0], 0.0, ETA_MIN),
+        ([0.0, 1.0], EPSILON, -1.0),
+    ],
 )
 def test_bad_inputs_are_refused(args):
     with pytest.raises(ValueError):
         reps_weights(*args)
 
 
-finite_rewards = st.lists(
-    st.floats(allow_nan=False, allow_infinity=False), min_size=1, max_size=20
-)
+finite_rewards = st.lists(st.floats(allow_nan=False, allow_infinity=False), min_size=1, max_size=20)
 
 
 @settings(max_examples=60, deadline=None)

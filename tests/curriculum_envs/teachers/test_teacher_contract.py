@@ -43,7 +43,9 @@ def _snapshot(teacher: Teacher) -> str:
 
 BAD_EPISODES = {
     "out of range": (
-        Episode(np.array([9.0]), 0.5, 40), InvalidTaskError, r"'rooms' got 9, outside its bounds \[1, 4\]"
+        Episode(np.array([9.0]), 0.5, 40),
+        InvalidTaskError,
+        r"'rooms' got 9, outside its bounds \[1, 4\]",
     ),
     "below range": (Episode(np.array([0.0]), 0.5, 40), InvalidTaskError, r"'rooms' got 0, outside"),
     "wrong length": (Episode(np.array([2.0, 3.0]), 0.5, 40), InvalidTaskError, r"shape \(2,\); expected 1 values"),
@@ -179,10 +181,16 @@ def test_a_state_of_another_space_is_refused_before_its_entries_are_read(name, o
 
 def test_the_space_message_says_what_differs():
     state = _fed("dr", OTHER_SPACES["wider bounds"]).state_dict()
-    with pytest.raises(CheckpointError, match=r"saved axes \['rooms int \[1, 6\] step 1'\], this teacher's \['rooms int \[1, 4\] step 1'\]"):
+    with pytest.raises(
+        CheckpointError,
+        match=r"saved axes \['rooms int \[1, 6\] step 1'\], this teacher's \['rooms int \[1, 4\] step 1'\]",
+    ):
         make_teacher("dr", ROOMS).load_state_dict(state)
     coarse, fine = TaskSpace([Axis("size", 0.0, 1.0, step=1.0)]), TaskSpace([Axis("size", 0.0, 1.0)])
-    with pytest.raises(CheckpointError, match=r"saved axes \['size float \[0.0, 1.0\] step 1.0'\], this teacher's \['size float \[0.0, 1.0\] step 0.1'\]"):
+    with pytest.raises(
+        CheckpointError,
+        match=r"saved axes \['size float \[0.0, 1.0\] step 1.0'\], this teacher's \['size float \[0.0, 1.0\] step 0.1'\]",
+    ):
         make_teacher("dr", fine).load_state_dict(make_teacher("dr", coarse).state_dict())  # differ in step only
     state = _fed("dr", OTHER_SPACES["other threshold"]).state_dict()
     with pytest.raises(CheckpointError, match=r"saved solved_threshold 0.5, this teacher's 0.7"):
@@ -204,7 +212,10 @@ def test_a_ready_teacher_of_another_space_is_refused_where_it_is_embedded():
     from tests.toy_envs import TaskEchoEnv
 
     hard = make_teacher("ic", OTHER_SPACES["wider bounds"], seed=0)
-    with pytest.raises(ValueError, match=r"the teacher's axes \['rooms int \[1, 6\] step 1'\], the env's \['rooms int \[1, 4\] step 1'\].*make_teacher\('incremental', env.task_space\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"the teacher's axes \['rooms int \[1, 6\] step 1'\], the env's \['rooms int \[1, 4\] step 1'\].*make_teacher\('incremental', env.task_space\)",
+    ):
         make_teacher(hard, ROOMS)
     with pytest.raises(ValueError, match="another task space"):
         CurriculumVectorEnv([lambda: TaskEchoEnv()] * 2, teacher=hard)
@@ -253,7 +264,9 @@ def test_own_state_round_trips(name):
 
 
 @pytest.mark.parametrize("name", CANONICAL)
-@pytest.mark.parametrize("key, value", [("episodes_observed", -3), ("frames_observed", 2.5), ("episodes_observed", True)])
+@pytest.mark.parametrize(
+    "key, value", [("episodes_observed", -3), ("frames_observed", 2.5), ("episodes_observed", True)]
+)
 def test_a_state_with_impossible_counters_is_refused(name, key, value):
     state = json.loads(json.dumps(_fed(name, ROOMS, seed=1).state_dict()))
     state[key] = value
@@ -267,17 +280,24 @@ def test_a_state_with_impossible_counters_is_refused(name, key, value):
 def test_space_defaults_declared_under_an_alias_apply_and_unknown_keys_are_named():
     """A file's ``[teacher_defaults.ic]`` means the incremental curriculum; a misspelt key would
     otherwise be kept and never used without a word."""
-    aliased = TaskSpace([Axis("rooms", 1, 4, kind="int")], solved_threshold=0.7, teacher_defaults={"ic": {"window_frames": 5}})
+    aliased = TaskSpace(
+        [Axis("rooms", 1, 4, kind="int")], solved_threshold=0.7, teacher_defaults={"ic": {"window_frames": 5}}
+    )
     assert make_teacher("incremental", aliased).window_frames == 5
     assert make_teacher("ic", aliased).window_frames == 5
-    misspelt = TaskSpace([Axis("rooms", 1, 4, kind="int")], solved_threshold=0.7, teacher_defaults={"curat": {"rounds": 3}})
+    misspelt = TaskSpace(
+        [Axis("rooms", 1, 4, kind="int")], solved_threshold=0.7, teacher_defaults={"curat": {"rounds": 3}}
+    )
     with pytest.warns(UserWarning, match=r"teacher_defaults for \['curat'\], which name no known teacher"):
         make_teacher("dr", misspelt)
     twice = TaskSpace(
-        [Axis("rooms", 1, 4, kind="int")], solved_threshold=0.7,
+        [Axis("rooms", 1, 4, kind="int")],
+        solved_threshold=0.7,
         teacher_defaults={"ic": {"window_frames": 5}, "incremental": {"window_frames": 6}},
     )
-    with pytest.raises(ValueError, match=r"declares teacher_defaults for 'incremental' twice, under \['ic', 'incremental'\]"):
+    with pytest.raises(
+        ValueError, match=r"declares teacher_defaults for 'incremental' twice, under \['ic', 'incremental'\]"
+    ):
         make_teacher("ic", twice)
 
 
