@@ -9,10 +9,11 @@ so several updates happen within the budget). It then draws the run's plots with
 The demo is smaller than the paper's protocol so it fits a laptop's minutes: 16 envs × 128
 steps per PPO update, learning rate 1e-3, 32 target episodes per evaluation (Table 2: 32 × 256,
 1e-4 and ≥ 128), one torch thread (several times faster than oversubscribed threads on a small
-or shared CPU), f_max = 13 updates per budget minute and a wall-clock budget (``--minutes``,
-training stops after the update that crosses it, on slower machines). On 2 CPU cores: 39 updates
-in about 2 minutes, training return on the easy tasks 0 → 0.6, CURATE's mean 1.86 rooms → 1.0
-(back to what the agent can learn) → 1.24 (up again as it learns). Run
+or shared CPU), f_max = 30 updates per budget minute and a wall-clock budget (``--minutes``,
+training stops after the update that crosses it, on slower machines). On 2 CPU cores: 90 updates
+in about 2.5 minutes; the agent solves one room (training return past R_S = 0.7 on CURATE's
+one-room tasks within about 25 updates), CURATE's mean moves 1.17 rooms → 1.0 → about 2 (two
+rooms, where the return is about 0.4 at the end); the four-room target stays near 0. Run
 ``curate-train --env CurriculumMultiRoom-v0`` for the real thing.
 """
 
@@ -41,8 +42,8 @@ def demo_config(
         # A curriculum update every 4 PPO updates (Table 2: every 128), over the last update's episodes.
         teacher_kwargs={"sync_frames": 4 * frames_per_update, "window_frames": frames_per_update},
         seed=seed,
-        # f_max: about what 2 idle cores train in 3 minutes; on a slower machine the time budget ends it first.
-        frames=max(8, round(13 * minutes)) * frames_per_update,
+        # f_max: about what 2 idle cores train in 3 minutes (batched MultiRoom); on a slower machine the time budget ends it first.
+        frames=max(8, round(30 * minutes)) * frames_per_update,
         time_limit=minutes * 60.0,
         out=str(out),
         ppo={"num_envs": 16, "rollout_length": 128, "lr": 1e-3},  # Table 2: 1e-4; faster for a demo
