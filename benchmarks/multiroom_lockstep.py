@@ -30,6 +30,7 @@ from collections import Counter, deque
 
 import numpy as np
 
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND
 from curriculum_envs.multiroom import ParametricMultiRoom
 from curriculum_envs.multiroom_batched import BatchedMultiRoom
 
@@ -105,7 +106,7 @@ def lockstep(
 
     def start(slots: np.ndarray) -> None:
         rooms = rng.integers(1, 5, len(slots))
-        seeds = rng.integers(0, 2**31 - 1, len(slots))
+        seeds = rng.integers(0, LEVEL_SEED_DRAW_BOUND, len(slots))
         obs, infos = batched.start_slots(slots, rooms[:, None], seeds)
         for k, i in enumerate(slots.tolist()):
             first, info = twins[i].reset(options={"task": [int(rooms[k])], "level_seed": int(seeds[k])})

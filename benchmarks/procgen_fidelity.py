@@ -39,6 +39,7 @@ import time
 
 import numpy as np
 
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND
 from curriculum_envs.procgen_suite import codec
 from curriculum_envs.procgen_suite.games import OTHER_GAME_SPECS
 from curriculum_envs.procgen_suite.games.climber import ENEMY as CLIMBER_ENEMY
@@ -154,7 +155,7 @@ def plunder_penalty_in_play(mode: str, theta: tuple[int, ...], level_seed: int, 
             probe_after, _, probe_done, _ = vanilla.step(probe, action)
             _, _, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
-                env.reset(options={"task": list(theta), "level_seed": int(rng.integers(2**31 - 1))})
+                env.reset(options={"task": list(theta), "level_seed": int(rng.integers(LEVEL_SEED_DRAW_BOUND))})
                 continue
             after = vanilla.read(env.procgen, 0)
             k = 0 if probe_done else friendly_kills(probe, probe_after)
@@ -177,7 +178,7 @@ def fidelity(spec, mode: str, seeds: int, rng: np.random.Generator) -> list[dict
     empties: list[float] = []  # CaveFlyer: levels with no object at θ_t (vanilla's chunk_size 0)
     levels = 0
     t0 = time.perf_counter()
-    seed_list = [int(s) for s in rng.integers(0, 2**31 - 1, size=seeds)]
+    seed_list = [int(s) for s in rng.integers(0, LEVEL_SEED_DRAW_BOUND, size=seeds)]
     for theta in tasks:
         states = []
         for seed in seed_list:

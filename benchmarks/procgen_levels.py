@@ -49,6 +49,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND
 from curriculum_envs.procgen_suite.codec import header_offsets
 from curriculum_envs.procgen_suite.games import GAME_SPECS
 from curriculum_envs.procgen_suite.levels import MAX_STATE_SIZE, LevelGenerator, make_procgen_env
@@ -68,7 +69,7 @@ def time_level_starts(name: str, mode: str, starts: int, seed: int = 0) -> dict[
     space = generator.task_space
     rng = np.random.default_rng(seed)
     tasks = [space.sample(rng) for _ in range(starts)]
-    seeds = rng.integers(0, 2**31 - 1, size=starts).tolist()
+    seeds = rng.integers(0, LEVEL_SEED_DRAW_BOUND, size=starts).tolist()
     for task, level_seed in zip(tasks[:20], seeds[:20]):  # warm-up (first calls, caches)
         generator.make(task, level_seed + 1)
     wall, cpu, jumps, procgen_seeds = [], [], generator.jumps, []

@@ -21,6 +21,7 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("torchrl")
 
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND  # noqa: E402
 from curriculum_envs.teachers import DomainRandomization, Episode, register_teacher  # noqa: E402
 
 from agents_torchrl.config import TrainConfig  # noqa: E402
@@ -298,7 +299,7 @@ class RecordingTeacher(DomainRandomization):
 
     def sample_level(self):
         task = self.sample()
-        level_seed = int(self.rng.integers(2**31 - 1))
+        level_seed = int(self.rng.integers(LEVEL_SEED_DRAW_BOUND))
         self.handed_out.append((tuple(float(x) for x in task), level_seed))
         return task, level_seed
 

@@ -11,6 +11,7 @@ import pytest
 
 pytest.importorskip("procgen")
 
+from curriculum_envs.parametric import LEVEL_SEED_DRAW_BOUND  # noqa: E402
 from curriculum_envs.procgen_suite import codec, validation  # noqa: E402
 from curriculum_envs.procgen_suite.codec import ProcgenStateError, decode  # noqa: E402
 from curriculum_envs.procgen_suite.games import GAME_SPECS, LEAPER, MAZE  # noqa: E402
@@ -115,7 +116,7 @@ def test_leaper_edit_at_vanilla_counts_keeps_the_vanilla_level(generators):
 def test_leaper_lane_counts_are_read_from_the_seed_without_a_jump(generators, mode):
     gen = generators[("Leaper", mode)]
     counts = set()
-    for seed in [*range(40), *np.random.default_rng(1).integers(0, 2**31 - 1, size=40).tolist()]:
+    for seed in [*range(40), *np.random.default_rng(1).integers(0, LEVEL_SEED_DRAW_BOUND, size=40).tolist()]:
         state = gen.jumper.vanilla(seed)
         jumped = (len(state.tail.road_lane_speeds), len(state.tail.water_lane_speeds))
         assert leaper_game.vanilla_lane_counts(seed, mode) == jumped, f"seed {seed}"
@@ -131,7 +132,7 @@ def test_leaper_levels_are_built_on_vanilla_levels_without_lanes(generators, mod
     bases = set()
     for level_seed in range(12):
         base = leaper_game.base_seed_leaper(level_seed, mode)
-        assert gen.base_seed(level_seed) == base and 0 <= base < 2**31 - 1
+        assert gen.base_seed(level_seed) == base and 0 <= base < LEVEL_SEED_DRAW_BOUND
         vanilla = gen.jumper.vanilla(base)
         assert vanilla.tail.road_lane_speeds == [] and vanilla.tail.water_lane_speeds == []
         level = gen.make(gen.task_space.high, level_seed)
