@@ -43,13 +43,10 @@ __all__ = [
 
 _REGISTERED: list[str] = []  # ids of domains registered with register_domain
 
-_SUB_ENV_BACKENDS = {"ParametricMultiRoom-v0": ("minigrid",)}
-"""Per parametric id with a batched vector env of its own: the ``backend=`` names that ask for
-gymnasium's vector env of single envs instead (``"minigrid"``: today's MiniGrid objects, reachable
-with ``call`` / ``get_attr``)."""
-
-_NATIVE_BACKENDS = {"ParametricMultiRoom-v0": ("batched",)}
-"""The ``backend=`` names of the batched vector env itself (the default when none is named)."""
+_BACKENDS = {"ParametricMultiRoom-v0": ("batched", "minigrid")}
+"""Per parametric id with a batched vector env of its own, the ``backend=`` names it takes: the
+batched env first (the default), then the one that asks for gymnasium's vector env of single envs
+(``"minigrid"``: MiniGrid objects, reachable with ``call`` / ``get_attr``)."""
 
 
 def _uses_native_slots(base_id: str, env_kwargs: Mapping[str, Any], asynchronous: bool) -> bool:
@@ -59,22 +56,20 @@ def _uses_native_slots(base_id: str, env_kwargs: Mapping[str, Any], asynchronous
     ``asynchronous=True`` asks for worker processes or ``max_episode_steps`` asks for a ``TimeLimit``
     (neither exists inside one batched env): those run over gymnasium's vector env of single envs.
     """
-    backend = env_kwargs.get("backend")
-    native, single = _NATIVE_BACKENDS.get(base_id, ()), _SUB_ENV_BACKENDS.get(base_id, ())
-    if backend is not None and backend not in native + single:
-        expected = ", ".join(repr(b) for b in native + single) or "none (this domain has one backend)"
+    backend, names = env_kwargs.get("backend"), _BACKENDS.get(base_id, ())
+    if backend is not None and backend not in names:
+        expected = ", ".join(repr(b) for b in names) or "none (this domain has one backend)"
         raise ValueError(f"{base_id}: backend must be one of {expected}, got {backend!r}")
-    if gym.spec(base_id).vector_entry_point is None or backend in single:
+    wants_single_envs = asynchronous or env_kwargs.get("max_episode_steps") is not None
+    if gym.spec(base_id).vector_entry_point is None or (names and backend == names[1]):
         return False
-    if backend in native and (asynchronous or env_kwargs.get("max_episode_steps") is not None):
+    if backend is not None and wants_single_envs:  # the batched backend, named explicitly
         what = "asynchronous=True" if asynchronous else f"max_episode_steps={env_kwargs['max_episode_steps']!r}"
         raise ValueError(
             f"{base_id}: backend={backend!r} steps every slot in one process with its own horizon, so {what} does not "
-            f"apply; use backend={single[0]!r} for it"
-            if single
-            else f"{base_id}: {what} does not apply to backend={backend!r}"
+            f"apply; use backend={names[1]!r} for it"
         )
-    return not asynchronous and env_kwargs.get("max_episode_steps") is None
+    return not wants_single_envs
 
 
 class IndependentCurriculaWarning(UserWarning):
