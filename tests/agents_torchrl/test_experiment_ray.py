@@ -373,7 +373,9 @@ def test_a_retry_continues_from_the_newest_complete_checkpoint(tmp_path):
 def _lock(run_dir: Path, pid: int, host: str) -> None:
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / ".lock").write_text(
-        json.dumps({"pid": pid, "host": host, "command": "default_worker.py", "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
+        json.dumps(
+            {"pid": pid, "host": host, "command": "default_worker.py", "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+        )
     )
 
 
